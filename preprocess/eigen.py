@@ -1,0 +1,199 @@
+"""Eigenmodes of a supported model: K x = omega^2 M x, mass-normalised, rigid modes removed.
+
+Method: shift-invert Lanczos (ARPACK through scipy's eigsh) on the constrained matrices with
+one factorisation of K - sigma M, reused for every iteration (and available to the caller for
+static load cases). Rigid modes left by the support (3 for free, 1 for pinned) are never taken
+from the sort order: the operator is deflated with the M-orthogonal projector onto the
+complement of the rigid fields, so every returned mode is M-orthogonal to them to round-off.
+Small models (n <= ``DENSE_LIMIT``) use a dense solve on the same complement.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from flexsid.errors import InputError, NumericalError
+
+from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
+from .linalg import Factorization
+from .supports import ConstrainedSystem, Support, constrain, make_support
+
+DENSE_LIMIT = 1500
+
+
+@dataclass
+class Modes:
+    """Eigenmodes of a model under a support.
+
+    shapes : (ndof, n) full-length, mass-normalised (phi^T M phi = I), sign: the largest
+             translational entry positive. frequencies_hz ascending; omega2 [rad^2/s^2].
+    kinds  : "axial", "bending" or "other" per mode (share of kinetic energy in x or y).
+    rigid  : (ndof, nr) the rigid modes removed (M-orthonormal), with their names.
+    """
+
+    support: Support
+    omega2: np.ndarray
+    shapes: np.ndarray
+    kinds: list[str]
+    energy_share_x: np.ndarray
+    rigid: np.ndarray
+    rigid_names: list[str]
+    info: dict = field(default_factory=dict)
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return np.sqrt(np.maximum(self.omega2, 0.0)) / (2 * np.pi)
+
+    @property
+    def count(self) -> int:
+        return self.omega2.size
+
+    def select(self, kind: str | None = None, count: int | None = None) -> np.ndarray:
+        """Indices of the modes of ``kind`` (lowest first), at most ``count``."""
+        idx = np.array([i for i, k in enumerate(self.kinds) if kind is None or k == kind], dtype=int)
+        return idx if count is None else idx[:count]
+
+    def to_dict(self) -> dict:
+        return {
+            "support": self.support.to_dict(),
+            "frequencies_hz": [float(f) for f in self.frequencies_hz],
+            "kinds": list(self.kinds),
+            "energy_share_x": [float(s) for s in self.energy_share_x],
+            "rigid_modes_removed": list(self.rigid_names),
+        }
+
+
+def estimate_first_omega2(model: FEModel) -> float:
+    """A rough first flexible omega^2 [rad^2/s^2] (simply supported Euler-Bernoulli beam), for shifts."""
+    s, L = model.section, model.length
+    if s is None or L is None:
+        return 1.0
+    return (np.pi / L) ** 4 * model.material.youngs_modulus * s.izz / (model.material.density * s.area)
+
+
+def classify(model: FEModel, X: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Mode kinds from the share of kinetic energy in x (axial) against y and theta (bending)."""
+    MX = model.M @ X
+    e = X * MX
+    ex = e[model.dof_kind == DOF_U].sum(axis=0)
+    ey = e[(model.dof_kind == DOF_V) | (model.dof_kind == DOF_THETA)].sum(axis=0)
+    share = ex / np.maximum(ex + ey, 1e-300)
+    kinds = ["axial" if s > 0.9 else "bending" if s < 0.1 else "other" for s in share]
+    return kinds, share
+
+
+def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
+    X = X / np.sqrt(np.einsum("ij,ij->j", X, model.M @ X))
+    trans = (model.dof_kind == DOF_U) | (model.dof_kind == DOF_V)
+    Xt = np.where(trans[:, None], X, 0.0)
+    imax = np.argmax(np.abs(Xt), axis=0)
+    sgn = np.sign(Xt[imax, np.arange(X.shape[1])])
+    sgn[sgn == 0] = 1.0
+    return X * sgn
+
+
+def solve_modes(model: FEModel, support: Support | str, count: int | None = None, fmax: float | None = None,
+                sigma: float | None = None, backend: str = "auto", system: ConstrainedSystem | None = None) -> Modes:
+    """The lowest ``count`` elastic modes, or all below ``fmax`` [Hz] (at least one of them)."""
+    if isinstance(support, str):
+        support = make_support(model, support)
+    if count is None and fmax is None:
+        raise InputError("give count or fmax", field="modes")
+    if count is not None and count < 1:
+        raise InputError(f"must be >= 1, got {count}", field="count")
+    sys = system or constrain(model, support)
+    n = sys.K.shape[0]
+    nr = sys.n_rigid
+    Rr = sys.rigid_reduced()  # (n, nr), M_r-orthonormal since T^T M T restricted matches
+    nmax = n - nr
+    if nmax < 1:
+        raise NumericalError("the support leaves no elastic degree of freedom")
+    if sigma is None:
+        sigma = -0.05 * estimate_first_omega2(model) if nr else 0.0
+
+    info = {"n_reduced": int(n), "n_rigid": int(nr), "sigma": float(sigma)}
+    if n <= DENSE_LIMIT:
+        lam, Y = _dense_modes(sys, Rr)
+        info["method"] = "dense"
+        if fmax is not None:
+            keep = lam <= (2 * np.pi * fmax) ** 2
+            if count is not None:
+                keep[count:] = False
+            lam, Y = lam[keep], Y[:, keep]
+        else:
+            lam, Y = lam[:count], Y[:, :count]
+    else:
+        lam, Y, fac = _lanczos_modes(sys, Rr, count, fmax, sigma, backend)
+        info.update(method="shift-invert Lanczos", backend=fac.backend, solves=fac.nsolves)
+    X = sys.reduction.expand(Y)
+    X = _normalise(model, X)
+    lam = np.einsum("ij,ij->j", X, model.K @ X)  # Rayleigh quotients (mass-normalised)
+    order = np.argsort(lam)
+    lam, X = lam[order], X[:, order]
+    kinds, share = classify(model, X)
+    return Modes(support, lam, X, kinds, share, sys.rigid, sys.rigid_names, info)
+
+
+def _complement_basis(Mr, Rr):
+    """Dense orthonormal basis Z of {y : R^T M y = 0}."""
+    C = (Mr @ Rr).T if Rr.shape[1] else np.zeros((0, Mr.shape[0]))
+    if C.shape[0] == 0:
+        return None
+    return sla.null_space(np.asarray(C))
+
+
+def _dense_modes(sys: ConstrainedSystem, Rr):
+    K = sys.K.toarray()
+    M = sys.M.toarray()
+    Z = _complement_basis(sys.M, Rr)
+    if Z is not None:
+        K, M = Z.T @ K @ Z, Z.T @ M @ Z
+    try:
+        lam, Y = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
+    except np.linalg.LinAlgError as exc:
+        raise NumericalError(f"dense eigensolve failed: {exc}") from None
+    if Z is not None:
+        Y = Z @ Y
+    return lam, Y
+
+
+def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend):
+    Kr, Mr = sys.K, sys.M
+    n = Kr.shape[0]
+    nr = Rr.shape[1]
+    fac = Factorization(Kr - sigma * Mr, backend=backend, what="shifted stiffness K - sigma M")
+    MR = Mr @ Rr if nr else None
+
+    def op(b):
+        x = fac.solve(b)
+        if nr:
+            # M-orthogonal projection away from the rigid fields (Rr is M-orthonormal)
+            x = x - Rr @ (MR.T @ x)
+        return x
+
+    OP = spla.LinearOperator((n, n), matvec=op, matmat=op, dtype=float)
+    kmax = n - nr - 1
+    k = count if count is not None else 12
+    while True:
+        k = int(min(k, kmax))
+        try:
+            vals, vecs = spla.eigsh(Kr, k=k, M=Mr, sigma=sigma, which="LM", OPinv=OP, mode="normal")
+        except spla.ArpackNoConvergence as exc:
+            raise NumericalError(f"Lanczos did not converge for {k} modes: {exc}") from None
+        order = np.argsort(vals)
+        vals, vecs = vals[order], vecs[:, order]
+        if fmax is None:
+            break
+        lim = (2 * np.pi * fmax) ** 2
+        if vals[-1] > lim or k >= kmax:
+            keep = vals <= lim
+            if count is not None:
+                keep[count:] = False
+            vals, vecs = vals[keep], vecs[:, keep]
+            break
+        k = 2 * k
+    return vals, vecs, fac

@@ -1,0 +1,142 @@
+"""The FE model: what every element family hands to supports, eigen solves, load cases and the reducer.
+
+Frame: the model's own (body) frame, x along the beam axis, y lateral, z out of plane. Units SI.
+
+A model has ``ndof`` degrees of freedom. Each DOF has a kind (0 = displacement x, 1 =
+displacement y, 2 = rotation about z) and a location ``dof_xy`` (m), so rigid-body fields and
+inertia loads are built the same way for every family. Named nodes (the paper's node labels)
+are reference points with three DOFs (u, v, theta): mesh nodes for the 1D frame element, extra
+master DOFs tied to a section of the mesh by an interface for 2D models. The interface ties are
+linear constraints ``G x = 0`` that every analysis applies (see :mod:`preprocess.constraints`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+DOF_U, DOF_V, DOF_THETA = 0, 1, 2
+DOF_NAMES = ("u", "v", "theta")
+
+
+@dataclass(frozen=True)
+class Material:
+    """Linear elastic isotropic material: E [Pa], rho [kg/m^3], nu [-]."""
+
+    youngs_modulus: float
+    density: float
+    poisson_ratio: float = 0.3
+
+    @property
+    def shear_modulus(self) -> float:
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+
+@dataclass(frozen=True)
+class Section:
+    """Beam cross section: area A [m^2], second moment Izz [m^4], in-plane height h [m].
+
+    ``thickness`` [m] is the out-of-plane width b of a 2D plane-stress model (A = b h).
+    """
+
+    area: float
+    izz: float
+    height: float | None = None
+    thickness: float | None = None
+
+
+@dataclass
+class NamedNode:
+    """A labelled reference point with DOFs (u, v, theta): global indices in ``dofs``."""
+
+    label: str
+    position: np.ndarray  # (2,) m, model frame
+    dofs: np.ndarray  # (3,) int, global DOF indices of u, v, theta
+    interface: str = "node"  # "node" (1D mesh node), "rigid" or "averaging" (2D)
+
+
+@dataclass
+class FEModel:
+    """Assembled FE model of one flexible body.
+
+    Attributes
+    ----------
+    K, M : (ndof, ndof) sparse CSR, stiffness [N/m, N, N m] and consistent mass [kg, kg m, kg m^2]
+    dof_kind : (ndof,) int, 0 = u_x, 1 = u_y, 2 = theta_z
+    dof_xy : (ndof, 2) float, where each DOF sits [m]
+    named_nodes : label -> NamedNode, in file order
+    constraints : (m, ndof) sparse, interface ties G x = 0 applied in every analysis
+    family : "frame1d" or "plane2d"
+    """
+
+    name: str
+    source: str
+    family: str
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+    dof_kind: np.ndarray
+    dof_xy: np.ndarray
+    named_nodes: dict[str, NamedNode]
+    material: Material
+    section: Section | None = None
+    constraints: sp.csr_matrix | None = None
+    length: float | None = None
+    # family hooks, set by the builder
+    line_load: Callable | None = None  # (direction, q(x) -> N/m) -> (ndof,) load vector
+    geometric_stiffness: Callable | None = None  # (u: (ndof,)) -> sparse K_G for the stress of u
+    section_forces: Callable | None = None  # (u: (ndof, k)) -> dict of section forces
+    mesh_points: np.ndarray | None = None  # (npoints, 2) for plots / VTU
+    mesh_cells: dict = field(default_factory=dict)  # meshio cell blocks {"line": conn, ...}
+    point_dofs: np.ndarray | None = None  # (npoints, 3) DOF index per point and kind, -1 if none
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def ndof(self) -> int:
+        return self.K.shape[0]
+
+    @property
+    def mass(self) -> float:
+        """Total mass [kg] from the mass matrix and the x-translation field."""
+        t = (self.dof_kind == DOF_U).astype(float)
+        return float(t @ (self.M @ t))
+
+    def node(self, label: str, *, file: str | None = None, field: str = "node") -> NamedNode:
+        """The named node ``label`` or an InputError naming the known labels."""
+        from flexsid.errors import InputError
+
+        key = str(label)
+        if key not in self.named_nodes:
+            known = ", ".join(self.named_nodes) or "none"
+            raise InputError(
+                f"names unknown node {key!r}; the model's named nodes are: {known}",
+                file=file or self.source,
+                field=field,
+            )
+        return self.named_nodes[key]
+
+    def rigid_fields(self, origin=(0.0, 0.0)) -> np.ndarray:
+        """(ndof, 3) planar rigid-body fields: x-translation, y-translation, rotation about z
+        through ``origin`` (unit rad), evaluated on every DOF."""
+        kind = self.dof_kind
+        dx = self.dof_xy[:, 0] - origin[0]
+        dy = self.dof_xy[:, 1] - origin[1]
+        R = np.zeros((self.ndof, 3))
+        R[kind == DOF_U, 0] = 1.0
+        R[kind == DOF_V, 1] = 1.0
+        R[:, 2] = np.where(kind == DOF_U, -dy, np.where(kind == DOF_V, dx, 1.0))
+        return R
+
+    def dofs_of_kind(self, kind: int) -> np.ndarray:
+        return np.flatnonzero(self.dof_kind == kind)
+
+    def summary(self) -> dict:
+        return {
+            "name": self.name,
+            "family": self.family,
+            "ndof": int(self.ndof),
+            "mass_kg": self.mass,
+            "named_nodes": {k: [float(v) for v in n.position] for k, n in self.named_nodes.items()},
+        }

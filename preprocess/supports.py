@@ -1,0 +1,156 @@
+"""Supports in the frames of the paper, and the constrained system they leave.
+
+- ``free``: nothing held; 3 planar rigid modes (x, y translation, rotation about z).
+- ``cantilever``: clamped (u, v, theta) at the root node (tangent frame).
+- ``simply-supported``: pinned (u, v) at the root, laterally held (v) at the tip, axially free
+  there (chord frame).
+- ``pinned``: a revolute support (u, v) at the root; one rigid mode, the rotation about it.
+- ``custom``: any list of (node, DOFs) holds.
+
+Root and tip default to the named nodes at the smallest and largest x. The rigid modes left by
+a support are computed, not assumed: the planar rigid fields that satisfy every constraint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from flexsid.errors import InputError
+
+from .constraints import Reduction, build_reduction, dof_constraints, stack
+from .fe_model import DOF_NAMES, FEModel
+
+SUPPORT_KINDS = ("free", "cantilever", "simply-supported", "pinned", "custom")
+RIGID_NAMES = ("translation x", "translation y", "rotation z")
+
+
+@dataclass
+class Support:
+    """Which DOFs of which named nodes are held: ``holds`` = [(label, ("u", "v", ...)), ...]."""
+
+    kind: str
+    holds: list[tuple[str, tuple[str, ...]]] = field(default_factory=list)
+
+    def describe(self) -> str:
+        if not self.holds:
+            return self.kind
+        return self.kind + " (" + "; ".join(f"{n}: {','.join(d)}" for n, d in self.holds) + ")"
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "holds": [[n, list(d)] for n, d in self.holds]}
+
+
+def end_nodes(model: FEModel) -> tuple[str, str]:
+    """Labels of the named nodes at the smallest and the largest x (root, tip)."""
+    labels = list(model.named_nodes)
+    xs = np.array([model.named_nodes[k].position[0] for k in labels])
+    return labels[int(np.argmin(xs))], labels[int(np.argmax(xs))]
+
+
+def make_support(model: FEModel, kind: str, root: str | None = None, tip: str | None = None,
+                 holds=None) -> Support:
+    """The support ``kind`` at ``root``/``tip`` (default: end nodes), or custom ``holds``."""
+    if kind not in SUPPORT_KINDS:
+        raise InputError(f"must be one of {', '.join(SUPPORT_KINDS)}, got {kind!r}", field="support")
+    r0, t0 = end_nodes(model)
+    root = str(root) if root is not None else r0
+    tip = str(tip) if tip is not None else t0
+    if kind == "free":
+        return Support("free")
+    if kind == "cantilever":
+        return Support(kind, [(root, ("u", "v", "theta"))])
+    if kind == "simply-supported":
+        return Support(kind, [(root, ("u", "v")), (tip, ("v",))])
+    if kind == "pinned":
+        return Support(kind, [(root, ("u", "v"))])
+    out = []
+    for label, dofs in holds or []:
+        dofs = (dofs,) if isinstance(dofs, str) else tuple(dofs)
+        for d in dofs:
+            if d not in DOF_NAMES:
+                raise InputError(f"must name DOFs among {', '.join(DOF_NAMES)}, got {d!r}", field=f"support.{label}")
+        out.append((str(label), dofs))
+    return Support("custom", out)
+
+
+@dataclass
+class ConstrainedSystem:
+    """A model under a support: x = T y, reduced K and M, and the rigid modes left free."""
+
+    model: FEModel
+    support: Support
+    reduction: Reduction
+    K: sp.csr_matrix  # T^T K T
+    M: sp.csr_matrix  # T^T M T
+    rigid: np.ndarray  # (ndof, nr) rigid fields that satisfy every constraint, M-orthonormal
+    rigid_names: list[str]
+
+    @property
+    def n_rigid(self) -> int:
+        return self.rigid.shape[1]
+
+    def rigid_reduced(self) -> np.ndarray:
+        return self.reduction.restrict(self.rigid)
+
+
+def support_constraints(model: FEModel, support: Support) -> sp.csr_matrix:
+    """Rows G x = 0 of the support (the held DOFs of named nodes)."""
+    dofs = []
+    for label, names in support.holds:
+        node = model.node(label, field="support")
+        dofs.extend(int(node.dofs[DOF_NAMES.index(d)]) for d in names)
+    return dof_constraints(np.array(dofs, dtype=np.int64), model.ndof)
+
+
+def constrain(model: FEModel, support: Support) -> ConstrainedSystem:
+    """Apply the interface ties and the support; compute the rigid modes that remain."""
+    G = stack(model.constraints, support_constraints(model, support), n=model.ndof)
+    red = build_reduction(G, model.ndof)
+    Kr = red.reduce_matrix(model.K)
+    Mr = red.reduce_matrix(model.M)
+    rigid, names = remaining_rigid_fields(model, G)
+    return ConstrainedSystem(model, support, red, Kr, Mr, rigid, names)
+
+
+def remaining_rigid_fields(model: FEModel, G: sp.csr_matrix) -> tuple[np.ndarray, list[str]]:
+    """Rigid fields R c with G R c = 0, M-orthonormalised, and a readable name for each."""
+    origin = _root_origin(model)
+    R = model.rigid_fields(origin)
+    if G.shape[0]:
+        GR = np.asarray(G @ R)
+        _, s, vt = sla.svd(GR, full_matrices=True)
+        tol = 1e-9 * max(1.0, np.abs(GR).max())
+        rank = int(np.sum(s > tol))
+        C = vt[rank:].T
+    else:
+        C = np.eye(3)
+    names = [_name_combination(c, origin) for c in C.T]
+    Rf = R @ C
+    if Rf.shape[1]:
+        Mm = Rf.T @ (model.M @ Rf)
+        L = np.linalg.cholesky(0.5 * (Mm + Mm.T))
+        Rf = np.linalg.solve(L, Rf.T).T
+    return Rf, names
+
+
+def _root_origin(model: FEModel):
+    root, _ = end_nodes(model)
+    return tuple(model.named_nodes[root].position)
+
+
+def _name_combination(c: np.ndarray, origin) -> str:
+    c = np.where(np.abs(c) < 1e-9, 0.0, c)
+    nz = np.flatnonzero(c)
+    if nz.size == 1:
+        k = int(nz[0])
+        return RIGID_NAMES[k] + (f" about ({origin[0]:g}, {origin[1]:g})" if k == 2 else "")
+    if abs(c[2]) > 1e-12:
+        # rotation about the point where the combined translation vanishes
+        px = origin[0] - c[1] / c[2]
+        py = origin[1] + c[0] / c[2]
+        return f"rotation z about ({px:g}, {py:g})"
+    return f"translation along ({c[0]:.3g}, {c[1]:.3g})"
