@@ -101,19 +101,19 @@ def assemble_frame1d(x, *, E, rho, A, I, rotary_inertia=False, named=None, name=
             f"element {bad} has zero or negative length ({h[bad]:.3g} m): nodes must be strictly increasing",
             file=source, field="discretisation",
         )
+    h = _uniform_runs(x, h)
     mesh = MeshLine(x)
     ab = Basis(mesh, ElementLineP1(), intorder=INTORDER)
     hb = Basis(mesh, ElementLineHermite(), intorder=INTORDER)
     nn = x.size
-    Kax = _axial_stiffness.assemble(ab, EA=E * A)
-    Max = _axial_mass.assemble(ab, rhoA=rho * A)
-    Kb = _bending_stiffness.assemble(hb, EI=E * I)
-    Mb = _bending_mass.assemble(hb, rhoA=rho * A, rhoI=rho * I if rotary_inertia else 0.0)
+    # K and M from the closed-form element matrices: scikit-fem's Hermite element is an
+    # ElementGlobal (a per-element inversion) whose round-off costs two digits on thin beams;
+    # the closed form keeps tip loads exact to ~1e-12. tests/test_frame1d.py checks both agree.
+    K = _assemble(_frame_stiffness(h, E * A, E * I), nn)
+    M = _assemble(_frame_mass(h, rho * A, rho * I if rotary_inertia else 0.0), nn)
 
-    # node-wise ordering [u, v, theta]: permutation from the stacked (axial, bending) order
+    # stacked (axial P1, bending Hermite) order of the scikit-fem bases -> node-wise [u, v, theta]
     perm = np.column_stack([ab.nodal_dofs[0], ab.N + hb.nodal_dofs[0], ab.N + hb.nodal_dofs[1]]).ravel()
-    K = sp.block_diag([Kax, Kb], format="csr")[perm][:, perm].tocsr()
-    M = sp.block_diag([Max, Mb], format="csr")[perm][:, perm].tocsr()
     inv = np.empty_like(perm)
     inv[perm] = np.arange(perm.size)
 
@@ -126,18 +126,13 @@ def assemble_frame1d(x, *, E, rho, A, I, rotary_inertia=False, named=None, name=
 
     EA, EI = E * A, E * I
 
-    def split(u):
-        """stacked-order axial and bending vectors from node-wise u (ndof,) or (ndof, k)."""
-        us = u[perm] if u.ndim == 1 else u[perm, :]
-        return us[: ab.N], us[ab.N:]
-
     def geometric_stiffness(u=None, normal_force=None):
         """K_G (ndof x ndof) for the normal force of the axial field of u, or of normal_force(x) [N]."""
-        if normal_force is not None:
-            N = np.asarray(normal_force(hb.global_coordinates().value[0]), dtype=float) * np.ones_like(hb.dx)
-        else:
-            ua, _ = split(np.asarray(u, dtype=float))
-            N = EA * ab.interpolate(ua).grad[0]
+        if normal_force is None:
+            u = np.asarray(u, dtype=float)
+            Ne = EA * (u[3 * np.arange(1, nn)] - u[3 * np.arange(nn - 1)]) / h  # constant per P1 element
+            return _assemble(_frame_geometric(h, Ne), nn)
+        N = np.asarray(normal_force(hb.global_coordinates().value[0]), dtype=float) * np.ones_like(hb.dx)
         Kg_b = _geometric.assemble(hb, N=N)
         Z = sp.csr_matrix((ab.N, ab.N))
         return sp.block_diag([Z, Kg_b], format="csr")[perm][:, perm].tocsr()
@@ -218,3 +213,73 @@ def assemble_frame1d(x, *, E, rho, A, I, rotary_inertia=False, named=None, name=
     )
     model.meta["fields_at"] = fields_at
     return model
+
+
+def _assemble(ke: np.ndarray, nn: int) -> sp.csr_matrix:
+    """Global (3 nn)^2 matrix from element matrices ke (nel, 6, 6) in [u1 v1 t1 u2 v2 t2] order."""
+    nel = ke.shape[0]
+    dofs = 3 * np.arange(nel)[:, None] + np.arange(6)[None, :]
+    rows = np.broadcast_to(dofs[:, :, None], ke.shape).ravel()
+    cols = np.broadcast_to(dofs[:, None, :], ke.shape).ravel()
+    return sp.csr_matrix((ke.ravel(), (rows, cols)), shape=(3 * nn, 3 * nn))
+
+
+def _frame_stiffness(h: np.ndarray, EA: float, EI: float) -> np.ndarray:
+    """Element stiffness (nel, 6, 6): axial EA/h and Euler-Bernoulli bending EI/h^3."""
+    ke = np.zeros((h.size, 6, 6))
+    a = EA / h
+    ke[:, 0, 0] = ke[:, 3, 3] = a
+    ke[:, 0, 3] = ke[:, 3, 0] = -a
+    b = EI / h**3
+    B = np.array([[12, 6, -12, 6], [6, 4, -6, 2], [-12, -6, 12, -6], [6, 2, -6, 4]], dtype=float)
+    _put_bending(ke, b, B, h, powers=np.array([[0, 1, 0, 1], [1, 2, 1, 2], [0, 1, 0, 1], [1, 2, 1, 2]]))
+    return ke
+
+
+def _frame_mass(h: np.ndarray, rhoA: float, rhoI: float) -> np.ndarray:
+    """Consistent element mass (nel, 6, 6): rho A (u^2 + v^2), optional rotary inertia rho I v'^2."""
+    me = np.zeros((h.size, 6, 6))
+    a = rhoA * h / 6.0
+    me[:, 0, 0] = me[:, 3, 3] = 2 * a
+    me[:, 0, 3] = me[:, 3, 0] = a
+    P = np.array([[0, 1, 0, 1], [1, 2, 1, 2], [0, 1, 0, 1], [1, 2, 1, 2]])
+    Mb = np.array([[156, 22, 54, -13], [22, 4, 13, -3], [54, 13, 156, -22], [-13, -3, -22, 4]], dtype=float)
+    _put_bending(me, rhoA * h / 420.0, Mb, h, powers=P)
+    if rhoI:
+        _put_bending(me, rhoI / (30.0 * h), _G30, h, powers=P)
+    return me
+
+
+_G30 = np.array([[36, 3, -36, 3], [3, 4, -3, -1], [-36, -3, 36, -3], [3, -1, -3, 4]], dtype=float)
+
+
+def _frame_geometric(h: np.ndarray, N: np.ndarray) -> np.ndarray:
+    """Element geometric stiffness (nel, 6, 6) for a constant normal force N per element [N]."""
+    kg = np.zeros((h.size, 6, 6))
+    P = np.array([[0, 1, 0, 1], [1, 2, 1, 2], [0, 1, 0, 1], [1, 2, 1, 2]])
+    _put_bending(kg, N / (30.0 * h), _G30, h, powers=P)
+    return kg
+
+
+def _put_bending(ke, scale, C, h, powers):
+    """Add scale * C_ij * h^p_ij to the bending block (local DOFs 1, 2, 4, 5)."""
+    idx = np.array([1, 2, 4, 5])
+    blk = scale[:, None, None] * C[None] * h[:, None, None] ** powers[None] if np.ndim(scale) else \
+        scale * C[None] * h[:, None, None] ** powers[None]
+    ke[:, idx[:, None], idx[None, :]] += blk
+
+
+def _uniform_runs(x: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Element lengths with every run of equal elements given one bit-identical length.
+
+    np.diff of a linspace differs in the last bits from element to element; identical element
+    matrices keep the round-off consistent (equivalent to a slightly different EI), which
+    keeps tip deflections of a 40-element cantilever exact to ~2e-11 instead of ~1e-10.
+    """
+    out = h.copy()
+    start = 0
+    for i in range(1, h.size + 1):
+        if i == h.size or abs(h[i] - h[start]) > 1e-9 * h[start]:
+            out[start:i] = (x[i] - x[start]) / (i - start)
+            start = i
+    return out

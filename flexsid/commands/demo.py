@@ -1,0 +1,47 @@
+"""Run the main job: the paper beam's eigenfrequencies for three supports against the closed form."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def add_arguments(p):
+    p.add_argument("--model", default="paper_beam", help="model file or shipped model name (default: paper_beam)")
+    p.add_argument("--count", type=int, default=4, help="bending modes per support (default 4)")
+
+
+def run(args) -> int:
+    from preprocess.closed_form import axial_frequencies, bending_frequencies
+    from preprocess.eigen import solve_modes
+    from preprocess.model_file import load_model
+
+    model = load_model(args.model)
+    s, m = model.section, model.material
+    L = model.length
+    print(f"flexsid demo: {model.name} (L = {L} m, A = {s.area} m^2, I = {s.izz} m^4, "
+          f"E = {m.youngs_modulus:g} Pa, rho = {m.density:g} kg/m^3), {model.family}, {model.ndof} DOFs")
+    print(f"mass {model.mass:.4f} kg (rho A L = {m.density * s.area * L:.4f} kg)\n")
+    worst = 0.0
+    for bc in ("cantilever", "simply-supported", "free"):
+        modes = solve_modes(model, bc, count=args.count + 6)
+        ib = modes.select("bending", args.count)
+        fb = bending_frequencies(bc, ib.size, L, m.youngs_modulus, s.izz, m.density, s.area)
+        print(f"{bc:>17}   mode      FE [Hz]   closed form [Hz]   rel. error")
+        for j, (i, f) in enumerate(zip(ib, fb), start=1):
+            err = modes.frequencies_hz[i] / f - 1
+            worst = max(worst, abs(err))
+            print(f"{'':>17}   bend {j}  {modes.frequencies_hz[i]:11.5f}   {f:16.5f}   {err:+.2e}")
+        fa = axial_frequencies(bc, 1, L, m.youngs_modulus, m.density)[0]
+        fa_fe = _first_axial(model, bc, fa)
+        err = fa_fe / fa - 1
+        print(f"{'':>17}   axial 1 {fa_fe:11.4f}   {fa:16.4f}   {err:+.2e}\n")
+    print(f"largest bending deviation from Euler-Bernoulli: {worst:.2e}")
+    return 0
+
+
+def _first_axial(model, bc, f_closed):
+    from preprocess.eigen import solve_modes
+
+    modes = solve_modes(model, bc, fmax=1.05 * f_closed)
+    ia = modes.select("axial", 1)
+    return float(modes.frequencies_hz[ia[0]]) if ia.size else float("nan")
