@@ -24,6 +24,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "info": ("flexsid.commands.info", "readable summary of a SID file"),
     "validate": ("flexsid.commands.validate", "check a SID file's schema and identities"),
     "export": ("flexsid.commands.export", "export a SID file (sid_fem text, vtu)"),
+    "run": ("flexsid.commands.run", "run the analyses of a multibody system file"),
+    "compare": ("flexsid.commands.compare", "compare mode sets of a model (frequencies, MAC, stresses)"),
+    "paper": ("flexsid.commands.paper", "reproduce the paper's examples"),
+    "batch": ("flexsid.commands.batch", "run a batch reduction pipeline (local pool or Dask)"),
 }
 
 
