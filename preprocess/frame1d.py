@@ -67,7 +67,7 @@ def axial_grid(length: float, stations: list[float], elements: int) -> np.ndarra
 def build_frame1d(spec) -> FEModel:
     """Assemble the frame model of a ``family = "frame1d"`` model spec."""
     d = spec.discretisation
-    elements = d.number("elements", 40, integer=True, positive=True)
+    elements = d.number("elements", 40, integer=True, positive=True, lt=10_000_001)
     rotary = d.boolean("rotary_inertia", False)
     d.finish()
     L = spec.length
