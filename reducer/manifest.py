@@ -1,0 +1,144 @@
+"""Batch bookkeeping: one record per finished task, the lock of an output folder, the manifest.
+
+Each task's record is written atomically to ``<output>/.flexsid/tasks/<task_id>.json`` after its
+SID file is in place, so a run killed at any moment (kill -9 included) loses no finished task
+and ``--resume`` redoes only the ones without a valid record. The manifest (``manifest.json``
+and ``manifest.csv``: one row per task) is rebuilt from the records. An exclusive ``flock`` on
+``<output>/.flexsid/lock`` keeps two runs off the same folder; the kernel releases it when the
+process dies, so a killed run never leaves a stale lock.
+"""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import hashlib
+import io
+import json
+import os
+from pathlib import Path
+
+from flexsid.atomic import write_json, write_text
+from flexsid.errors import InputError
+
+MANIFEST_COLUMNS = ["task_id", "name", "status", "model", "modeset", "parameters", "mesh", "output",
+                    "content_sha256", "wall_s", "peak_rss_mb", "mass_kg", "nq", "frequencies_hz", "error"]
+
+
+class FolderLock:
+    """Exclusive lock of a batch output folder (fcntl.flock, released on exit or death)."""
+
+    def __init__(self, folder: Path):
+        self.path = Path(folder) / ".flexsid" / "lock"
+        self._fh = None
+
+    def __enter__(self):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(self.path, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            fh.close()
+            raise InputError(f"is in use by another batch run ({holder}); wait for it or choose another output",
+                             file=str(self.path.parent.parent), field="pipeline.output") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {os.uname().nodename}\n")
+        fh.flush()
+        self._fh = fh
+        return self
+
+    def __exit__(self, *exc):
+        if self._fh is not None:
+            fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)
+            self._fh.close()
+            self._fh = None
+
+
+def records_dir(folder: Path) -> Path:
+    return Path(folder) / ".flexsid" / "tasks"
+
+
+def write_record(folder: Path, record: dict) -> None:
+    d = records_dir(folder)
+    d.mkdir(parents=True, exist_ok=True)
+    write_json(d / f"{record['task_id']}.json", record)
+
+
+def read_records(folder: Path) -> dict[str, dict]:
+    """Valid records by task id; unreadable ones (never expected: they are atomic) are ignored."""
+    out = {}
+    d = records_dir(folder)
+    if not d.is_dir():
+        return out
+    for f in sorted(d.glob("*.json")):
+        try:
+            rec = json.loads(f.read_text())
+            out[rec["task_id"]] = rec
+        except (OSError, ValueError, KeyError):
+            continue
+    return out
+
+
+def is_finished(record: dict | None) -> bool:
+    """A task is finished if it succeeded and its output still has the recorded content."""
+    if not record or record.get("status") != "done":
+        return False
+    out = Path(record.get("output", ""))
+    if not out.is_file():
+        return False
+    return content_hash(out) == record.get("content_sha256")
+
+
+def content_hash(path: Path) -> str:
+    """SHA-256 over the datasets of an HDF5 file (names, dtypes, shapes, bytes), in name order.
+
+    Attributes are left out, so provenance dates do not change it: same inputs, same hash.
+    """
+    import h5py
+    import numpy as np
+
+    h = hashlib.sha256()
+    try:
+        with h5py.File(path, "r") as f:
+            names = []
+            f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+            for n in sorted(names):
+                a = f[n][()]
+                a = np.asarray(a)
+                h.update(n.encode())
+                h.update(str(a.dtype).encode() + str(a.shape).encode())
+                h.update(a.tobytes() if a.dtype.kind != "O" else repr(a.tolist()).encode())
+    except OSError:
+        return ""
+    return h.hexdigest()
+
+
+def manifest_rows(tasks, records: dict[str, dict]) -> list[dict]:
+    rows = []
+    for t in tasks:
+        rec = records.get(t.task_id, {})
+        rows.append({
+            "task_id": t.task_id, "name": t.name, "status": rec.get("status", "pending"),
+            "model": t.model, "modeset": Path(t.modeset).stem, "parameters": t.overrides, "mesh": t.mesh,
+            "output": t.output, "content_sha256": rec.get("content_sha256"), "wall_s": rec.get("wall_s"),
+            "peak_rss_mb": rec.get("peak_rss_mb"), "mass_kg": rec.get("mass_kg"), "nq": rec.get("nq"),
+            "frequencies_hz": rec.get("frequencies_hz"), "error": rec.get("error"),
+        })
+    return rows
+
+
+def write_manifest(folder: Path, pipeline_name: str, tasks, records: dict[str, dict]) -> list[dict]:
+    """manifest.json (every number) and manifest.csv (one row per task), both atomically."""
+    rows = manifest_rows(tasks, records)
+    write_json(Path(folder) / "manifest.json", {"pipeline": pipeline_name, "tasks": rows})
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=MANIFEST_COLUMNS)
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: json.dumps(v) if isinstance(v, (dict, list)) else ("" if v is None else v)
+                    for k, v in r.items()})
+    write_text(Path(folder) / "manifest.csv", buf.getvalue())
+    return rows

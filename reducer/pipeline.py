@@ -1,0 +1,213 @@
+"""Batch pipeline files (TOML): inputs x parameter variants x mode sets -> a list of reduction tasks.
+
+Schema (docs/batch.md)::
+
+    [pipeline]
+    name = "study"
+    output = "out/study"                  # folder, relative to the pipeline file
+    name_template = "{model}_{modeset}"  # output name; {param} fills in parameter values
+    modesets = ["C1", "C7"]              # names in data/modesets or files
+
+    [[inputs]]
+    model = "paper_beam"                 # model file or shipped name ...
+    # name_template = "..."              # this input's own output names (default: the pipeline's)
+    # mesh = "meshes/*.msh"              # ... or a glob of meshes with a model template:
+    # template = "mesh_model.toml"       #     its [mesh].file is set to each match
+    [inputs.grid]                        # cartesian product of dotted model fields
+    "section.height" = [0.002, 0.003]
+    [inputs.zip]                         # lists of equal length, taken together
+    "geometry.length" = [1.5, 2.0]
+
+    [collect]
+    frequencies = true                   # frequencies into the manifest
+    sid_summary = true                   # mass, nq into the manifest
+
+Every task has a deterministic id (hash of its model text, overrides and mode-set text), so a
+resumed run recognises what is done. Output names are sanitised and cannot leave the output folder.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from flexsid.errors import InputError
+from flexsid.paths import resolve_data_file
+from flexsid.schema import Table, load_toml
+
+
+@dataclass
+class Task:
+    """One reduction: a model (file + overrides) with a mode set, written to ``output``."""
+
+    task_id: str
+    name: str
+    model: str  # model file path
+    overrides: dict
+    modeset: str  # mode-set file path
+    output: str  # absolute path of the SID file
+    mesh: str | None = None
+    collect: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Pipeline:
+    file: str
+    name: str
+    output_dir: Path
+    tasks: list[Task]
+
+
+_SAFE = re.compile(r"[^A-Za-z0-9._-]+")
+
+
+def safe_name(text: str) -> str:
+    """A file name from a template result: only letters, digits, '.', '_' and '-'; never '..'."""
+    s = _SAFE.sub("_", text).strip("._") or "task"
+    return s.replace("..", "_")[:150]
+
+
+def _resolve(name: str, base: Path, subdir: str) -> Path:
+    """A file relative to the pipeline's folder if it exists there, else a shipped data name."""
+    local = base / name
+    return local if local.exists() else resolve_data_file(name, subdir)
+
+
+def _file_digest(path: Path) -> str:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}", file=str(path)) from None
+
+
+def task_id(model_text_hash: str, overrides: dict, modeset_hash: str, mesh_hash: str = "") -> str:
+    key = json.dumps([model_text_hash, sorted(overrides.items()), modeset_hash, mesh_hash], default=str)
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
+
+
+def _variants(inp: Table) -> list[dict]:
+    grid = inp.table("grid", required=False)
+    zipped = inp.table("zip", required=False)
+    combos = [{}]
+    if grid is not None:
+        keys = list(grid.keys())
+        lists = []
+        for k in keys:
+            v = grid.raw(k)
+            if not isinstance(v, list) or not v:
+                raise grid.error(k, f"must be a non-empty list of values, got {v!r}")
+            lists.append(v)
+        combos = [dict(zip(keys, c)) for c in itertools.product(*lists)]
+    if zipped is not None:
+        keys = list(zipped.keys())
+        lists = [zipped.raw(k) for k in keys]
+        for k, v in zip(keys, lists):
+            if not isinstance(v, list) or not v:
+                raise zipped.error(k, f"must be a non-empty list of values, got {v!r}")
+        n = {len(v) for v in lists}
+        if len(n) > 1:
+            raise zipped.error(None, f"lists must have equal length, got {sorted(n)}")
+        rows = [dict(zip(keys, r)) for r in zip(*lists)]
+        combos = [{**c, **r} for c in combos for r in rows]
+    return combos
+
+
+def _fill(template: str, values: dict, file: str) -> str:
+    """Replace each {name} (dotted names allowed) by the value of that parameter."""
+
+    def sub(m):
+        key = m.group(1)
+        if key not in values:
+            raise InputError(f"uses {{{key}}}, which is not a parameter; known: {', '.join(sorted(values))}",
+                             file=file, field="pipeline.name_template")
+        return str(values[key])
+
+    return re.sub(r"\{([^{}]+)\}", sub, template)
+
+
+def read_pipeline(path: str | Path) -> Pipeline:
+    """Parse and expand a pipeline file into tasks (nothing is computed)."""
+    p = Path(path)
+    raw = load_toml(p, "pipeline file")
+    file = str(p)
+    top = Table(raw, file)
+    pt = top.table("pipeline")
+    name = pt.string("name", p.stem)
+    out_rel = pt.string("output", f"{p.stem}_out")
+    template = pt.string("name_template", "{model}_{modeset}")
+    ms_raw = pt.raw("modesets")
+    pt.finish()
+    out_dir = (p.parent / out_rel).resolve()
+
+    if not isinstance(ms_raw, list) or not ms_raw or not all(isinstance(m, str) for m in ms_raw):
+        raise pt.error("modesets", f"must be a non-empty list of mode-set names or files, got {ms_raw!r}")
+    modesets = []
+    for m in ms_raw:
+        f = _resolve(m, p.parent, "modesets")
+        if not f.exists():
+            raise InputError(f"names mode set {m!r}, found neither a file nor data/modesets/{m}.toml",
+                             file=file, field="pipeline.modesets")
+        modesets.append((Path(m).stem, f.resolve(), _file_digest(f)))
+
+    collect_t = top.table("collect", required=False)
+    collect = {"frequencies": True, "sid_summary": True}
+    if collect_t is not None:
+        collect = {k: collect_t.boolean(k, True) for k in ("frequencies", "sid_summary")}
+        collect_t.finish()
+
+    inputs_raw = top.raw("inputs")
+    if not isinstance(inputs_raw, list) or not inputs_raw:
+        raise top.error("inputs", "must be a non-empty array of tables ([[inputs]])")
+    tasks: list[Task] = []
+    seen: dict[str, str] = {}
+    for i, item in enumerate(inputs_raw):
+        inp = Table(item, file, f"inputs[{i}]")
+        model = inp.string("model", None)
+        mesh_glob = inp.string("mesh", None)
+        template_model = inp.string("template", None)
+        name_tpl = inp.string("name_template", template)
+        variants = _variants(inp)
+        inp.finish()
+        if (model is None) == (mesh_glob is None):
+            raise inp.error(None, "needs exactly one of model (a model file) or mesh (a glob of meshes)")
+        if mesh_glob is not None:
+            if template_model is None:
+                raise inp.error("template", "is required with mesh (a model file whose [mesh].file is replaced)")
+            mfile = (p.parent / template_model).resolve()
+            meshes = sorted(glob.glob(str(p.parent / mesh_glob)))
+            if not meshes:
+                raise inp.error("mesh", f"matches no file: {mesh_glob}")
+            sources = [(Path(m).stem, mfile, {"mesh.file": str(Path(m).resolve())}, m) for m in meshes]
+        else:
+            mfile = _resolve(model, p.parent, "models")
+            if not mfile.exists():
+                raise inp.error("model", f"names {model!r}, found neither a file nor data/models/{model}.toml")
+            sources = [(Path(model).stem, mfile.resolve(), {}, None)]
+        for label, mf, base_over, mesh in sources:
+            mhash = _file_digest(mf)
+            meshhash = _file_digest(Path(mesh)) if mesh else ""
+            for over in variants:
+                overrides = {**base_over, **over}
+                for ms_name, ms_file, ms_hash in modesets:
+                    values = {"model": label, "modeset": ms_name, **over}
+                    nm = safe_name(_fill(name_tpl, values, file))
+                    tid = task_id(mhash, overrides, ms_hash, meshhash)
+                    if nm in seen and seen[nm] != tid:
+                        raise InputError(f"gives the same output name {nm!r} to two different tasks; "
+                                         "add the varied parameters to it", file=file, field="pipeline.name_template")
+                    seen[nm] = tid
+                    out = (out_dir / (nm + ".sid.h5")).resolve()
+                    if out_dir not in out.parents:
+                        raise InputError(f"output {out} would leave the output folder", file=file,
+                                         field="pipeline.name_template")
+                    tasks.append(Task(tid, nm, str(mf), overrides, str(ms_file), str(out), mesh, collect))
+    top.finish()
+    return Pipeline(file, name, out_dir, tasks)
