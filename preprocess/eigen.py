@@ -82,7 +82,8 @@ def classify(model: FEModel, X: np.ndarray) -> tuple[list[str], np.ndarray]:
     ex = e[model.dof_kind == DOF_U].sum(axis=0)
     ey = e[(model.dof_kind == DOF_V) | (model.dof_kind == DOF_THETA)].sum(axis=0)
     share = ex / np.maximum(ex + ey, 1e-300)
-    kinds = ["axial" if s > 0.9 else "bending" if s < 0.1 else "other" for s in share]
+    # thresholds leave room for the section rotation of stocky 2D beams (x share up to ~0.3 in bending)
+    kinds = ["axial" if s > 0.8 else "bending" if s < 0.4 else "other" for s in share]
     return kinds, share
 
 

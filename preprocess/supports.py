@@ -125,7 +125,7 @@ def remaining_rigid_fields(model: FEModel, G: sp.csr_matrix) -> tuple[np.ndarray
         _, s, vt = sla.svd(GR, full_matrices=True)
         tol = 1e-9 * max(1.0, np.abs(GR).max())
         rank = int(np.sum(s > tol))
-        C = vt[rank:].T
+        C = vt[rank:].T if rank else np.eye(3)  # no constraint touches a rigid motion: keep the named basis
     else:
         C = np.eye(3)
     names = [_name_combination(c, origin) for c in C.T]

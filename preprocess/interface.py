@@ -1,0 +1,154 @@
+"""Reference nodes tied to a section of a 2D mesh: rigid and averaging (RBE3-like) interfaces.
+
+A named node of a 2D model is a reference point (x0, y0) [m, model frame] with three master
+DOFs (U, V, Theta). It is tied to the mesh nodes i of a section (a cut x = const, or a node
+set of an imported mesh) by linear constraints G x = 0 (rows of ``FEModel.constraints``):
+
+rigid (the section moves as a rigid body with the node), for every section node i::
+
+    u_i - U + (y_i - y0) Theta = 0
+    v_i - V - (x_i - x0) Theta = 0
+
+averaging (RBE3-like: the node follows the weighted mean motion of the section, which stays
+free to deform), with the section's integration weights w_i (sum 1), their weighted centroid
+c = sum w_i (x_i, y_i) and J = sum w_i r_i^2, r_i measured from c::
+
+    Theta - sum w_i (-(y_i - cy) u_i + (x_i - cx) v_i) / J = 0
+    U + (y0 - cy) Theta - sum w_i u_i = 0
+    V - (x0 - cx) Theta - sum w_i v_i = 0
+
+For a node on the centroid (the usual case: y0 = 0 on a symmetric strip, or a set's centroid)
+these are U = sum w_i u_i, V = sum w_i v_i and Theta = sum w_i (-(y_i - y0) u_i + (x_i - x0) v_i) / J.
+Measuring the rotation from c and transferring it rigidly to (x0, y0) keeps every planar rigid
+motion admissible for any node position.
+
+The weights are the integrals of each node's shape function along the section facets, divided
+by the section length (for quadratic elements Simpson's 1/6, 4/6, 1/6 per facet), so
+``sum w_i f_i`` is the exact mean of the FE field f over the section; a node set without facets
+gets equal weights. Mesh DOF numbering: scalar DOF s has displacement DOFs 2 s (x), 2 s + 1 (y).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import FacetBasis, LinearForm, asm
+
+from flexsid.errors import InputError
+
+INTERFACES = ("rigid", "averaging")
+
+
+@dataclass
+class SectionNodes:
+    """Mesh nodes of a section: scalar DOF indices, positions (n, 2) [m], weights (n,) summing to 1."""
+
+    dofs: np.ndarray
+    xy: np.ndarray
+    weights: np.ndarray
+    facets: np.ndarray  # facets of the vertex mesh along the section (may be empty)
+
+    @property
+    def centroid(self) -> np.ndarray:
+        return self.xy[0] + self.weights @ (self.xy - self.xy[0])  # exact for a straight cut
+
+    def offsets(self) -> np.ndarray:
+        """(n, 2) positions relative to the weighted centroid [m], weighted sum zero to round-off."""
+        d = self.xy - self.xy[0]
+        return d - self.weights @ d
+
+
+@dataclass
+class Tie:
+    """A named node at ``position`` tied to ``section`` by the interface ``kind``."""
+
+    label: str
+    position: np.ndarray  # (2,) m
+    kind: str
+    section: SectionNodes
+
+
+@LinearForm
+def _unit(v, w):
+    return v
+
+
+def dofs_at_x(doflocs: np.ndarray, x0: float, tol: float) -> np.ndarray:
+    """Scalar DOFs whose location (doflocs: (2, N) m) has |x - x0| < tol."""
+    return np.flatnonzero(np.abs(doflocs[0] - x0) < tol)
+
+
+def section_nodes(mesh, elem, dofs, doflocs: np.ndarray, selected: np.ndarray) -> SectionNodes:
+    """The section made of the scalar DOFs ``selected``: facets of the vertex mesh whose end
+    vertices are all selected carry the integration weights (their midside DOFs join the
+    section); without such facets the selected nodes get equal weights.
+
+    dofs : the scikit-fem Dofs of the scalar element; doflocs : (2, N) DOF positions [m].
+    """
+    selected = np.unique(np.asarray(selected, dtype=np.int64))
+    N = doflocs.shape[1]
+    sel_mask = np.zeros(N, dtype=bool)
+    sel_mask[selected] = True
+    vert_in = sel_mask[dofs.nodal_dofs[0]]
+    facets = np.flatnonzero(vert_in[mesh.facets].all(axis=0))
+    if facets.size:
+        fb = FacetBasis(mesh, elem, facets=facets, intorder=2 * elem.maxdeg + 1)
+        w = asm(_unit, fb)
+        on = np.zeros(N, dtype=bool)  # DOFs of the section facets: their vertices and midside DOFs
+        on[dofs.nodal_dofs[0][mesh.facets[:, facets]].ravel()] = True
+        if dofs.facet_dofs.size:
+            on[dofs.facet_dofs[:, facets].ravel()] = True
+        ids = np.flatnonzero(on | sel_mask)
+        weights = np.where(on, w, 0.0)[ids]
+    else:
+        ids = selected
+        weights = np.ones(ids.size)
+    weights = weights / weights.sum() if weights.sum() > 0 else weights
+    return SectionNodes(dofs=ids, xy=doflocs[:, ids].T.copy(), weights=weights, facets=facets)
+
+
+def check_tie(tie: Tie, *, file: str | None, field: str) -> None:
+    """Raise an InputError if the section cannot define the node's rotation (fewer than two
+    distinct nodes, or all averaging weight on one point)."""
+    s = tie.section
+    if s.dofs.size == 0:
+        raise InputError("selects no mesh node: the tie needs a section of the mesh", file=file, field=field)
+    scale = max(np.ptp(s.xy, axis=0).max(), 0.0)
+    if s.dofs.size < 2 or scale <= 0:
+        raise InputError(
+            f"selects {s.dofs.size} distinct mesh point(s); a {tie.kind} tie needs at least two "
+            "to carry the rotation", file=file, field=field,
+        )
+    if tie.kind == "averaging":
+        d = s.offsets()
+        J = s.weights @ np.einsum("ij,ij->i", d, d)
+        if not J > 1e-12 * scale**2:
+            raise InputError("has zero rotational weight (sum w r^2 = 0): use a rigid interface",
+                             file=file, field=field)
+
+
+def tie_rows(tie: Tie, master: np.ndarray, ndof: int) -> sp.csr_matrix:
+    """Constraint rows G (m, ndof) of one tie; ``master`` = global DOFs (U, V, Theta)."""
+    s = tie.section
+    U, V, TH = (int(d) for d in master)
+    ux, uy = 2 * s.dofs, 2 * s.dofs + 1
+    x0, y0 = tie.position
+    n = s.dofs.size
+    if tie.kind == "rigid":
+        k = np.arange(n)
+        rows = np.concatenate([2 * k, 2 * k, 2 * k, 2 * k + 1, 2 * k + 1, 2 * k + 1])
+        cols = np.concatenate([ux, np.full(n, U), np.full(n, TH), uy, np.full(n, V), np.full(n, TH)])
+        vals = np.concatenate([np.ones(n), -np.ones(n), s.xy[:, 1] - y0, np.ones(n), -np.ones(n), -(s.xy[:, 0] - x0)])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, ndof))
+    if tie.kind == "averaging":
+        w = s.weights
+        cx, cy = s.centroid
+        dx, dy = s.offsets().T
+        J = w @ (dx * dx + dy * dy)
+        rows = np.concatenate([[0], np.zeros(n), np.zeros(n), [1, 1], np.ones(n), [2, 2], np.full(n, 2)])
+        cols = np.concatenate([[TH], ux, uy, [U, TH], ux, [V, TH], uy])
+        vals = np.concatenate([[1.0], w * dy / J, -w * dx / J, [1.0, y0 - cy], -w, [1.0, -(x0 - cx)], -w])
+        return sp.csr_matrix((vals, (rows.astype(np.int64), cols)), shape=(3, ndof))
+    raise ValueError(f"interface must be one of {INTERFACES}, got {tie.kind!r}")

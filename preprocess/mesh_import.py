@@ -1,0 +1,306 @@
+"""Planar meshes from files (meshio) as plane-stress FE models: ``family = "mesh"`` model files.
+
+Any format meshio reads (Gmsh .msh 2.2 / 4.1, Abaqus .inp, VTU, ...). The 2D cells must be of
+one type among ``SUPPORTED_CELLS``; lower-dimensional cells (vertex, line, line3) only carry
+named sets. The mesh lies in the model's xy plane (frame: x along the beam axis), SI units.
+
+Conversion (docs/plane2d.md): the geometry is always the straight-sided vertex mesh of the cell
+corners (scikit-fem MeshTri1 / MeshQuad1); quadratic cells (triangle6, quad8, quad9) must have
+their midside nodes on the straight edges (checked) and get the matching quadratic field
+(ElementTriP2, ElementQuadS2, ElementQuad2). Linear cells (triangle, quad) get quadratic fields
+by default (tri6 / quad9 on the same vertices: linear fields lock in bending); ``mesh.element``
+= "tri3" / "quad4" chooses linear fields. Parallelogram quads and triangles are integrated
+exactly with intorder 4, other quads with scikit-fem's default quadrature.
+
+Named sets: Abaqus node sets (*Nset) and element sets (*Elset), Gmsh physical groups (MSH 4.1
+cell sets, MSH 2.2 ``gmsh:physical`` tags with their names) and meshio cell sets; a set stands
+for the points of its cells. A named node ``{ set = "left" }`` sits at the centroid of the set's
+nodes and is tied to them (plus the midside nodes of the mesh facets between them) by
+:mod:`preprocess.interface`; ``{ x = 1.0 }`` ties a section cut x = const as in plane2d.
+Default interface: rigid at the mesh's ends (smallest / largest x), averaging elsewhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+from skfem import MeshQuad1, MeshTri1
+
+from flexsid.errors import InputError
+
+from .fe_model import Section
+from .interface import Tie, check_tie, dofs_at_x, section_nodes
+from .plane2d import ELEMENTS, PlaneSpace, plane_model
+
+# meshio 2D cell type -> (cell shape, corner count, default field element)
+SUPPORTED_CELLS = {
+    "triangle": ("tri", 3, "tri6"),
+    "triangle6": ("tri", 3, "tri6"),
+    "quad": ("quad", 4, "quad9"),
+    "quad8": ("quad", 4, "quad8"),
+    "quad9": ("quad", 4, "quad9"),
+}
+# midside nodes of meshio's quadratic cells: (local node, corner a, corner b); -1: cell centre
+_MIDSIDE = {
+    "triangle6": [(3, 0, 1), (4, 1, 2), (5, 2, 0)],
+    "quad8": [(4, 0, 1), (5, 1, 2), (6, 2, 3), (7, 3, 0)],
+    "quad9": [(4, 0, 1), (5, 1, 2), (6, 2, 3), (7, 3, 0), (8, -1, -1)],
+}
+
+
+@dataclass
+class ImportedMesh:
+    """A planar mesh read from ``file``: its field space, named sets and point -> DOF map."""
+
+    file: str
+    cell_type: str
+    element: str
+    space: PlaneSpace
+    point_dof: np.ndarray  # (npoints_file,) scalar DOF of each file point, -1 if none
+    sets: dict[str, np.ndarray] = field(default_factory=dict)  # name -> file point indices
+
+    def set_dofs(self, name: str) -> np.ndarray:
+        d = self.point_dof[self.sets[name]]
+        return np.unique(d[d >= 0])
+
+
+def read_mesh(path: str | Path):
+    """meshio.read with any failure turned into an InputError naming the file.
+
+    meshio prints its reader errors and calls sys.exit when no reader accepts a file: both are
+    captured here and become the message.
+    """
+    import meshio
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"mesh file not found: {p}", file=str(p))
+    buf = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+            return meshio.read(str(p))
+    except SystemExit:
+        detail = " ".join(buf.getvalue().split()) or "no reader accepted it"
+        raise InputError(f"could not be read by meshio: {detail}", file=str(p)) from None
+    except Exception as exc:  # meshio raises ReadError, KeyError, ValueError, ... by format
+        raise InputError(f"could not be read by meshio: {type(exc).__name__}: {exc}", file=str(p)) from None
+
+
+def import_mesh(mio, file: str, element: str | None = None, field_name: str = "mesh.file",
+                model_file: str | None = None) -> ImportedMesh:
+    """Check a meshio Mesh read from ``file`` and convert it to a plane-stress field space (see
+    the module doc); ``element`` overrides the field element (a name of plane2d.ELEMENTS)."""
+    fname = Path(file).name
+    blocks = list(mio.cells)
+    solid = [b for b in blocks if b.dim >= 2]
+    if not solid:
+        found = ", ".join(f"{b.type} x{len(b.data)}" for b in blocks) or "none"
+        raise InputError(f"has no 2D elements (cell blocks found: {found}); supported 2D cells: "
+                         f"{', '.join(SUPPORTED_CELLS)}", file=file, field=field_name)
+    bad = sorted({b.type for b in solid if b.type not in SUPPORTED_CELLS})
+    if bad:
+        raise InputError(f"has unsupported cell type(s) {', '.join(bad)}; supported: {', '.join(SUPPORTED_CELLS)} "
+                         "(planar meshes, one cell type)", file=file, field=field_name)
+    types = sorted({b.type for b in solid})
+    if len(types) > 1:
+        raise InputError(f"mixes cell types {', '.join(types)}; use one 2D cell type per mesh", file=file,
+                         field=field_name)
+    ctype = types[0]
+    shape, nc, default_elem = SUPPORTED_CELLS[ctype]
+    conn = np.vstack([np.asarray(b.data, dtype=np.int64) for b in solid])
+    pts = np.asarray(mio.points, dtype=float)
+    xy = pts[:, :2]
+    scale = float(np.ptp(xy[conn.ravel()], axis=0).max())
+    if pts.shape[1] > 2 and np.abs(pts[conn.ravel(), 2]).max() > 1e-9 * scale:
+        raise InputError("is not planar: its 2D elements have nodes with z != 0 (the model plane is xy)",
+                         file=file, field=field_name)
+
+    _check_cells(xy, conn, ctype, nc, scale, file, field_name)
+
+    elem_name = element or default_elem
+    if ELEMENTS[elem_name][0] != shape:
+        ok = [k for k, v in ELEMENTS.items() if v[0] == shape]
+        raise InputError(f"is {elem_name!r} but {fname} has {ctype} cells; choose one of {', '.join(ok)}",
+                         file=model_file or file, field="mesh.element")
+    corners = conn[:, :nc]
+    used, inv = np.unique(corners, return_inverse=True)
+    t = inv.reshape(corners.shape).T.astype(np.int32)
+    p = np.ascontiguousarray(xy[used].T)
+    mesh = MeshTri1(p, t) if shape == "tri" else MeshQuad1(p, t)
+    space = PlaneSpace(mesh, ELEMENTS[elem_name][1]())
+
+    tree = cKDTree(space.doflocs.T)
+    dist, idx = tree.query(xy)
+    point_dof = np.where(dist <= 1e-8 * scale, idx, -1).astype(np.int64)
+    sets = _named_sets(mio)
+    return ImportedMesh(file=str(file), cell_type=ctype, element=elem_name, space=space, point_dof=point_dof, sets=sets)
+
+
+def _check_cells(xy, conn, ctype, nc, scale, file, field_name):
+    """Zero-area, inverted (negative Jacobian at a corner) and curved cells -> InputError."""
+    c = xy[conn[:, :nc]]  # (nel, nc, 2)
+    nxt, prv = np.roll(np.arange(nc), -1), np.roll(np.arange(nc), 1)
+    a, b = c[:, nxt] - c, c[:, prv] - c
+    jac = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]  # (nel, nc): 2x corner Jacobian, > 0 if CCW
+    tiny = 1e-12 * scale**2
+    zero = np.abs(jac).min(axis=1) <= tiny
+    if zero.any():
+        k = int(np.flatnonzero(zero)[0])
+        raise InputError(f"element {k} (0-based, 2D cells in file order) has zero area or coincident corners",
+                         file=file, field=field_name)
+    neg = (jac < 0).any(axis=1)
+    if neg.any():
+        k = int(np.flatnonzero(neg)[0])
+        hint = (f"all {neg.size} elements run clockwise (mirrored mesh?)" if neg.all()
+                else f"{int(neg.sum())} of {neg.size} elements affected")
+        raise InputError(f"element {k} (0-based, 2D cells in file order) is inverted: negative Jacobian "
+                         f"(corners must run counterclockwise, or the cell is not convex); {hint}",
+                         file=file, field=field_name)
+    for node, i, j in _MIDSIDE.get(ctype, []):
+        want = c.mean(axis=1) if i < 0 else 0.5 * (c[:, i] + c[:, j])
+        edge = np.linalg.norm(c[:, (i if i >= 0 else 0)] - c[:, (j if j >= 0 else 2)], axis=1)
+        off = np.linalg.norm(xy[conn[:, node]] - want, axis=1)
+        badm = off > 1e-6 * edge
+        if badm.any():
+            k = int(np.flatnonzero(badm)[0])
+            raise InputError(f"element {k} (0-based) has a curved edge or a misplaced midside node "
+                             f"(node {node} off by {off[k]:.3g} m); flexsid uses straight-sided cells",
+                             file=file, field=field_name)
+
+
+def _named_sets(mio) -> dict[str, np.ndarray]:
+    """name -> file point indices from point sets, cell sets and Gmsh physical groups."""
+    sets: dict[str, list[np.ndarray]] = {}
+    for name, ids in (mio.point_sets or {}).items():
+        sets.setdefault(str(name), []).append(np.asarray(ids, dtype=np.int64).ravel())
+    for name, per_block in (mio.cell_sets or {}).items():
+        if str(name).startswith("gmsh:"):
+            continue
+        for blk, ids in zip(mio.cells, per_block):
+            if ids is None or len(ids) == 0:
+                continue
+            sets.setdefault(str(name), []).append(np.asarray(blk.data)[np.asarray(ids, dtype=np.int64)].ravel())
+    phys = mio.cell_data.get("gmsh:physical") if mio.cell_data else None
+    if phys is not None:
+        for name, (tag, dim) in ((k, np.asarray(v).ravel()[:2]) for k, v in (mio.field_data or {}).items()):
+            for blk, tags in zip(mio.cells, phys):
+                if blk.dim == int(dim):
+                    sel = np.asarray(tags) == int(tag)
+                    if sel.any():
+                        sets.setdefault(str(name), []).append(np.asarray(blk.data)[sel].ravel())
+    return {k: np.unique(np.concatenate(v)) for k, v in sets.items() if v}
+
+
+def build_from_mesh(spec) -> "FEModel":  # noqa: F821
+    """Assemble the plane-stress model of a ``family = "mesh"`` model spec."""
+    mt = spec.mesh
+    fname = mt.string("file")
+    thickness = mt.number("thickness", positive=True)
+    element = mt.string("element", None, choices=tuple(ELEMENTS))
+    mt.finish()
+    spec.discretisation.finish()
+    path = Path(fname)
+    if not path.is_absolute():
+        path = Path(spec.file).parent / path
+    if not path.is_file():
+        raise InputError(f"mesh file not found: {path}", file=spec.file, field="mesh.file")
+    imp = import_mesh(read_mesh(path), str(path), element, model_file=spec.file)
+    space = imp.space
+    dl = space.doflocs
+    xmin, xmax = float(dl[0].min()), float(dl[0].max())
+    length = xmax - xmin
+    tol = 1e-8 * float(np.ptp(dl[0]) + np.ptp(dl[1]))
+
+    ties = []
+    for ns in spec.nodes:
+        fld = f"nodes.{ns.label}"
+        if ns.set is not None and ns.x is not None:
+            raise InputError("gives both set and x: a node is either a set's centroid or a section cut",
+                             file=spec.file, field=fld)
+        if ns.set is not None:
+            if ns.set not in imp.sets:
+                have = ", ".join(sorted(imp.sets)) or "none"
+                raise InputError(f"names set {ns.set!r}, which {path.name} does not have; its sets: {have}",
+                                 file=spec.file, field=fld + ".set")
+            sel = imp.set_dofs(ns.set)
+            if sel.size == 0:
+                raise InputError(f"set {ns.set!r} of {path.name} holds no node of the 2D elements",
+                                 file=spec.file, field=fld + ".set")
+            pos = dl[:, sel].mean(axis=1)
+            at_end = bool(np.all(np.abs(dl[0, sel] - xmin) < tol) or np.all(np.abs(dl[0, sel] - xmax) < tol))
+        else:
+            sel = dofs_at_x(dl, ns.x, tol)
+            if sel.size == 0:
+                raise InputError(f"x = {ns.x:g} m is no section line of mesh nodes in {path.name} "
+                                 f"(x from {xmin:g} to {xmax:g})", file=spec.file, field=fld + ".x")
+            pos = np.array([ns.x, ns.y])
+            at_end = abs(ns.x - xmin) < tol or abs(ns.x - xmax) < tol
+        kind = ns.interface or ("rigid" if at_end else "averaging")
+        tie = Tie(str(ns.label), pos, kind, section_nodes(space.mesh, space.elem, space.dofs, dl, sel))
+        check_tie(tie, file=spec.file, field=fld)
+        ties.append(tie)
+
+    # geometry of the layer: mean height and second moment per unit length (uniform-beam view)
+    b = space.basis
+    y = space.quad_x()[1]
+    area2d = float(b.dx.sum())
+    yc = float((b.dx * y).sum()) / area2d
+    height = area2d / length
+    izz = thickness * float((b.dx * (y - yc) ** 2).sum()) / length
+    s = spec.section
+    section = Section(area=s.area if s else thickness * height, izz=s.izz if s else izz,
+                      height=(s.height if s and s.height else height), thickness=thickness)
+    return plane_model(space, material=spec.material, thickness=thickness, ties=ties, name=spec.name,
+                       source=spec.file, section=section, length=length, height=height,
+                       meta={"mesh_file": str(path), "source_family": "mesh", "cell_type": imp.cell_type,
+                             "mesh_sets": sorted(imp.sets)})
+
+
+def to_meshio(model, sections: dict[str, float] | None = None, line_cells: bool = True):
+    """meshio Mesh of a 2D model's mesh, with a node set and (``line_cells``) a line cell block
+    (line3 for quadratic fields) for each name -> x in ``sections`` (the mesh's section line
+    x = const), tagged so that it is a named set in Gmsh MSH 2.2 and 4.1 (physical groups) and
+    Abaqus .inp (node sets; element sets of the lines). Write it with
+    ``meshio.write(path, mesh, file_format=...)``; Gmsh needs the line cells.
+    """
+    import meshio
+
+    space = model.meta["space"]
+    pts = np.column_stack([space.doflocs.T, np.zeros(space.N)])
+    (ctype, conn), = space.meshio_cells().items()
+    cells = [(ctype, conn)]
+    phys, geo = [np.full(len(conn), 1)], [np.full(len(conn), 1)]
+    field_data = {"domain": np.array([1, 2])}
+    point_sets = {}
+    dim_tags = np.tile([2, 1], (space.N, 1))
+    nodal = space.dofs.nodal_dofs[0]
+    quadratic = space.dofs.facet_dofs.shape[0] > 0
+    tol = 1e-8 * float(np.ptp(pts[:, 0]) + np.ptp(pts[:, 1]))
+    for k, (name, x0) in enumerate((sections or {}).items()):
+        f = np.flatnonzero((np.abs(space.mesh.p[0, space.mesh.facets] - x0) < tol).all(axis=0))
+        if f.size == 0:
+            raise ValueError(f"no section line of the mesh at x = {x0}")
+        lc = nodal[space.mesh.facets[:, f]].T
+        if quadratic:
+            lc = np.column_stack([lc, space.dofs.facet_dofs[0, f]])
+        cells.append(("line3" if quadratic else "line", lc))
+        phys.append(np.full(len(lc), k + 2))
+        geo.append(np.full(len(lc), k + 1))
+        field_data[name] = np.array([k + 2, 1])
+        point_sets[name] = np.unique(lc)
+        dim_tags[np.unique(lc)] = [1, k + 1]
+    empty = np.zeros(0, dtype=np.int64)
+    cell_sets = {"domain": [np.arange(len(conn))] + [empty] * (len(cells) - 1)}
+    for i, name in enumerate(point_sets):
+        cell_sets[name] = [empty] * len(cells)
+        cell_sets[name][i + 1] = np.arange(len(cells[i + 1][1]))
+    if not line_cells:
+        return meshio.Mesh(pts, cells[:1], point_sets=point_sets)
+    return meshio.Mesh(pts, cells, point_data={"gmsh:dim_tags": dim_tags},
+                       cell_data={"gmsh:physical": phys, "gmsh:geometrical": geo},
+                       field_data=field_data, point_sets=point_sets, cell_sets=cell_sets)

@@ -1,0 +1,692 @@
+"""2D plane-stress beam family on scikit-fem: strip meshes, fast assembly, section cuts.
+
+Frame: the model (body) frame, x along the beam axis, y lateral (in plane), z out of plane;
+the strip is [0, L] x [-h/2, h/2] with out-of-plane thickness t (A = t h). Units SI.
+
+Elements (quadratic displacement fields): ``quad9`` (ElementQuad2, 9-node Lagrange),
+``quad8`` (ElementQuadS2, serendipity), ``tri6`` (ElementTriP2); imported meshes may also use
+``quad4`` / ``tri3`` (linear fields, they lock in bending). The geometry is always the straight-
+sided vertex mesh (MeshQuad1 / MeshTri1).
+
+DOFs: scalar field DOF s (a mesh point) has u_x at 2 s and u_y at 2 s + 1; named nodes add three
+master DOFs (u, v, theta) each after the mesh DOFs, with zero K and M rows, tied to their
+section by :mod:`preprocess.interface`.
+
+Quadrature: intorder 4 (3 x 3 Gauss points on quads, 6 on triangles) integrates K and M exactly
+on straight triangles and parallelogram quads (affine map); other quads use scikit-fem's
+default. On affine meshes the element matrices are linear combinations of reference matrices
+(no per-point work), and the 2 x 2 displacement blocks share one scalar sparsity pattern: this
+is what makes 1e6 DOFs assemble in a few seconds (docs/plane2d.md).
+
+Section forces (paper's convention, as :mod:`preprocess.frame1d`): on the part x^- of a cut
+from the part x^+: N = t int sigma_xx dy (tension +), Q = t int sigma_xy dy,
+M = -t int (y - y_axis) sigma_xx dy (= EI v''), y_axis the centroid of the cut. Two ways of
+cutting: the FE stress field on the cut line ("stress"), or the free body at an element boundary
+(resultant of the element forces on the cut nodes, "nodal"; exact equilibrium). The default
+takes the nodal cut where the station is an element boundary (docs/plane2d.md says why).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import (Basis, BilinearForm, ElementQuad1, ElementQuad2, ElementQuadS2, ElementTriP1, ElementTriP2,
+                   ElementVector, MeshQuad, MeshTri)
+from skfem.assembly import Dofs
+from skfem.mapping import MappingAffine, MappingIsoparametric
+from skfem.quadrature import get_quadrature
+
+from flexsid.errors import InputError
+
+from .constraints import stack
+from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel, Material, NamedNode, Section
+from .interface import INTERFACES, Tie, check_tie, dofs_at_x, section_nodes, tie_rows
+
+# name -> (cell shape, scikit-fem element class, meshio cell type)
+ELEMENTS = {
+    "quad9": ("quad", ElementQuad2, "quad9"),
+    "quad8": ("quad", ElementQuadS2, "quad8"),
+    "tri6": ("tri", ElementTriP2, "triangle6"),
+    "quad4": ("quad", ElementQuad1, "quad"),
+    "tri3": ("tri", ElementTriP1, "triangle"),
+}
+PLANE2D_ELEMENTS = ("quad9", "quad8", "tri6")
+# local point order flipping a clockwise cell to counterclockwise (meshio / VTK order)
+_FLIP = {"quad": [0, 3, 2, 1, 7, 6, 5, 4, 8], "tri": [0, 2, 1, 5, 4, 3]}
+AFFINE_INTORDER = 4
+
+
+def element_name(elem) -> str:
+    """The flexsid name ("quad9", ...) of a scikit-fem element instance or a name."""
+    if isinstance(elem, str):
+        if elem not in ELEMENTS:
+            raise ValueError(f"element must be one of {', '.join(ELEMENTS)}, got {elem!r}")
+        return elem
+    for name, (_, cls, _) in ELEMENTS.items():
+        if type(elem) is cls:
+            return name
+    raise ValueError(f"unsupported element {type(elem).__name__}; supported: {', '.join(ELEMENTS)}")
+
+
+def beam_mesh(length: float, height: float, nx: int, ny: int, element: str = "quad9", stations=None):
+    """Vertex mesh (MeshQuad1 or MeshTri1) of the strip [0, length] x [-height/2, height/2] [m].
+
+    nx elements along x (spread over the segments between ``stations`` [m] so that a node column
+    lies at each station, see :func:`preprocess.frame1d.axial_grid`), ny (even: a node row on
+    y = 0) across. ``tri6`` splits every rectangle into two triangles.
+    """
+    from .frame1d import axial_grid
+
+    if element_name(element) not in PLANE2D_ELEMENTS + ("quad4", "tri3"):
+        raise ValueError(f"element must be one of {', '.join(PLANE2D_ELEMENTS)}")
+    if nx < 1 or ny < 2 or ny % 2:
+        raise ValueError(f"need nx >= 1 and an even ny >= 2, got nx={nx}, ny={ny}")
+    xs = axial_grid(length, list(stations or []), nx)
+    ys = np.linspace(-height / 2, height / 2, ny + 1)
+    ys[ny // 2] = 0.0
+    if ELEMENTS[element][0] == "tri":
+        return MeshTri.init_tensor(xs, ys)
+    return MeshQuad.init_tensor(xs, ys)
+
+
+def is_affine(mesh, rtol: float = 1e-10) -> bool:
+    """True for triangles and for quads that are all parallelograms (constant Jacobian)."""
+    if mesh.t.shape[0] == 3:
+        return True
+    p = mesh.p[:, mesh.t]  # (2, 4, nel)
+    d = p[:, 0] + p[:, 2] - p[:, 1] - p[:, 3]
+    size = np.abs(p[:, 0] - p[:, 2]).max()
+    return bool(np.all(np.abs(d) <= rtol * max(size, 1e-300)))
+
+
+class PlaneSpace:
+    """A scalar Lagrange space on a 2D vertex mesh with the data every plane-stress form needs.
+
+    The vector field has DOFs 2 s + c (c = 0: x, 1: y) for scalar DOF s; ``doflocs`` (2, N) [m].
+    Quadrature data (``basis``: scalar scikit-fem Basis) is built on first use.
+    """
+
+    def __init__(self, mesh, elem, intorder: int | None = None):
+        self.mesh = mesh
+        self.elem = elem
+        self.name = element_name(elem)
+        self.shape = ELEMENTS[self.name][0]
+        self.affine = is_affine(mesh)
+        self.intorder = intorder if intorder is not None else (AFFINE_INTORDER if self.affine else 2 * elem.maxdeg)
+        self.mapping = MappingAffine(mesh) if self.shape == "tri" else MappingIsoparametric(mesh, ElementQuad1())
+        self.dofs = Dofs(mesh, elem)
+        self.element_dofs = self.dofs.element_dofs  # (nb, nel) scalar
+        self.N = int(self.dofs.N)
+        loc = self.mapping.F(np.ascontiguousarray(elem.doflocs.T))  # (2, nel, nb)
+        self.doflocs = np.zeros((2, self.N))
+        self.doflocs[:, self.element_dofs.T] = loc
+        self._basis = None
+        self._grads = None
+        self._pattern = None
+        self._ix = None
+
+    # -- quadrature data ----------------------------------------------------------------------
+    @property
+    def basis(self) -> Basis:
+        """Scalar Basis (same quadrature as K and M)."""
+        if self._basis is None:
+            self._basis = Basis(self.mesh, self.elem, mapping=self.mapping, intorder=self.intorder)
+        return self._basis
+
+    def vector_basis(self) -> Basis:
+        """Vector Basis (ElementVector) with the same quadrature; DOF 2 s + c as this space."""
+        vb = Basis(self.mesh, ElementVector(self.elem), mapping=self.mapping, intorder=self.intorder)
+        assert np.array_equal(vb.element_dofs[0::2], 2 * self.element_dofs)
+        return vb
+
+    def grads(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Gx, Gy): shape-function gradients at the quadrature points, (nel, nb, nq) [1/m]."""
+        if self._grads is None:
+            G = np.array([f[0].grad for f in self.basis.basis])  # (nb, 2, nel, nq)
+            self._grads = (np.ascontiguousarray(G[:, 0].transpose(1, 0, 2)),
+                           np.ascontiguousarray(G[:, 1].transpose(1, 0, 2)))
+        return self._grads
+
+    def quad_x(self) -> np.ndarray:
+        """Global coordinates of the quadrature points, (2, nel, nq) [m]."""
+        return self.basis.global_coordinates().value
+
+    # -- element matrices ---------------------------------------------------------------------
+    def element_integrals(self) -> dict[str, np.ndarray]:
+        """Scalar element integrals (nel, nb, nb): xx = int phi_i,x phi_j,x dA, xy, yy, and the
+        mass m = int phi_i phi_j dA [m^2]."""
+        if self.affine:
+            X, W = get_quadrature(self.elem.refdom, self.intorder)
+            nb = self.element_dofs.shape[0]
+            ph = np.array([self.elem.lbasis(X, j)[0] for j in range(nb)])  # (nb, nq)
+            dph = np.array([self.elem.lbasis(X, j)[1] for j in range(nb)])  # (nb, 2, nq)
+            R = np.einsum("iaq,jbq,q->abij", dph, dph, W).reshape(4, nb * nb)
+            Rm = np.einsum("iq,jq,q->ij", ph, ph, W).ravel()
+            Xc = np.full((2, 1), 1.0 / 3.0 if self.shape == "tri" else 0.5)
+            Ji = self.mapping.invDF(Xc)[:, :, :, 0]  # (2, 2, nel): dxi_a / dx_c
+            det = np.abs(self.mapping.detDF(Xc)[:, 0])  # (nel,)
+
+            def comb(c, d):
+                # C[e, a, b] = |det J_e| dxi_a/dx_c dxi_b/dx_d, R[(a, b), (i, j)] reference integrals
+                C = det[:, None, None] * Ji[:, c].T[:, :, None] * Ji[:, d].T[:, None, :]
+                return (C.reshape(-1, 4) @ R).reshape(-1, nb, nb)
+
+            return {"xx": comb(0, 0), "xy": comb(0, 1), "yy": comb(1, 1),
+                    "m": (det[:, None] * Rm[None, :]).reshape(-1, nb, nb)}
+        b = self.basis
+        Gx, Gy = self.grads()
+        V = np.ascontiguousarray(np.array([f[0].value for f in b.basis]).transpose(1, 0, 2))
+        dx = b.dx[:, None, :]
+        GxT, GyT = Gx.transpose(0, 2, 1), Gy.transpose(0, 2, 1)
+        return {"xx": (Gx * dx) @ GxT, "xy": (Gx * dx) @ GyT, "yy": (Gy * dx) @ GyT,
+                "m": (V * dx) @ V.transpose(0, 2, 1)}
+
+    # -- sparse assembly -----------------------------------------------------------------------
+    def scalar_csr(self, local: np.ndarray) -> sp.csr_matrix:
+        """Sum element matrices (nel, nb, nb) into an (N, N) CSR matrix of the scalar pattern."""
+        ed = self.element_dofs
+        nel, nb = ed.shape[1], ed.shape[0]
+        rows = np.broadcast_to(ed.T[:, :, None], (nel, nb, nb)).ravel()
+        cols = np.broadcast_to(ed.T[:, None, :], (nel, nb, nb)).ravel()
+        A = sp.csr_matrix((np.asarray(local).ravel(), (rows, cols)), shape=(self.N, self.N))
+        if self._pattern is None:
+            self._pattern = (A.indptr, A.indices)
+        elif not (np.array_equal(A.indptr, self._pattern[0]) and np.array_equal(A.indices, self._pattern[1])):
+            raise RuntimeError("scalar blocks do not share a sparsity pattern")
+        return A
+
+    def interleave(self, uu, uv, vu, vv) -> sp.csr_matrix:
+        """The (2N, 2N) CSR matrix with blocks A[2i + a, 2j + b] = block_ab[i, j]; the blocks are
+        scalar CSR matrices from :meth:`scalar_csr` (same pattern) or None for zero blocks."""
+        indptr, indices = self._pattern
+        N = self.N
+        rlen = np.diff(indptr)
+        nnz = indices.size
+        row = np.repeat(np.arange(N), rlen)
+        k = np.arange(nnz) - indptr[row]
+        blocks = [[uu, uv], [vu, vv]]
+        na = [sum(b is not None for b in blocks[a]) for a in (0, 1)]
+        lens = np.column_stack([rlen * na[0], rlen * na[1]]).ravel()
+        out_ptr = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+        out_ind = np.empty(out_ptr[-1], dtype=np.int32 if 2 * N < 2**31 else np.int64)
+        out_dat = np.empty(out_ptr[-1])
+        for a in (0, 1):
+            start = out_ptr[2 * row + a]
+            slot = 0
+            for b in (0, 1):
+                blk = blocks[a][b]
+                if blk is None:
+                    continue
+                pos = start + k * na[a] + slot
+                out_ind[pos] = 2 * indices + b
+                out_dat[pos] = blk.data
+                slot += 1
+        return sp.csr_matrix((out_dat, out_ind, out_ptr), shape=(2 * N, 2 * N))
+
+    # -- physics -------------------------------------------------------------------------------
+    def plane_stress_matrices(self, E: float, nu: float, rho: float, thickness: float):
+        """Stiffness and consistent mass (2N, 2N) [N/m, kg] of a plane-stress layer of thickness t."""
+        lam = E * nu / (1.0 - nu**2)  # plane-stress Lame constant
+        mu = E / (2.0 * (1.0 + nu))
+        A = self.element_integrals()
+        t = thickness
+        kuv = t * (lam * A["xy"] + mu * A["xy"].transpose(0, 2, 1))
+        Kuu = self.scalar_csr(t * ((lam + 2 * mu) * A["xx"] + mu * A["yy"]))
+        Kvv = self.scalar_csr(t * ((lam + 2 * mu) * A["yy"] + mu * A["xx"]))
+        Kuv = self.scalar_csr(kuv)
+        Kvu = self.scalar_csr(kuv.transpose(0, 2, 1))
+        del A["xx"], A["xy"], A["yy"], kuv
+        Ms = self.scalar_csr(rho * t * A["m"])
+        K = self.interleave(Kuu, Kuv, Kvu, Kvv)
+        del Kuu, Kuv, Kvu, Kvv
+        M = self.interleave(Ms, None, None, Ms)
+        return K, M
+
+    def displacement_gradients(self, u: np.ndarray) -> np.ndarray:
+        """(2, 2, nel, nq) du_c/dx_d at the quadrature points for the mesh part of u (>= 2N,)."""
+        Gx, Gy = self.grads()
+        ed = self.element_dofs
+        out = np.empty((2, 2) + Gx.shape[::2])
+        for c in (0, 1):
+            ue = u[2 * ed + c].T  # (nel, nb)
+            out[c, 0] = np.einsum("ej,ejq->eq", ue, Gx)
+            out[c, 1] = np.einsum("ej,ejq->eq", ue, Gy)
+        return out
+
+    def element_forces(self, U: np.ndarray, elements: np.ndarray, D: tuple[float, float, float],
+                       thickness: float) -> tuple[np.ndarray, np.ndarray]:
+        """Local internal forces (K_e u_e) of ``elements``: fx, fy (nb, ne, k) [N] at their nodes
+        (scalar DOFs ``element_dofs[:, elements]``) for mesh displacements U (2N, k); D = (D11,
+        D12, D33) the plane-stress moduli [Pa]."""
+        Gx, Gy = self.grads()
+        Gx, Gy = Gx[elements], Gy[elements]
+        ed = self.element_dofs[:, elements]  # (nb, ne)
+        ux, uy = U[2 * ed], U[2 * ed + 1]  # (nb, ne, k)
+        exx = np.einsum("jek,ejq->eqk", ux, Gx)
+        eyy = np.einsum("jek,ejq->eqk", uy, Gy)
+        gxy = np.einsum("jek,ejq->eqk", ux, Gy) + np.einsum("jek,ejq->eqk", uy, Gx)
+        d11, d12, d33 = D
+        w = thickness * self.basis.dx[elements][:, :, None]  # (ne, nq, 1)
+        sxx, syy, sxy = w * (d11 * exx + d12 * eyy), w * (d11 * eyy + d12 * exx), w * d33 * gxy
+        fx = np.einsum("ejq,eqk->jek", Gx, sxx) + np.einsum("ejq,eqk->jek", Gy, sxy)
+        fy = np.einsum("ejq,eqk->jek", Gx, sxy) + np.einsum("ejq,eqk->jek", Gy, syy)
+        return fx, fy
+
+    def geometric_matrix(self, sxx, sxy, syy, thickness: float) -> sp.csr_matrix:
+        """K_G = t int sigma0_ij du_k/dx_i dv_k/dx_j dA (2N, 2N) for the initial stress at the
+        quadrature points (each (nel, nq) [Pa] or scalar)."""
+        b = self.basis
+        Gx, Gy = self.grads()
+        shp = b.dx.shape
+        w = thickness * b.dx
+        sxx, sxy, syy = (np.broadcast_to(np.asarray(s, dtype=float), shp) for s in (sxx, sxy, syy))
+        GxT, GyT = Gx.transpose(0, 2, 1), Gy.transpose(0, 2, 1)
+        S = (Gx * (w * sxx)[:, None, :]) @ GxT + (Gy * (w * syy)[:, None, :]) @ GyT
+        Sxy = (Gx * (w * sxy)[:, None, :]) @ GyT
+        S += Sxy + Sxy.transpose(0, 2, 1)
+        Ss = self.scalar_csr(S)
+        return self.interleave(Ss, None, None, Ss)
+
+    def body_load(self, direction: int, f) -> np.ndarray:
+        """Consistent load vector (2N,) of a body force per area f (nel, nq) [N/m^2] (times the
+        thickness already) along x (0) or y (1)."""
+        b = self.basis
+        V = np.array([fj[0].value for fj in b.basis])  # (nb, nel, nq)
+        fe = np.einsum("jeq,eq->je", V, f * b.dx)
+        out = np.zeros(2 * self.N)
+        out[direction::2] = np.bincount(self.element_dofs.ravel(), weights=fe.ravel(), minlength=self.N)
+        return out
+
+    # -- section cuts ----------------------------------------------------------------------------
+    def _xindex(self) -> dict:
+        """Sorted x of DOFs, cell x-ranges and vertical facets, for O(log n) station look-ups."""
+        if self._ix is None:
+            p, t, f = self.mesh.p, self.mesh.t, self.mesh.facets
+            cx = p[0, t]
+            xmin, xmax = cx.min(axis=0), cx.max(axis=0)
+            scale = float(np.ptp(p[0]) + np.ptp(p[1]))
+            tol = 1e-8 * scale
+            fx = p[0, f]
+            fv = np.flatnonzero(np.abs(fx[0] - fx[1]) <= tol)
+            o = np.argsort(self.doflocs[0], kind="stable")
+            omin, omax = np.argsort(xmin, kind="stable"), np.argsort(xmax, kind="stable")
+            ofv = fv[np.argsort(fx[0, fv])]
+            self._ix = {
+                "tol": tol, "scale": scale, "dof": o, "dof_x": self.doflocs[0, o],
+                "xmin": xmin, "xmax": xmax, "omin": omin, "xmin_s": xmin[omin], "omax": omax, "xmax_s": xmax[omax],
+                "wmax": float((xmax - xmin).max()), "vfacets": ofv, "vfacets_x": fx[0, ofv],
+            }
+        return self._ix
+
+    @staticmethod
+    def _between(sorted_vals, order, lo, hi):
+        a, b = np.searchsorted(sorted_vals, lo, "left"), np.searchsorted(sorted_vals, hi, "right")
+        return order[a:b]
+
+    def dofs_near_x(self, x0: float) -> np.ndarray:
+        """Scalar DOFs on the line x = x0 (within the mesh tolerance)."""
+        ix = self._xindex()
+        return self._between(ix["dof_x"], ix["dof"], x0 - ix["tol"], x0 + ix["tol"])
+
+    def is_cut_line(self, xs) -> np.ndarray:
+        """For each station: a line of mesh nodes that no cell straddles (an element boundary)."""
+        ix = self._xindex()
+        xs = np.atleast_1d(np.asarray(xs, dtype=float))
+        tol = ix["tol"]
+        nodes = (np.searchsorted(ix["dof_x"], xs + tol, "right") - np.searchsorted(ix["dof_x"], xs - tol, "left")) > 0
+        # cells with xmin < x - tol minus those with xmax <= x + tol: the cells straddling x
+        straddle = np.searchsorted(ix["xmin_s"], xs - tol, "left") - np.searchsorted(ix["xmax_s"], xs + tol, "right")
+        return nodes & (straddle <= 0)
+
+    def cells_touching(self, x0: float) -> tuple[np.ndarray, np.ndarray]:
+        """(right, left): cells that start at x0 (lie on x >= x0) and cells that end there."""
+        ix = self._xindex()
+        tol = ix["tol"]
+        return (self._between(ix["xmin_s"], ix["omin"], x0 - tol, x0 + tol),
+                self._between(ix["xmax_s"], ix["omax"], x0 - tol, x0 + tol))
+
+    def cells_crossed(self, x: float) -> np.ndarray:
+        """Cells with xmin < x < xmax."""
+        ix = self._xindex()
+        cand = self._between(ix["xmin_s"], ix["omin"], x - ix["wmax"], x)
+        return np.sort(cand[(ix["xmin"][cand] < x) & (ix["xmax"][cand] > x)])
+
+    def cut_centroid_y(self, x0: float) -> float:
+        """y [m] of the centroid of the straight cut x = x0 (from the mesh facets on it)."""
+        ix = self._xindex()
+        f = self.mesh.facets[:, self._between(ix["vfacets_x"], ix["vfacets"], x0 - ix["tol"], x0 + ix["tol"])]
+        if f.shape[1] == 0:
+            return float(self.doflocs[1, self.dofs_near_x(x0)].mean())
+        y = self.mesh.p[1, f]
+        ell = np.abs(y[1] - y[0])
+        return float(ell @ (0.5 * (y[0] + y[1])) / ell.sum())
+
+    def cut_points(self, xs: np.ndarray, side: str = "right", ngauss: int = 4):
+        """Gauss points on the cuts x = xs[k] through the mesh.
+
+        Each cell crossed by the line x = xs[k] + delta (delta > 0 for side "right", < 0 for
+        "left"; the other side where the line leaves the mesh) contributes its intersection with
+        x = xs[k] as a segment with ``ngauss`` Gauss-Legendre points. Returns (station (n,),
+        points (2, n), cells (n,), weights (n,) [m]).
+        """
+        ix = self._xindex()
+        corners = self.mesh.p[:, self.mesh.t]  # (2, nc, nel)
+        nc = corners.shape[1]
+        delta, tol = 1e-9 * ix["scale"], 1e-12 * ix["scale"]
+        g, gw = np.polynomial.legendre.leggauss(ngauss)
+        xs = np.atleast_1d(np.asarray(xs, dtype=float))
+        st, py, pc, pw = [], [], [], []
+        sgn = 1.0 if side == "right" else -1.0
+        for k, x0 in enumerate(xs):  # stations
+            cells = self.cells_crossed(x0 + sgn * delta)
+            if cells.size == 0:
+                cells = self.cells_crossed(x0 - sgn * delta)
+            if cells.size == 0:
+                p = self.mesh.p
+                raise InputError(f"section cut at x = {x0:g} m does not cross the mesh "
+                                 f"(x from {p[0].min():g} to {p[0].max():g})", field="section_forces.x")
+            a = corners[:, :, cells]
+            b = corners[:, np.roll(np.arange(nc), -1)][:, :, cells]
+            xa, ya, xb, yb = a[0], a[1], b[0], b[1]
+            lo, hi = np.minimum(xa, xb), np.maximum(xa, xb)
+            cross = (lo <= x0 + tol) & (x0 - tol <= hi) & (hi - lo > tol)
+            yc = np.where(cross, ya + (x0 - xa) * (yb - ya) / np.where(cross, xb - xa, 1.0), np.nan)
+            vert = (np.abs(xa - x0) <= tol) & (np.abs(xb - x0) <= tol)
+            ycat = np.concatenate([yc, np.where(vert, ya, np.nan), np.where(vert, yb, np.nan)])
+            ylo, yhi = np.nanmin(ycat, axis=0), np.nanmax(ycat, axis=0)
+            half = 0.5 * (yhi - ylo)
+            py.append(((ylo + yhi) / 2)[:, None] + half[:, None] * g[None, :])
+            pw.append(half[:, None] * gw[None, :])
+            pc.append(np.repeat(cells[:, None], ngauss, axis=1))
+            st.append(np.full(cells.size * ngauss, k))
+        y = np.concatenate([a.ravel() for a in py])
+        station = np.concatenate(st)
+        cells = np.concatenate([a.ravel() for a in pc])
+        return station, np.vstack([xs[station], y]), cells, np.concatenate([a.ravel() for a in pw])
+
+    def reference_coordinates(self, points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Reference coordinates (2, n, 1) of ``points`` (2, n) [m] in ``cells`` (n,).
+
+        Affine cells: X = DF^-1 (x - F(0)), exact. Other quads: scikit-fem's Newton iteration
+        with its tolerance on X scaled to the round-off of x / (cell size) (the default 1e-12
+        cannot be met by small cells far from the origin).
+        """
+        x = points[:, :, None]
+        X0 = np.zeros((2, 1))
+        Xc = np.full((2, 1), 1.0 / 3.0 if self.shape == "tri" else 0.5)
+        origin = self.mapping.F(X0, tind=cells)  # (2, n, 1)
+        inv = self.mapping.invDF(Xc, tind=cells)  # (2, 2, n, 1)
+        X = np.einsum("ijkl,jkl->ikl", inv, x - origin)
+        if self.affine:
+            return X
+        size = np.abs(np.linalg.det(np.moveaxis(inv[:, :, :, 0], -1, 0))) ** -0.5
+        tol = max(1e-12, 100 * np.finfo(float).eps * float(np.abs(points).max() / size.min()))
+        return self.mapping.invF(x, tind=cells, newton_tol=tol)
+
+    def grad_probes(self, points: np.ndarray, cells: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """Sparse (n, N) matrices giving d/dx and d/dy of a scalar field at ``points`` (2, n) [m]
+        inside ``cells`` (n,): the exact FE gradient, no projection."""
+        X = self.reference_coordinates(points, cells)
+        nb = self.element_dofs.shape[0]
+        n = points.shape[1]
+        gx = np.empty((n, nb))
+        gy = np.empty((n, nb))
+        for j in range(nb):  # local shape functions
+            gr = self.elem.gbasis(self.mapping, X, j, tind=cells)[0].grad
+            gx[:, j], gy[:, j] = gr[0, :, 0], gr[1, :, 0]
+        rows = np.repeat(np.arange(n), nb)
+        cols = self.element_dofs[:, cells].T.ravel()
+        shape = (n, self.N)
+        return (sp.csr_matrix((gx.ravel(), (rows, cols)), shape=shape),
+                sp.csr_matrix((gy.ravel(), (rows, cols)), shape=shape))
+
+    # -- meshio view ---------------------------------------------------------------------------
+    def meshio_cells(self) -> dict[str, np.ndarray]:
+        """{meshio cell type: (nel, nb) point indices}, counterclockwise, points = scalar DOFs."""
+        conn = self.element_dofs.T.copy()
+        c = self.doflocs[:, conn[:, :3]]  # first three corners
+        a, b = c[:, :, 1] - c[:, :, 0], c[:, :, 2] - c[:, :, 0]
+        area2 = a[0] * b[1] - a[1] * b[0]
+        flip = _FLIP[self.shape][: conn.shape[1]]
+        conn[area2 < 0] = conn[area2 < 0][:, flip]
+        return {ELEMENTS[self.name][2]: conn}
+
+
+def assemble_plane_stress(mesh, elem, E: float, nu: float, rho: float, thickness: float, intorder: int | None = None):
+    """Plane-stress stiffness K [N/m] and consistent mass M [kg] (2N x 2N CSR) of a layer of
+    thickness t [m] on ``mesh`` (MeshQuad1 / MeshTri1) with the scalar element ``elem``
+    (instance or name), and the vector Basis (ElementVector, DOF 2 s + c, intorder 4 on affine
+    meshes: exact) that matches their numbering.
+
+    Same matrices as scikit-fem's BilinearForm with the plane-stress form written out on
+    u.grad (checked in tests/test_plane2d.py), assembled without per-pair form calls.
+    """
+    if isinstance(elem, str):
+        elem = ELEMENTS[element_name(elem)][1]()
+    space = PlaneSpace(mesh, elem, intorder)
+    K, M = space.plane_stress_matrices(E, nu, rho, thickness)
+    return K, M, space.vector_basis()
+
+
+def plane_stress_form(E: float, nu: float, thickness: float) -> BilinearForm:
+    """The plane-stress bilinear form written out on u.grad components (reference for tests)."""
+    lam = E * nu / (1.0 - nu**2)
+    mu = E / (2.0 * (1.0 + nu))
+
+    @BilinearForm
+    def form(u, v, w):
+        ux, uy, vx, vy = u.grad[0, 0], u.grad[0, 1], u.grad[1, 0], u.grad[1, 1]
+        px, py, qx, qy = v.grad[0, 0], v.grad[0, 1], v.grad[1, 0], v.grad[1, 1]
+        return thickness * (lam * (ux + vy) * (px + qy) + mu * (2 * ux * px + 2 * vy * qy + (uy + vx) * (py + qx)))
+
+    return form
+
+
+def _pad(A: sp.csr_matrix, n: int) -> sp.csr_matrix:
+    """A with n zero rows and columns appended (CSR, no copy of the entries' order)."""
+    A = sp.csr_matrix(A)
+    indptr = np.concatenate([A.indptr, np.full(n, A.indptr[-1], dtype=A.indptr.dtype)])
+    return sp.csr_matrix((A.data, A.indices, indptr), shape=(A.shape[0] + n, A.shape[1] + n))
+
+
+def plane_model(space: PlaneSpace, *, material: Material, thickness: float, ties: list[Tie], name: str,
+                source: str, section: Section, length: float, height: float, family: str = "plane2d",
+                meta: dict | None = None) -> FEModel:
+    """Assemble the FE model of a plane-stress layer on ``space`` with named nodes tied by ``ties``.
+
+    height [m]: the section height used to spread line loads and normal forces over the section
+    (uniform: q / (t h) per volume, sigma_xx = N / (t h)).
+    """
+    E, nu, rho = material.youngs_modulus, material.poisson_ratio, material.density
+    t = float(thickness)
+    K0, M0 = space.plane_stress_matrices(E, nu, rho, t)
+    N = space.N
+    nm = 3 * len(ties)
+    ndof = 2 * N + nm
+    K, M = _pad(K0, nm), _pad(M0, nm)
+    del K0, M0
+
+    dof_kind = np.concatenate([np.tile([DOF_U, DOF_V], N), np.tile([DOF_U, DOF_V, DOF_THETA], len(ties))]).astype(int)
+    dof_xy = np.zeros((ndof, 2))
+    dof_xy[: 2 * N] = np.repeat(space.doflocs.T, 2, axis=0)
+    named: dict[str, NamedNode] = {}
+    rows = []
+    for k, tie in enumerate(ties):
+        master = np.arange(2 * N + 3 * k, 2 * N + 3 * k + 3)
+        dof_xy[master] = tie.position
+        named[tie.label] = NamedNode(tie.label, np.asarray(tie.position, float), master, tie.kind)
+        rows.append(tie_rows(tie, master, ndof))
+    G = stack(*rows, n=ndof)
+    lam_ps = E * nu / (1.0 - nu**2)
+    mu = E / (2.0 * (1.0 + nu))
+    area = t * height
+
+    def _stress(u):
+        gu = space.displacement_gradients(np.asarray(u, dtype=float)[: 2 * N])
+        exx, eyy, gxy = gu[0, 0], gu[1, 1], gu[0, 1] + gu[1, 0]
+        return (lam_ps + 2 * mu) * exx + lam_ps * eyy, mu * gxy, (lam_ps + 2 * mu) * eyy + lam_ps * exx
+
+    def geometric_stiffness(u=None, normal_force=None):
+        """K_G (ndof x ndof) = t int sigma0_ij du_k/dx_i dv_k/dx_j dA for the plane-stress
+        stress of displacement u (ndof,), or sigma0_xx = normal_force(x) / (t h) [N -> Pa]."""
+        if normal_force is not None:
+            xq = space.quad_x()[0]
+            sxx = np.asarray(normal_force(xq), dtype=float) * np.ones_like(xq) / area
+            sxy = syy = 0.0
+        elif u is not None:
+            sxx, sxy, syy = _stress(u)
+        else:
+            raise ValueError("give u or normal_force")
+        return _pad(space.geometric_matrix(sxx, sxy, syy, t), nm)
+
+    def line_load(direction, q):
+        """Consistent load vector (ndof,) of a line load q(x) [N/m] along x (0) or y (1), spread
+        over the section as the body force q(x) / (t h) per volume."""
+        if direction not in (0, 1):
+            raise ValueError("direction must be 0 (x) or 1 (y)")
+        xq = space.quad_x()[0]
+        f = np.asarray(q(xq), dtype=float) * np.ones_like(xq) / height
+        return np.concatenate([space.body_load(direction, f), np.zeros(nm)])
+
+    D = (lam_ps + 2 * mu, lam_ps, mu)
+
+    def _cut_stress(U, xq, side):
+        st, pts, cells, w = space.cut_points(xq, side=side)
+        Px, Py = space.grad_probes(pts, cells)
+        ux, uy = U[0::2], U[1::2]
+        exx, eyy, gxy = Px @ ux, Py @ uy, Py @ ux + Px @ uy
+        sxx = D[0] * exx + D[1] * eyy
+        sxy = D[2] * gxy
+        S = sp.csr_matrix((w, (st, np.arange(st.size))), shape=(xq.size, st.size))
+        y_axis = (S @ pts[1]) / (S @ np.ones(st.size))
+        Sy = sp.csr_matrix((w * (pts[1] - y_axis[st]), (st, np.arange(st.size))), shape=S.shape)
+        return t * (S @ sxx), t * (S @ sxy), -t * (Sy @ sxx)
+
+    def _cut_nodal(U, xq, side):
+        k = U.shape[1]
+        out = np.zeros((3, xq.size, k))
+        ok = space.is_cut_line(xq)
+        if not ok.all():
+            x0 = xq[np.flatnonzero(~ok)[0]]
+            raise InputError(f"x = {x0:g} m is not an element boundary (a line of mesh nodes that no "
+                             "element straddles), which method 'nodal' needs", field="section_forces.x")
+        for i, x0 in enumerate(xq):  # stations
+            cut = space.dofs_near_x(x0)
+            right, left = space.cells_touching(x0)
+            if side == "right":
+                use, sign = (right, -1.0) if right.size else (left, 1.0)
+            else:
+                use, sign = (left, 1.0) if left.size else (right, -1.0)
+            fx, fy = space.element_forces(U, use, D, t)  # (nb, ne, k)
+            ed = space.element_dofs[:, use]
+            on = np.isin(ed, cut)[:, :, None]
+            dxs = (space.doflocs[0, ed] - x0)[:, :, None]
+            dys = (space.doflocs[1, ed] - space.cut_centroid_y(x0))[:, :, None]
+            out[0, i] = sign * (on * fx).sum(axis=(0, 1))
+            out[1, i] = sign * (on * fy).sum(axis=(0, 1))
+            out[2, i] = sign * (on * (dxs * fy - dys * fx)).sum(axis=(0, 1))
+        return out[0], out[1], out[2]
+
+    def section_forces(u, xq=None, side="right", method="auto"):
+        """Section forces at stations xq [m] (default: the named nodes' x) for u (ndof,) or
+        (ndof, k): dict x, N [N], Q [N], M [N m] on the x^- part from the x^+ part (tension +,
+        M = EI v'', dM/dx = -Q), moments about the cut's centroid.
+
+        method "stress": cut of the FE stress field, N = t int sigma_xx dy, Q = t int sigma_xy dy,
+        M = -t int (y - y_axis) sigma_xx dy with the exact FE gradient at 4 Gauss points per cell
+        crossed; at an element boundary the cells on ``side`` ("right" or "left"; the other one
+        at the mesh ends). Displacement-based stresses on element edges carry the quadratic
+        element's parasitic shear and end-zone errors (docs/plane2d.md: Q of the thin paper strip
+        is 3.2x too large on its element edges).
+        method "nodal": free-body cut at an element boundary (a line x = const of mesh nodes that
+        no element straddles): the resultant of the
+        internal forces that the elements on the x^+ side exert on the cut nodes ("right": the
+        cut nodes and their loads belong to x^-; "left": to x^+). In equilibrium with the
+        applied loads to round-off.
+        method "auto" (default): "nodal" at element boundaries (every named node of a plane2d
+        strip), "stress" elsewhere.
+        """
+        if side not in ("right", "left"):
+            raise ValueError("side must be 'right' or 'left'")
+        if method not in ("auto", "stress", "nodal"):
+            raise ValueError("method must be 'auto', 'stress' or 'nodal'")
+        if xq is None:
+            xq = np.array([nd.position[0] for nd in named.values()])
+        xq = np.atleast_1d(np.asarray(xq, dtype=float))
+        U = np.asarray(u, dtype=float)
+        one = U.ndim == 1
+        U = U.reshape(U.shape[0], -1)[: 2 * N]
+        if method == "auto":
+            on_line = space.is_cut_line(xq)
+        else:
+            on_line = np.full(xq.size, method == "nodal")
+        res = np.zeros((3, xq.size, U.shape[1]))
+        if on_line.any():
+            res[:, on_line] = _cut_nodal(U, xq[on_line], side)
+        if (~on_line).any():
+            res[:, ~on_line] = _cut_stress(U, xq[~on_line], side)
+        out = {"x": xq, "N": res[0], "Q": res[1], "M": res[2]}
+        if one:
+            out = {k: (v[:, 0] if k != "x" else v) for k, v in out.items()}
+        return out
+
+    cells = space.meshio_cells()
+    point_dofs = np.column_stack([2 * np.arange(N), 2 * np.arange(N) + 1, -np.ones(N, dtype=int)])
+    model = FEModel(
+        name=name, source=str(source), family=family, K=K, M=M, dof_kind=dof_kind, dof_xy=dof_xy,
+        named_nodes=named, material=material, section=section, constraints=G, length=float(length),
+        line_load=line_load, geometric_stiffness=geometric_stiffness, section_forces=section_forces,
+        mesh_points=space.doflocs.T.copy(), mesh_cells=cells, point_dofs=point_dofs,
+        meta={"element": space.name, "elements": int(space.mesh.t.shape[1]), "intorder": space.intorder,
+              "affine": space.affine, "thickness": t, "height": float(height), "space": space,
+              "ties": {tie.label: tie for tie in ties}, **(meta or {})},
+    )
+    model.meta["vector_basis"] = space.vector_basis
+    return model
+
+
+def build_plane2d(spec) -> FEModel:
+    """Assemble the plane-stress strip of a ``family = "plane2d"`` model spec."""
+    d = spec.discretisation
+    nx = d.number("elements_x", 100, integer=True, positive=True)
+    ny = d.number("elements_y", 2, integer=True, positive=True)
+    element = d.string("element", "quad9", choices=PLANE2D_ELEMENTS)
+    d.finish()
+    if ny % 2:
+        raise d.error("elements_y", f"must be even so that a node row lies on the beam axis y = 0, got {ny}")
+    L = spec.length
+    sec = spec.section
+    h, t = sec.height, sec.thickness
+    for what, want, got in (("area", t * h, sec.area), ("izz", t * h**3 / 12.0, sec.izz)):
+        if abs(got - want) > 1e-6 * want:
+            raise InputError(
+                f"is {got:g} but the plane2d strip of height {h:g} m and thickness {t:g} m has {want:.6g}; "
+                "give consistent section values", file=spec.file, field=f"section.{what}",
+            )
+    for ns in spec.nodes:
+        if ns.set is not None:
+            raise InputError("is only for family = 'mesh'", file=spec.file, field=f"nodes.{ns.label}.set")
+    cls = ELEMENTS[element][1]
+    mesh = beam_mesh(L, h, nx, ny, element, stations=[n.x for n in spec.nodes])
+    space = PlaneSpace(mesh, cls())
+    tol = 1e-8 * max(L, h)
+    ties = []
+    for ns in spec.nodes:
+        kind = ns.interface or ("rigid" if (abs(ns.x) < tol or abs(ns.x - L) < tol) else "averaging")
+        sel = dofs_at_x(space.doflocs, ns.x, tol)
+        fld = f"nodes.{ns.label}"
+        if sel.size == 0:
+            raise InputError(f"x = {ns.x:g} m has no section line of the mesh", file=spec.file, field=fld + ".x")
+        tie = Tie(str(ns.label), np.array([ns.x, ns.y]), kind,
+                  section_nodes(mesh, space.elem, space.dofs, space.doflocs, sel))
+        check_tie(tie, file=spec.file, field=fld)
+        ties.append(tie)
+    section = Section(area=t * h, izz=t * h**3 / 12.0, height=h, thickness=t)
+    return plane_model(space, material=spec.material, thickness=t, ties=ties, name=spec.name, source=spec.file,
+                       section=section, length=L, height=h,
+                       meta={"elements_x": int(mesh.t.shape[1] // (ny * (2 if element == "tri6" else 1))),
+                             "elements_y": ny})
+
+
+__all__ = ["ELEMENTS", "PLANE2D_ELEMENTS", "INTERFACES", "PlaneSpace", "assemble_plane_stress", "beam_mesh",
+           "build_plane2d", "is_affine", "plane_model", "plane_stress_form"]
