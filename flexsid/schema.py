@@ -16,6 +16,7 @@ from typing import Any
 from .errors import InputError
 
 _MISSING = object()
+REQUIRED = _MISSING  # default meaning "no default: the key must be there"
 
 
 def load_toml(path: str | Path, what: str = "file") -> dict:

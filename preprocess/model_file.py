@@ -4,11 +4,13 @@ Schema (documented in docs/model-files.md)::
 
     [model]          name, family = "frame1d" | "plane2d" | "mesh", description
     [geometry]       length [m] (frame1d, plane2d)
-    [section]        area [m^2], izz [m^4], height [m]; thickness [m] for 2D (default area/height)
+    [section]        area [m^2], izz [m^4], height [m]; thickness [m] for 2D (default area/height);
+                     or width [m] and height [m] of a rectangle (area and izz derived)
     [material]       youngs_modulus [Pa], density [kg/m^3], poisson_ratio [-]
     [discretisation] family-specific (elements; elements_x, elements_y, element; ...)
     [mesh]           family "mesh": file, thickness, element
-    [nodes]          label = { x = ..., interface = ... } or label = x; mesh: { set = "name" }
+    [nodes]          label = { x = ..., interface = ... } or label = x; { s = ... } is x / length;
+                     mesh: { set = "name" }
 
 ``overrides`` (dotted path -> value, e.g. ``{"section.height": 0.01}``) are applied to the
 parsed TOML before validation; batch studies and ``--param`` use them.
@@ -23,7 +25,7 @@ from pathlib import Path
 
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
-from flexsid.schema import Table, load_toml
+from flexsid.schema import REQUIRED, Table, load_toml
 
 from .fe_model import FEModel, Material, Section
 
@@ -102,10 +104,13 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     section = None
     sec_t = top.table("section", required=family != "mesh")
     if sec_t is not None:
-        area = sec_t.number("area", positive=True)
-        izz = sec_t.number("izz", positive=True)
         height = sec_t.number("height", None, positive=True)
-        thickness = sec_t.number("thickness", None, positive=True)
+        width = sec_t.number("width", None, positive=True)
+        rect = width is not None and height is not None
+        # a rectangle b x h may be given by width and height alone: A = b h, I = b h^3 / 12
+        area = sec_t.number("area", width * height if rect else REQUIRED, positive=True)
+        izz = sec_t.number("izz", width * height**3 / 12 if rect else REQUIRED, positive=True)
+        thickness = sec_t.number("thickness", width, positive=True)
         if family == "plane2d" and height is None:
             raise sec_t.error("height", "is required for a plane2d model")
         if family == "plane2d" and thickness is None:
@@ -131,9 +136,18 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
             nodes.append(NodeSpec(label=str(label), x=float(v)))
             continue
         nt = Table(v, file, fld)
+        x = nt.number("x", None)
+        rel = nt.number("s", None, nonnegative=True)
+        if rel is not None:
+            if x is not None or length is None:
+                raise InputError("s (position as a fraction of the length) needs geometry.length and no x",
+                                 file=file, field=fld + ".s")
+            if rel > 1:
+                raise InputError(f"must lie in [0, 1], got {rel}", file=file, field=fld + ".s")
+            x = rel * length
         spec = NodeSpec(
             label=str(label),
-            x=nt.number("x", None),
+            x=x,
             y=nt.number("y", 0.0),
             set=nt.string("set", None),
             interface=nt.string("interface", None, choices=INTERFACES),

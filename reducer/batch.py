@@ -55,10 +55,12 @@ def _progress(total: int, enabled: bool):
 
 
 def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None = None, resume: bool = False,
-        dry_run: bool = False, engine: str = "pool", progress: bool | None = None) -> BatchResult:
+        dry_run: bool = False, engine: str = "pool", progress: bool | None = None,
+        output: str | Path | None = None) -> BatchResult:
     """Run a pipeline. ``engine``: "pool" (concurrent.futures processes) or "dask" (LocalCluster);
-    ``scheduler`` (a Dask address) overrides both and runs on that cluster."""
-    pl = pipeline if isinstance(pipeline, Pipeline) else read_pipeline(pipeline)
+    ``scheduler`` (a Dask address) overrides both and runs on that cluster; ``output`` replaces
+    the pipeline's output folder."""
+    pl = pipeline if isinstance(pipeline, Pipeline) else read_pipeline(pipeline, output)
     if workers < 1:
         raise UsageError(f"--workers must be >= 1, got {workers}")
     if engine not in ENGINES:

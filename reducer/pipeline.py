@@ -133,8 +133,9 @@ def _fill(template: str, values: dict, file: str) -> str:
     return re.sub(r"\{([^{}]+)\}", sub, template)
 
 
-def read_pipeline(path: str | Path) -> Pipeline:
-    """Parse and expand a pipeline file into tasks (nothing is computed)."""
+def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipeline:
+    """Parse and expand a pipeline file into tasks (nothing is computed); ``output`` replaces
+    the file's output folder."""
     p = Path(path)
     raw = load_toml(p, "pipeline file")
     file = str(p)
@@ -145,7 +146,7 @@ def read_pipeline(path: str | Path) -> Pipeline:
     template = pt.string("name_template", "{model}_{modeset}")
     ms_raw = pt.raw("modesets")
     pt.finish()
-    out_dir = (p.parent / out_rel).resolve()
+    out_dir = Path(output).resolve() if output is not None else (p.parent / out_rel).resolve()
 
     if not isinstance(ms_raw, list) or not ms_raw or not all(isinstance(m, str) for m in ms_raw):
         raise pt.error("modesets", f"must be a non-empty list of mode-set names or files, got {ms_raw!r}")

@@ -11,13 +11,14 @@ def add_arguments(p):
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a running Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--resume", action="store_true", help="redo only tasks without a valid finished output")
     p.add_argument("--dry-run", action="store_true", help="list the tasks, compute nothing")
+    p.add_argument("--output", metavar="DIR", help="output folder (default: the pipeline's [pipeline].output)")
 
 
 def run(args) -> int:
     from reducer.batch import run as run_batch
 
     res = run_batch(args.pipeline, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                    dry_run=args.dry_run, engine=args.engine)
+                    dry_run=args.dry_run, engine=args.engine, output=args.output)
     pl = res.pipeline
     if args.dry_run:
         for r in res.rows:
