@@ -22,7 +22,7 @@ from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
 from .linalg import Factorization
 from .supports import ConstrainedSystem, Support, constrain, make_support
 
-DENSE_LIMIT = 1500
+DENSE_LIMIT = 800
 
 
 @dataclass
@@ -118,7 +118,8 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
 
     info = {"n_reduced": int(n), "n_rigid": int(nr), "sigma": float(sigma)}
     if n <= DENSE_LIMIT:
-        lam, Y = _dense_modes(sys, Rr)
+        nsub = min(count, nmax) if count is not None and fmax is None else None
+        lam, Y = _dense_modes(sys, Rr, nsub)
         info["method"] = "dense"
         if fmax is not None:
             keep = lam <= (2 * np.pi * fmax) ** 2
@@ -147,14 +148,15 @@ def _complement_basis(Mr, Rr):
     return sla.null_space(np.asarray(C))
 
 
-def _dense_modes(sys: ConstrainedSystem, Rr):
+def _dense_modes(sys: ConstrainedSystem, Rr, nsub: int | None = None):
     K = sys.K.toarray()
     M = sys.M.toarray()
     Z = _complement_basis(sys.M, Rr)
     if Z is not None:
         K, M = Z.T @ K @ Z, Z.T @ M @ Z
     try:
-        lam, Y = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
+        sub = None if nsub is None else [0, nsub - 1]
+        lam, Y = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T), subset_by_index=sub)
     except np.linalg.LinAlgError as exc:
         raise NumericalError(f"dense eigensolve failed: {exc}") from None
     if Z is not None:

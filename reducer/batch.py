@@ -126,7 +126,10 @@ def _run_pool(payloads, workers, finished):
 
     from .batch_task import run_task
 
-    ctx = mp.get_context("spawn")  # no forked BLAS or HDF5 state in the workers
+    # forkserver: workers fork from a clean server that imported the solver stack once, so they
+    # start in milliseconds without inheriting this process's threads, BLAS or HDF5 state
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["reducer.batch_task", "preprocess.model_file", "reducer.reduce"])
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
         futs = {ex.submit(run_task, p): p for p in payloads}
         try:

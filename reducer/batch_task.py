@@ -48,9 +48,11 @@ class PeakRSS:
         self.peak = max(self.peak, self.rss_mb())
 
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy loads in a worker: one BLAS thread per task
+
+
 def run_task(task: dict) -> dict:
     """Reduce one model with one mode set to its SID file; return the task's record."""
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from flexsid.errors import FlexsidError
 
     from .manifest import content_hash
