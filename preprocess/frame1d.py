@@ -175,12 +175,26 @@ def assemble_frame1d(x, *, E, rho, A, I, rotary_inertia=False, named=None, name=
             out = {k: v[:, 0] for k, v in out.items()}
         return out
 
-    def section_forces(u, xq=None, side="right"):
+    xm = 0.5 * (x[1:] + x[:-1])
+
+    def _smoothed(values, xq):
+        """Element-constant values (nel, k) read at their superconvergent midpoints and interpolated
+        linearly, extrapolated linearly beyond the first and last midpoints."""
+        if nn == 2:
+            return np.repeat(values[:1], xq.size, axis=0)
+        i = np.clip(np.searchsorted(xm, xq) - 1, 0, nn - 3)
+        t = ((xq - xm[i]) / (xm[i + 1] - xm[i]))[:, None]
+        return (1 - t) * values[i] + t * values[i + 1]
+
+    def section_forces(u, xq=None, side="right", recovery="element"):
         """Section forces at stations xq (default: every node) for u (ndof,) or (ndof, k).
 
         Returns dict x, N [N], Q [N], M [N m] on the x^- part from the x^+ part (linear strain).
-        At a node the element on ``side`` ("right", or "left") is used; the last node always
-        uses the last element, the first node the first.
+        ``recovery``: "element" takes each element's own fields (N and Q constant per element;
+        at a node the element on ``side``, "right" or "left"; the last node always uses the last
+        element, the first node the first); "smoothed" reads N and Q at the element midpoints,
+        where they are superconvergent, and interpolates them linearly (exact at the nodes for a
+        linear N, e.g. F_n(l) -> 0 for a fixed-free axial eigenmode as h -> 0 at O(h^2)).
         """
         xq = x if xq is None else np.atleast_1d(np.asarray(xq, dtype=float))
         if side == "left":
@@ -188,7 +202,56 @@ def assemble_frame1d(x, *, E, rho, A, I, rotary_inertia=False, named=None, name=
         else:
             xe = xq
         f = fields_at(u, xe)
-        return {"x": xq, "N": EA * f["du"], "Q": -EI * f["d3v"], "M": EI * f["d2v"]}
+        out = {"x": xq, "N": EA * f["du"], "Q": -EI * f["d3v"], "M": EI * f["d2v"]}
+        if recovery == "smoothed":
+            fm = fields_at(u, xm)
+            one = np.ndim(u) == 1
+            Nm = (EA * fm["du"]).reshape(nn - 1, -1)
+            Qm = (-EI * fm["d3v"]).reshape(nn - 1, -1)
+            N, Q = _smoothed(Nm, xq), _smoothed(Qm, xq)
+            out["N"], out["Q"] = (N[:, 0], Q[:, 0]) if one else (N, Q)
+        elif recovery != "element":
+            raise ValueError("recovery must be 'element' or 'smoothed'")
+        return out
+
+    gauss_s, gauss_w = np.polynomial.legendre.leggauss(4)
+    gauss_s = 0.5 * (gauss_s + 1.0)
+    gauss_w = 0.5 * gauss_w
+
+    def element_end_forces(u, qx=None, qy=None, normal_force=None):
+        """End forces of every element, (nel, 6) in [u1 v1 t1 u2 v2 t2] order [N, N m]:
+        F_e = (K_e + K_G,e) u_e - f_e, the loads the end nodes exert on the element, with f_e the
+        element's consistent load of the line loads qx(x), qy(x) [N/m] and K_G,e of the normal
+        force N(x) [N] (4-point Gauss, exact for linear q and N). In equilibrium with the applied
+        node loads to round-off, so the section forces at element ends are exact:
+        at a left end N = -F[0], Q = -F[1], M = -F[2]; at a right end N = F[3], Q = F[4], M = F[5]."""
+        u = np.asarray(u, dtype=float)
+        ue = np.stack([u[3 * np.arange(nn - 1) + k] for k in range(3)]
+                      + [u[3 * np.arange(1, nn) + k] for k in range(3)], axis=1)
+        ke = _frame_stiffness(h, EA, EI)
+        xg = x[:-1, None] + h[:, None] * gauss_s[None, :]  # (nel, 4)
+        s_, wg = gauss_s[None, :], (h[:, None] * gauss_w[None, :])
+        if normal_force is not None:
+            Ng = np.asarray(normal_force(xg), dtype=float) * np.ones_like(xg)
+            he = h[:, None]
+            # Hermite slopes N' at the Gauss points, times N, integrated
+            dN = np.stack([(-6 * s_ + 6 * s_**2) / he, (1 - 4 * s_ + 3 * s_**2) * np.ones_like(he),
+                           (6 * s_ - 6 * s_**2) / he, (-2 * s_ + 3 * s_**2) * np.ones_like(he)], axis=2)
+            kg = np.einsum("eg,egi,egj->eij", Ng * wg, dN, dN)
+            idx = np.array([1, 2, 4, 5])
+            ke[:, idx[:, None], idx[None, :]] += kg
+        F = np.einsum("eij,ej->ei", ke, ue)
+        if qx is not None:
+            q = np.asarray(qx(xg), dtype=float) * np.ones_like(xg)
+            F[:, 0] -= np.sum(wg * q * (1 - s_), axis=1)
+            F[:, 3] -= np.sum(wg * q * s_, axis=1)
+        if qy is not None:
+            q = np.asarray(qy(xg), dtype=float) * np.ones_like(xg)
+            he = h[:, None]
+            Hm = [1 - 3 * s_**2 + 2 * s_**3, he * (s_ - 2 * s_**2 + s_**3), 3 * s_**2 - 2 * s_**3, he * (-(s_**2) + s_**3)]
+            for k, col in enumerate((1, 2, 4, 5)):
+                F[:, col] -= np.sum(wg * q * Hm[k], axis=1)
+        return F
 
     model = FEModel(
         name=name,
@@ -212,6 +275,7 @@ def assemble_frame1d(x, *, E, rho, A, I, rotary_inertia=False, named=None, name=
         meta={"elements": nn - 1, "rotary_inertia": bool(rotary_inertia), "x_nodes": x},
     )
     model.meta["fields_at"] = fields_at
+    model.meta["element_end_forces"] = element_end_forces
     return model
 
 

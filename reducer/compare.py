@@ -1,0 +1,357 @@
+"""Comparing mode sets (the paper's section 2.4 as a tool): frequencies, MAC, static Ritz solutions
+and their internal forces against the full FE model and against the boundary values of eq. (7).
+
+For each mode set, under the support of its frame (chord: simply supported, tangent: cantilever,
+Buckens: free with inertia relief):
+
+- reduced frequencies: Ritz values of K, M on the set's span with the frame's rigid modes
+  removed, matched to the FE modes of the same support by the MAC;
+- a static load case (``reducer.loadcase``): the Ritz solution q = (X^T K X)^-1 X^T f, u = X q
+  (K with K_G(N) if the load case has prestress), its displacements at the named nodes, and its
+  internal forces F_n(x) = EA w1', L_b(x) = EI w2'' from the modal fields (what the SID's modal
+  stresses give a multibody code), against the FE solution and against eq. (7):
+  F_n(0) = -F_1^{1,1}, L_b(0) = -L_3^{1,1}, F_n(l) = F_1^{k,1}, L_b(l) = L_3^{k,1}.
+
+All sets share one SolverCache (one factorisation per support) and one eigen solve per support.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+
+from preprocess.eigen import solve_modes
+from preprocess.fe_model import FEModel
+from preprocess.statics import StaticSolver
+
+from .basis import build_basis
+from .frames import SolverCache, frame_support
+from .loadcase import LoadCase
+from .modeset import ModeSet, load_modeset
+
+
+MAX_FE_MODES = 400  # FE modes kept for the MAC matching
+
+
+@dataclass
+class SetResult:
+    name: str
+    frame: str
+    support: str
+    nq: int
+    shape_names: list[str]
+    frequencies_hz: np.ndarray
+    fe_frequencies_hz: np.ndarray  # the matched FE modes' frequencies
+    fe_mode_index: np.ndarray  # which FE mode (0-based, of the frame's support) each reduced mode matches
+    mac: np.ndarray  # MAC of each reduced mode with its matched FE mode
+    modes: np.ndarray = field(repr=False, default=None)  # (ndof, n) reduced modes, expanded, M-normalised
+    static: dict | None = None
+
+
+@dataclass
+class Comparison:
+    model: FEModel
+    loadcase: LoadCase | None
+    sets: list[SetResult]
+    x: np.ndarray | None = None  # stations of the internal forces [m]
+    reference: dict = field(default_factory=dict)  # FE results per support
+    timing_s: float = 0.0
+
+    def mac_between(self, a: str, b: str) -> np.ndarray:
+        A = next(s for s in self.sets if s.name == a).modes
+        B = next(s for s in self.sets if s.name == b).modes
+        return mac_matrix(self.model, A, B)
+
+
+def mac_matrix(model: FEModel, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Mass-weighted modal assurance criterion MAC_ij = (a_i^T M b_j)^2 / (a_i^T M a_i)(b_j^T M b_j)."""
+    MB = model.M @ B
+    num = (A.T @ MB) ** 2
+    da = np.einsum("ij,ij->j", A, model.M @ A)
+    db = np.einsum("ij,ij->j", B, MB)
+    return num / np.outer(da, db)
+
+
+def _ritz_modes(model: FEModel, X: np.ndarray, R: np.ndarray):
+    """Ritz frequencies and M-normalised modes of span(X) with the rigid fields R (M-orthonormal) removed."""
+    if R.shape[1]:
+        X = X - R @ (R.T @ (model.M @ X))
+    G = X.T @ (model.M @ X)
+    G = 0.5 * (G + G.T)
+    w, V = np.linalg.eigh(G)
+    keep = w > 1e-12 * w.max()
+    B = X @ (V[:, keep] / np.sqrt(w[keep]))  # M-orthonormal basis of the span
+    Kb = B.T @ (model.K @ B)
+    lam, W = np.linalg.eigh(0.5 * (Kb + Kb.T))
+    return lam, B @ W
+
+
+def stations(model: FEModel, n: int = 201) -> np.ndarray:
+    """Stations along the beam for internal forces: uniform for frame elements, the mesh's node
+    columns for 2D models (where section cuts are exact)."""
+    if model.family == "frame1d":
+        L = model.length
+        xs = np.linspace(0.0, L, n)
+        return np.unique(np.concatenate([xs, model.meta["x_nodes"]]))
+    xs = np.unique(np.round(model.mesh_points[:, 0], 12))
+    return xs
+
+
+def _distributed(model: FEModel, lc: LoadCase):
+    """Line-load densities qx(x), qy(x) [N/m] of a load case on a 1D model (line loads + weight)."""
+    rhoA = model.material.density * model.section.area
+    gx, gy = lc.gravity if lc.gravity is not None else (0.0, 0.0)
+
+    def q(direction, g):
+        def f(x):
+            out = rhoA * g * np.ones_like(x)
+            for ll in lc.line_loads:
+                if ll["direction"] != direction:
+                    continue
+                x0 = ll["x0"]
+                x1 = model.length if ll["x1"] is None else ll["x1"]
+                inside = (x >= x0 - 1e-12) & (x <= x1 + 1e-12)
+                out = out + np.where(inside, ll["q0"] + (ll["q1"] - ll["q0"]) * (x - x0) / max(x1 - x0, 1e-300), 0)
+            return out
+        return f
+
+    return q("x", gx), q("y", gy)
+
+
+class _Reference:
+    """FE solutions of the load case, one per support, with the load case's prestress.
+
+    The load components are given in the chord frame. Without prestress (linear theory) every
+    frame sees the same components. With prestress (second-order theory) each frame sees the same
+    physical loads: the frame is the chord frame moved by the rigid motion that its conditions take
+    out of the chord solution, and the loads are resolved in it (``LoadCase.rotated``);
+    ``balance_lateral`` first corrects two lateral node forces so that the chord supports carry
+    nothing (the loads in equilibrium on the deformed body).
+    """
+
+    def __init__(self, model: FEModel, lc: LoadCase, cache: SolverCache):
+        self.model, self.cache = model, cache
+        self._by_support: dict[str, dict] = {}
+        self.normal_force = None
+        self.normal_force_elements = None
+        self.Kg = None
+        self.chord = frame_support(model, "chord")
+        if lc.prestress == "self":
+            # the load case's own normal force, from its linear solution under the chord support
+            u0 = cache.solver(self.chord).solve(lc.vector(model))
+            self.Kg = model.geometric_stiffness(u0)
+            if model.family == "frame1d":
+                EA = model.material.youngs_modulus * model.section.area
+                xn = model.meta["x_nodes"]
+                self.normal_force_elements = (xn, EA * np.diff(u0[0::3]) / np.diff(xn))
+        elif lc.prestress is not None:
+            n0, n1 = lc.prestress
+            self.normal_force = lambda x: n0 + n1 * np.asarray(x)
+            self.Kg = model.geometric_stiffness(normal_force=self.normal_force)
+        self.model_g = model if self.Kg is None else dataclasses.replace(model, K=(model.K + self.Kg).tocsr())
+        self._chord_solver = StaticSolver(self.model_g, self.chord) if self.Kg is not None else cache.solver(self.chord)
+        self.lc = self._balanced(lc) if lc.balance_lateral else lc
+        self.f = self.lc.vector(model)
+        self.u_chord = self._chord_solver.solve(self.f)
+
+    def _balanced(self, lc: LoadCase) -> LoadCase:
+        """Correct the lateral forces at the two balance nodes so that the chord reactions vanish."""
+        a, b = lc.balance_lateral
+        held = [self.model.node(lab).dofs[1] for lab, _ in self.chord.holds]
+        def lateral_reactions(f):  # noqa: E306
+            u = self._chord_solver.solve(f)
+            return self._chord_solver.reactions(u, f)[held]
+        r0 = lateral_reactions(lc.vector(self.model))
+        from preprocess import loads
+        A = np.column_stack([lateral_reactions(loads.node_force(self.model, n, "y", 1.0)) for n in (a, b)])
+        d = np.linalg.lstsq(A, -r0, rcond=None)[0]
+        forces = list(lc.node_forces) + [(a, 0.0, float(d[0])), (b, 0.0, float(d[1]))]
+        return dataclasses.replace(lc, node_forces=forces, balance_lateral=[])
+
+    def frame_rotation(self, support) -> float:
+        """Angle [rad] of the frame of ``support`` relative to the chord frame, from the chord solution."""
+        model = self.model
+        system = self.cache.system(support)
+        R = model.rigid_fields(tuple(model.node(self.chord.holds[0][0]).position))
+        from preprocess.supports import support_constraints
+        G = support_constraints(model, support)
+        rows = [np.asarray(G @ R), ] if G.shape[0] else []
+        rhs = [np.asarray(G @ self.u_chord)] if G.shape[0] else []
+        if system.n_rigid:
+            MR = model.M @ system.rigid
+            rows.append(MR.T @ R)
+            rhs.append(MR.T @ self.u_chord)
+        c = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[0]
+        return float(c[2])
+
+    def loads_for(self, support) -> tuple[LoadCase, np.ndarray]:
+        if self.Kg is None or support.describe() == self.chord.describe():
+            return self.lc, self.f
+        lc = self.lc.rotated(self.frame_rotation(support))
+        return lc, lc.vector(self.model)
+
+    def solve(self, support) -> dict:
+        key = support.describe()
+        if key in self._by_support:
+            return self._by_support[key]
+        lc, f = self.loads_for(support)
+        if self.Kg is None:
+            solver = self.cache.solver(support)
+        elif key == self.chord.describe():
+            solver = self._chord_solver
+        else:
+            solver = StaticSolver(self.model_g, support)
+        u = solver.solve(f)
+        out = {"u": u, "reaction": solver.reactions(u, f), "solver": solver, "f": f, "lc": lc}
+        self._by_support[key] = out
+        return out
+
+    def element_end_forces(self, u, lc: LoadCase, f=None, solver=None):
+        """1D only: exact element end forces of the FE solution (with element loads, K_G, and the
+        rigid-body inertia of an inertia-relief solution)."""
+        qx0, qy0 = _distributed(self.model, lc)
+        qx, qy = qx0, qy0
+        if solver is not None and solver.inertia_relief:
+            model = self.model
+            x0 = tuple(model.node(self.chord.holds[0][0]).position)
+            Ru = model.rigid_fields(x0)
+            a = np.linalg.solve(Ru.T @ (model.M @ Ru), Ru.T @ f)  # ax, ay, alpha of the balancing motion
+            rhoA = model.material.density * model.section.area
+            qx = lambda x: qx0(x) - rhoA * a[0]  # noqa: E731  (on the axis y = 0)
+            qy = lambda x: qy0(x) - rhoA * (a[1] + a[2] * (x - x0[0]))  # noqa: E731
+        nf = self.normal_force
+        if self.normal_force_elements is not None:
+            xn, Ne = self.normal_force_elements
+            nf = lambda x: Ne[np.clip(np.searchsorted(xn, x[:, :1], side="right") - 1, 0, Ne.size - 1)] * np.ones_like(x)  # noqa: E731
+        return self.model.meta["element_end_forces"](u, qx=qx, qy=qy, normal_force=nf)
+
+
+def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, nstations: int = 201,
+            cache: SolverCache | None = None) -> Comparison:
+    """Compare mode sets (names, files or ModeSet objects) on ``model``; see the module docstring."""
+    t0 = time.perf_counter()
+    cache = cache or SolverCache(model)
+    sets = [m if isinstance(m, ModeSet) else load_modeset(m) for m in modesets]
+    fe_modes: dict[str, object] = {}
+    results: list[SetResult] = []
+    ref = _Reference(model, loadcase, cache) if loadcase is not None else None
+    xs = stations(model, nstations) if loadcase is not None else None
+    root_label = tip_label = None
+    for ms in sets:
+        basis = build_basis(model, ms, cache)
+        sup = frame_support(model, ms.frame, ms.root, ms.tip)
+        system = cache.system(sup)
+        lam, Y = _ritz_modes(model, basis.shapes, system.rigid)
+        key = sup.describe()
+        fmax = 1.1 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi)  # Ritz values bound the FE ones from above
+        fm = fe_modes.get(key)
+        if fm is None or fm.frequencies_hz[-1] < fmax:
+            nmax = system.K.shape[0] - system.n_rigid - 1
+            fm = solve_modes(model, sup, fmax=fmax, system=system) if nmax > MAX_FE_MODES else \
+                solve_modes(model, sup, count=nmax, system=system)
+            if fm.count > MAX_FE_MODES:
+                keep = np.arange(MAX_FE_MODES)
+                fm = dataclasses.replace(fm, omega2=fm.omega2[keep], shapes=fm.shapes[:, keep],
+                                         kinds=[fm.kinds[i] for i in keep], energy_share_x=fm.energy_share_x[keep])
+            fe_modes[key] = fm
+        mac = mac_matrix(model, Y, fm.shapes)
+        match = np.argmax(mac, axis=1)
+        res = SetResult(
+            name=ms.name, frame=ms.frame, support=sup.describe(), nq=basis.count, shape_names=basis.names,
+            frequencies_hz=np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi),
+            fe_frequencies_hz=fm.frequencies_hz[match], fe_mode_index=match,
+            mac=mac[np.arange(match.size), match], modes=Y,
+        )
+        if ref is not None:
+            res.static = _static(model, ref, sup, basis.shapes, xs)
+            root_label, tip_label = sup.holds[0][0] if sup.holds else None, sup.holds[-1][0] if sup.holds else None
+        results.append(res)
+    comp = Comparison(model, loadcase, results, xs, timing_s=time.perf_counter() - t0)
+    if ref is not None:
+        comp.reference = {k: _reference_summary(model, ref, v, xs) for k, v in ref._by_support.items()}
+    comp.timing_s = time.perf_counter() - t0
+    return comp
+
+
+def _forces(model: FEModel, U: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """F_n and L_b at the stations; frame elements read N at their superconvergent midpoints."""
+    sf = model.section_forces(U, xs, recovery="smoothed") if model.family == "frame1d" else \
+        model.section_forces(U, xs)
+    return np.asarray(sf["N"]), np.asarray(sf["M"])
+
+
+def _end_nodes(model: FEModel):
+    labels = list(model.named_nodes)
+    xs = np.array([model.named_nodes[k].position[0] for k in labels])
+    return labels[int(np.argmin(xs))], labels[int(np.argmax(xs))]
+
+
+def boundary_values(model: FEModel, lc: LoadCase, reaction: np.ndarray) -> dict:
+    """The internal forces at x = 0 and x = l that the loads imply (eq. 7), reactions included."""
+    a, b = _end_nodes(model)
+    out = {}
+    for label, sgn, tag in ((a, -1.0, "0"), (b, 1.0, "l")):
+        fx, fy, mz = lc.node_load(label)
+        d = model.node(label).dofs
+        out[f"Fn_{tag}"] = sgn * (fx + reaction[d[0]])
+        out[f"Lb_{tag}"] = sgn * (mz + reaction[d[2]])
+    return out
+
+
+def _reference_summary(model, ref: _Reference, sol: dict, xs) -> dict:
+    u = sol["u"]
+    Fn, Lb = _forces(model, u, xs)
+    bv = boundary_values(model, sol["lc"], sol["reaction"])
+    out = {"Fn": Fn, "Lb": Lb, "boundary": bv}
+    if model.family == "frame1d":
+        F = ref.element_end_forces(u, sol["lc"], sol["f"], sol["solver"])
+        out["element_ends"] = {"Fn_0": -F[0, 0], "Lb_0": -F[0, 2], "Fn_l": F[-1, 3], "Lb_l": F[-1, 5]}
+        xn = model.meta["x_nodes"]
+        # exact nodal values: right ends of elements (and the left end of the first)
+        out["nodal_x"] = xn
+        out["nodal_Fn"] = np.concatenate([[-F[0, 0]], F[:, 3]])
+        out["nodal_Lb"] = np.concatenate([[-F[0, 2]], F[:, 5]])
+    else:
+        sf = model.section_forces(u, [float(np.min(xs)), float(np.max(xs))])
+        out["element_ends"] = {"Fn_0": float(sf["N"][0]), "Lb_0": float(sf["M"][0]),
+                               "Fn_l": float(sf["N"][-1]), "Lb_l": float(sf["M"][-1])}
+    return out
+
+
+def _errors(got: np.ndarray, want: np.ndarray) -> dict:
+    d = got - want
+    return {"max": float(np.max(np.abs(d))), "l2": float(np.sqrt(np.mean(d**2))),
+            "at_0": float(d[0]), "at_l": float(d[-1])}
+
+
+def _static(model: FEModel, ref: _Reference, sup, X: np.ndarray, xs: np.ndarray) -> dict:
+    sol = ref.solve(sup)
+    solver = sol["solver"]
+    mg = ref.model_g
+    fb = solver.balance(sol["f"][:, None])[:, 0]
+    R = solver.system.rigid
+    if R.shape[1]:
+        # deformation relative to a frame with rigid modes (Buckens): the M-orthogonal part of the
+        # shapes, as the FE reference (inertia relief) is; internal forces do not see the rigid part
+        X = X - R @ (R.T @ (model.M @ X))
+    Kr = X.T @ (mg.K @ X)
+    q = sla.solve(0.5 * (Kr + Kr.T), X.T @ fb, assume_a="sym")
+    u = X @ q
+    Fn, Lb = _forces(model, u, xs)
+    Fn_fe, Lb_fe = _forces(model, sol["u"], xs)
+    bv = boundary_values(model, sol["lc"], sol["reaction"])
+    nodes = {}
+    for label, nd in model.named_nodes.items():
+        nodes[label] = {"u": float(u[nd.dofs[0]]), "v": float(u[nd.dofs[1]]), "theta": float(u[nd.dofs[2]]),
+                        "fe_u": float(sol["u"][nd.dofs[0]]), "fe_v": float(sol["u"][nd.dofs[1]]),
+                        "fe_theta": float(sol["u"][nd.dofs[2]])}
+    return {
+        "q": q, "Fn": Fn, "Lb": Lb, "fe_Fn": Fn_fe, "fe_Lb": Lb_fe, "nodes": nodes, "boundary": bv,
+        "errors_vs_fe": {"Fn": _errors(Fn, Fn_fe), "Lb": _errors(Lb, Lb_fe)},
+        "errors_vs_boundary": {"Fn_0": float(Fn[0] - bv["Fn_0"]), "Fn_l": float(Fn[-1] - bv["Fn_l"]),
+                               "Lb_0": float(Lb[0] - bv["Lb_0"]), "Lb_l": float(Lb[-1] - bv["Lb_l"])},
+    }

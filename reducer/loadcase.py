@@ -1,0 +1,162 @@
+"""Static load-case files (TOML) for mode-set comparisons: loads on one body in its body frame.
+
+Schema (docs/compare.md)::
+
+    [loadcase]
+    name = "..."
+    description = "..."
+
+    [[node_force]]            # a force at a named node [N], body-frame components
+    node = "1"
+    fx = -157.7
+    fy = -5.72
+
+    [[node_torque]]           # a torque about z at a named node [N m]
+    node = "3"
+    mz = -11.44
+
+    [[line_load]]             # q(x) from q0 at x0 to q1 at x1 [N/m] along x or y
+    direction = "y"
+    q0 = 1.0
+    q1 = 1.0                  # default q0 (uniform)
+
+    [gravity]                 # self-weight, gravitational acceleration in body coordinates [m/s^2]
+    g = [9.81, 0.0]
+
+    [prestress]               # stress stiffening K_G(N) in the bending response
+    normal_force = "self"     # N(x) of this load case's own axial solution, or
+    # normal_force = [N0, N1] # N(x) = N0 + N1 x [N]
+    balance_lateral = ["1", "3"]  # optional: lateral forces at these two nodes corrected so that
+                              # the loads are in equilibrium on the deformed body (second order)
+
+The loads should be self-equilibrated (a body in equilibrium with its joints and weight); any
+remainder is taken by the frame's supports (or balanced by inertia in a Buckens frame), and the
+comparison reports it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flexsid.errors import InputError
+from flexsid.paths import resolve_data_file
+from flexsid.schema import Table, load_toml
+
+
+@dataclass
+class LoadCase:
+    """Loads on a body: node loads, line loads, gravity; optional prestress for K_G."""
+
+    name: str
+    file: str
+    node_forces: list[tuple[str, float, float]] = field(default_factory=list)  # (node, fx, fy)
+    node_torques: list[tuple[str, float]] = field(default_factory=list)  # (node, mz)
+    line_loads: list[dict] = field(default_factory=list)
+    gravity: tuple[float, float] | None = None
+    prestress: str | tuple[float, float] | None = None  # "self" or (N0, N1)
+    balance_lateral: list[str] = field(default_factory=list)
+    description: str = ""
+
+    def rotated(self, phi: float) -> "LoadCase":
+        """The same physical loads resolved in a frame rotated by ``phi`` [rad] about z (forces,
+        gravity and line-load vectors turn by -phi; torques stay)."""
+        c, s = np.cos(phi), np.sin(phi)
+        rot = lambda fx, fy: (c * fx + s * fy, -s * fx + c * fy)  # noqa: E731
+        out = dataclasses.replace(self, node_forces=[(n, *rot(fx, fy)) for n, fx, fy in self.node_forces],
+                                  line_loads=[], gravity=None if self.gravity is None else rot(*self.gravity))
+        for ll in self.line_loads:
+            ex, ey = (1.0, 0.0) if ll["direction"] == "x" else (0.0, 1.0)
+            for d, comp in zip(("x", "y"), rot(ex, ey)):
+                if abs(comp) > 1e-15:
+                    out.line_loads.append({**ll, "direction": d, "q0": comp * ll["q0"], "q1": comp * ll["q1"]})
+        return out
+
+    def vector(self, model) -> np.ndarray:
+        """The full-length load vector (ndof,) [N, N m] on ``model``."""
+        from preprocess import loads
+
+        f = np.zeros(model.ndof)
+        for i, (node, fx, fy) in enumerate(self.node_forces):
+            model.node(node, file=self.file, field=f"node_force[{i}].node")
+            f += loads.node_force(model, node, "x", fx) + loads.node_force(model, node, "y", fy)
+        for i, (node, mz) in enumerate(self.node_torques):
+            model.node(node, file=self.file, field=f"node_torque[{i}].node")
+            f += loads.node_torque(model, node, mz)
+        for ll in self.line_loads:
+            f += loads.line_load(model, ll["direction"], ll["q0"], ll["q1"], ll["x0"], ll["x1"])
+        if self.gravity is not None:
+            f += loads.gravity(model, self.gravity)
+        return f
+
+    def node_load(self, label: str) -> tuple[float, float, float]:
+        """Sum of the (fx, fy, mz) applied at node ``label``."""
+        fx = sum(a for n, a, _ in self.node_forces if n == label)
+        fy = sum(b for n, _, b in self.node_forces if n == label)
+        mz = sum(m for n, m in self.node_torques if n == label)
+        return fx, fy, mz
+
+
+def read_loadcase(path: str | Path) -> LoadCase:
+    """Parse and validate a load-case file (a path, or a name in data/loadcases)."""
+    p = resolve_data_file(str(path), "loadcases")
+    raw = load_toml(p, "load-case file")
+    file = str(p)
+    top = Table(raw, file)
+    lt = top.table("loadcase", required=False) or Table({}, file, "loadcase")
+    lc = LoadCase(name=lt.string("name", p.stem), file=file, description=lt.string("description", ""))
+    lt.finish()
+    for i, item in enumerate(_array(top, "node_force")):
+        t = Table(item, file, f"node_force[{i}]")
+        lc.node_forces.append((_label(t), t.number("fx", 0.0), t.number("fy", 0.0)))
+        t.finish()
+    for i, item in enumerate(_array(top, "node_torque")):
+        t = Table(item, file, f"node_torque[{i}]")
+        lc.node_torques.append((_label(t), t.number("mz")))
+        t.finish()
+    for i, item in enumerate(_array(top, "line_load")):
+        t = Table(item, file, f"line_load[{i}]")
+        q0 = t.number("q0")
+        lc.line_loads.append({"direction": t.string("direction", "y", choices=("x", "y")), "q0": q0,
+                              "q1": t.number("q1", q0), "x0": t.number("x0", 0.0), "x1": t.number("x1", None)})
+        t.finish()
+    gt = top.table("gravity", required=False)
+    if gt is not None:
+        lc.gravity = tuple(gt.vector("g", 2))
+        gt.finish()
+    pt = top.table("prestress", required=False)
+    if pt is not None:
+        v = pt.raw("normal_force")
+        if v == "self":
+            lc.prestress = "self"
+        elif isinstance(v, list) and len(v) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool)
+                                                         for a in v):
+            lc.prestress = (float(v[0]), float(v[1]))
+        else:
+            raise pt.error("normal_force", f"must be \"self\" or [N0, N1] (N(x) = N0 + N1 x), got {v!r}")
+        bal = pt.raw("balance_lateral", [])
+        if not (isinstance(bal, list) and all(isinstance(b, (str, int)) for b in bal) and len(bal) in (0, 2)):
+            raise pt.error("balance_lateral", f"must be a list of two node labels, got {bal!r}")
+        lc.balance_lateral = [str(b) for b in bal]
+        pt.finish()
+    top.finish()
+    if not (lc.node_forces or lc.node_torques or lc.line_loads or lc.gravity):
+        raise InputError("defines no load (node_force, node_torque, line_load or gravity)", file=file)
+    return lc
+
+
+def _array(top: Table, key: str) -> list:
+    v = top.raw(key, [])
+    if not isinstance(v, list):
+        raise top.error(key, f"must be an array of tables ([[{key}]]), got {type(v).__name__}")
+    return v
+
+
+def _label(t: Table) -> str:
+    v = t.raw("node")
+    if isinstance(v, bool) or not isinstance(v, (str, int)):
+        raise t.error("node", f"must be a node label, got {v!r}")
+    return str(v)
