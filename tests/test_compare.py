@@ -80,7 +80,7 @@ def test_config2_internal_forces_against_eq11(config2):
     assert abs(mean_first - 152.8) < 1.0 and abs(mean_last - 63.8) < 1.0
     assert abs(at(Fn, 1.0) - 108.3) < 1.0
     assert abs(at(Lb, 0.0)) < 1e-6
-    assert abs(at(Lb, 1.0) - (-2.47)) < 0.1  # stress stiffening: -5.7 N m without the tension
+    assert abs(at(Lb, 1.0) - (-2.47)) < 0.1  # stress stiffening: -7.40 N m without the tension
     assert abs(at(Lb, 2.0) - (-11.44)) < 1e-6
 
 
