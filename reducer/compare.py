@@ -28,13 +28,14 @@ from preprocess.eigen import solve_modes
 from preprocess.fe_model import FEModel
 from preprocess.statics import StaticSolver
 
-from .basis import build_basis
+from .basis import build_basis, mode_cache
 from .frames import SolverCache, frame_support
 from .loadcase import LoadCase
 from .modeset import ModeSet, load_modeset
 
 
-MAX_FE_MODES = 400  # FE modes kept for the MAC matching
+MAX_FE_MODES = 60  # larger models: the lowest nq + 10 FE modes per support (at most this many)
+SMALL_MODEL = 2000  # up to this many DOFs: all FE modes up to 1.5 x the highest reduced frequency
 
 
 @dataclass
@@ -46,7 +47,10 @@ class SetResult:
     shape_names: list[str]
     frequencies_hz: np.ndarray
     fe_frequencies_hz: np.ndarray  # the matched FE modes' frequencies
-    fe_mode_index: np.ndarray  # which FE mode (0-based, of the frame's support) each reduced mode matches
+    fe_mode_index: np.ndarray  # which FE mode (0-based, of the frame's support) each reduced mode
+    # matches by the MAC (small models: among all FE modes up to 1.5 x its highest frequency;
+    # larger ones: among the lowest nq + 10); -1 where the reduced mode lies above 1.5x the
+    # highest of them (then fe_frequencies_hz and mac are NaN)
     mac: np.ndarray  # MAC of each reduced mode with its matched FE mode
     modes: np.ndarray = field(repr=False, default=None)  # (ndof, n) reduced modes, expanded, M-normalised
     static: dict | None = None
@@ -236,7 +240,7 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     t0 = time.perf_counter()
     cache = cache or SolverCache(model)
     sets = [m if isinstance(m, ModeSet) else load_modeset(m) for m in modesets]
-    fe_modes: dict[str, object] = {}
+    fe_modes = mode_cache(model, cache)._modes  # shared with the basis builder: one eigen solve per support
     results: list[SetResult] = []
     ref = _Reference(model, loadcase, cache) if loadcase is not None else None
     xs = stations(model, nstations) if loadcase is not None else None
@@ -247,24 +251,30 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         system = cache.system(sup)
         lam, Y = _ritz_modes(model, basis.shapes, system.rigid)
         key = sup.describe()
-        fmax = 1.1 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi)  # Ritz values bound the FE ones from above
+        # FE modes of the frame's support: the lowest nq + 10 (one solve per support, shared)
+        nmax = system.K.shape[0] - system.n_rigid - 1
         fm = fe_modes.get(key)
-        if fm is None or fm.frequencies_hz[-1] < fmax:
-            nmax = system.K.shape[0] - system.n_rigid - 1
-            fm = solve_modes(model, sup, fmax=fmax, system=system) if nmax > MAX_FE_MODES else \
-                solve_modes(model, sup, count=nmax, system=system)
-            if fm.count > MAX_FE_MODES:
-                keep = np.arange(MAX_FE_MODES)
-                fm = dataclasses.replace(fm, omega2=fm.omega2[keep], shapes=fm.shapes[:, keep],
-                                         kinds=[fm.kinds[i] for i in keep], energy_share_x=fm.energy_share_x[keep])
-            fe_modes[key] = fm
+        f_top = 1.5 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi)
+        if nmax <= SMALL_MODEL:  # small models: every FE mode up to 1.5 x the highest reduced one
+            if fm is None or (fm.frequencies_hz[-1] < f_top and fm.count < nmax):
+                fm = solve_modes(model, sup, fmax=f_top, system=system)
+                fe_modes[key] = fm
+        else:
+            need = min(lam.size + 10, MAX_FE_MODES, nmax)
+            if fm is None or fm.count < need:
+                fm = solve_modes(model, sup, count=need, system=system)
+                fe_modes[key] = fm
         mac = mac_matrix(model, Y, fm.shapes)
         match = np.argmax(mac, axis=1)
+        # a reduced mode far above the FE modes computed has no partner among them
+        f_red = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
+        unmatched = f_red > 1.5 * fm.frequencies_hz[-1]
+        fe_f = np.where(unmatched, np.nan, fm.frequencies_hz[match])
+        mac_d = np.where(unmatched, np.nan, mac[np.arange(match.size), match])
+        match = np.where(unmatched, -1, match)
         res = SetResult(
             name=ms.name, frame=ms.frame, support=sup.describe(), nq=basis.count, shape_names=basis.names,
-            frequencies_hz=np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi),
-            fe_frequencies_hz=fm.frequencies_hz[match], fe_mode_index=match,
-            mac=mac[np.arange(match.size), match], modes=Y,
+            frequencies_hz=f_red, fe_frequencies_hz=fe_f, fe_mode_index=match, mac=mac_d, modes=Y,
         )
         if ref is not None:
             res.static = _static(model, ref, sup, basis.shapes, xs)

@@ -47,11 +47,14 @@ def run(args) -> int:
     comp = compare(model, names, lc, nstations=args.stations)
 
     print(f"{model.name}: {model.family}, {model.ndof} DOFs; {len(comp.sets)} mode sets in {comp.timing_s:.2f} s")
-    print(f"{'set':>6} {'frame':>8} {'nq':>3}  {'f1 [Hz]':>10} {'FE f1':>10}  {'max |df/f|':>10}  {'min MAC':>7}")
+    print(f"{'set':>6} {'frame':>8} {'nq':>3}  {'f1 [Hz]':>10} {'FE f1':>10}  {'max |df/f|':>10}  {'min MAC':>7}"
+          "   (over the reduced modes matched to FE modes)")
     for s in comp.sets:
-        rel = np.abs(s.frequencies_hz / s.fe_frequencies_hz - 1)
+        ok = s.fe_mode_index >= 0
+        rel = np.abs(s.frequencies_hz[ok] / s.fe_frequencies_hz[ok] - 1)
         print(f"{s.name:>6} {s.frame:>8} {s.nq:>3}  {s.frequencies_hz[0]:10.5f} {s.fe_frequencies_hz[0]:10.5f}  "
-              f"{rel.max():10.2e}  {s.mac.min():7.4f}")
+              f"{rel.max(initial=0.0):10.2e}  {np.min(s.mac[ok], initial=1.0):7.4f}"
+              + (f"  ({np.sum(~ok)} above the FE modes computed)" if np.any(~ok) else ""))
     if lc is not None:
         print(f"\nload case: {lc.name}")
         print(f"{'set':>6}  {'Fn(0)':>8} {'Fn(l)':>8} {'Lb(0)':>8} {'Lb(l)':>8}   {'Fn max err':>10} {'Fn L2':>8}"
