@@ -1,0 +1,153 @@
+"""SID scaling: the complete SID of 2D plane-stress beams of 1e4 to 1e6 DOFs, 30 modes + 6 static modes.
+
+Model: data/models/paper_beam_2d.toml (quad9 strip L = 2 m, h = 3 mm) with elements_x, elements_y
+set for the target DOF count (ny the even number nearest 2 sqrt(DOFs / 1e4), nx to match).
+Mode set: tangent frame, the 30 lowest cantilever eigenmodes + static modes for unit forces x, y
+and a unit torque at nodes 2 and 3 (36 columns), Ritz-orthonormalised (next to 30 eigenmodes the
+tip static modes are nearly dependent in mass: Me would have a condition number near 1e15). Each size runs in its own process, so its peak
+memory (ru_maxrss) is its own; stages timed: assembly, basis (eigen + static solves), stiffening
+(one factorisation, 16 unit loads, K_G projections), mass objects, modal stresses, and the HDF5
+write (without the full-field shapes unless --fields).
+
+One JSON line per size on stdout; at the end the fitted exponent p of t_total ~ (DOFs x modes^2)^p
+(least squares in log-log). Progress on stderr.
+
+Usage: python benchmarks/sid_scaling.py [--sizes 1e4,3e4,1e5,3e5,1e6] [--modes 30] [--fields]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+MODESET = """name = "bench_tangent_{n}_plus_6"
+frame = "tangent"
+orthonormalise = true
+[[eigenmodes]]
+support = "cantilever"
+direction = "any"
+count = {n}
+[[static]]
+name = "forces"
+support = "cantilever"
+load = "node_force"
+node = ["2", "3"]
+direction = "*"
+[[static]]
+name = "torques"
+support = "cantilever"
+load = "node_torque"
+node = ["2", "3"]
+"""
+
+
+def log(*a):
+    print(*a, file=sys.stderr, flush=True)
+
+
+def mesh_for(target: float) -> tuple[int, int]:
+    """(nx, ny) of the quad9 strip nearest ``target`` DOFs: ny even, nx from (2 nx + 1)(2 ny + 1) 2."""
+    ny = max(2, 2 * int(round(np.sqrt(target / 1e4))))
+    nx = max(1, int(round((target / (2 * (2 * ny + 1)) - 1) / 2)))
+    return nx, ny
+
+
+def run_one(target: float, modes: int, fields: bool) -> dict:
+    import resource
+
+    from flexsid.sid import write_sid_hdf5
+    from preprocess.model_file import load_model
+    import reducer.reduce as rr
+
+    times: dict[str, float] = {}
+
+    def timed(name, fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                times[name] = times.get(name, 0.0) + time.perf_counter() - t0
+        return wrapper
+
+    rr.build_basis = timed("basis_s", rr.build_basis)
+    rr.stiffening_projections = timed("stiffening_s", rr.stiffening_projections)
+    rr.mass_objects = timed("mass_objects_s", rr.mass_objects)
+    rr.stress.node_sigma = timed("stress_s", rr.stress.node_sigma)
+    rr.stress.element_end_forces = timed("stress_s", rr.stress.element_end_forces)
+    nx, ny = mesh_for(target)
+    t0 = time.perf_counter()
+    model = load_model("paper_beam_2d", {"discretisation.elements_x": nx, "discretisation.elements_y": ny})
+    times["assembly_s"] = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        ms = Path(tmp) / "bench.toml"
+        ms.write_text(MODESET.format(n=modes))
+        t1 = time.perf_counter()
+        sid = rr.reduce(model, ms, fields=fields)
+        times["reduce_s"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        out = Path(tmp) / "bench.sid.h5"
+        write_sid_hdf5(sid, out)
+        times["write_s"] = time.perf_counter() - t2
+        size = out.stat().st_size
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return {"target_dofs": target, "ndof": int(model.ndof), "elements_x": nx, "elements_y": ny, "nq": sid.nq,
+            "total_s": times["assembly_s"] + times["reduce_s"] + times["write_s"],
+            **{k: round(v, 4) for k, v in times.items()}, "file_mb": round(size / 2**20, 3),
+            "peak_rss_mb": round(rss, 1), "f1_hz": float(np.min(sid.frequencies_hz)), "fields": fields}
+
+
+def fit_exponent(rows: list[dict]) -> float | None:
+    """p in t = c (ndof nq^2)^p, least squares in log-log (None for fewer than 2 sizes)."""
+    if len(rows) < 2:
+        return None
+    x = np.log([r["ndof"] * r["nq"] ** 2 for r in rows])
+    y = np.log([r["total_s"] for r in rows])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="1e4,3e4,1e5,3e5,1e6", help="target DOF counts, comma separated")
+    ap.add_argument("--modes", type=int, default=30, help="eigenmodes (plus 6 static modes)")
+    ap.add_argument("--fields", action="store_true", help="include the full-field shapes and 2D stresses")
+    ap.add_argument("--one", type=float, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.one:
+        print(json.dumps(run_one(a.one, a.modes, a.fields)), flush=True)
+        return 0
+    rows = []
+    for s in (float(v) for v in a.sizes.split(",")):
+        log(f"size {s:.0e} ...")
+        cmd = [sys.executable, __file__, "--one", repr(s), "--modes", str(a.modes)] + (["--fields"] if a.fields else [])
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            log(res.stderr.strip().splitlines()[-1] if res.stderr.strip() else f"exit {res.returncode}")
+            print(json.dumps({"target_dofs": s, "error": res.stderr.strip().splitlines()[-1:]}), flush=True)
+            continue
+        line = res.stdout.strip().splitlines()[-1]
+        rows.append(json.loads(line))
+        print(line, flush=True)
+    p = fit_exponent(rows)
+    if p is not None:
+        print(f"fitted exponent of total time vs DOFs x modes^2: {p:.3f} ({len(rows)} sizes)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,55 @@
+"""Reduce a model with a mode set to the SID of the body, written as HDF5."""
+
+from __future__ import annotations
+
+import json
+import time
+import warnings
+
+from flexsid.errors import UsageError
+
+
+def add_arguments(p):
+    p.add_argument("model", help="model file (TOML) or the name of a shipped model (data/models)")
+    p.add_argument("--modeset", required=True, metavar="NAME_OR_FILE",
+                   help="mode-set file, or a name in data/modesets (C1..C7, T2, T7, B2, B7, B8, ...)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.sid.h5", help="the SID file to write")
+    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a model field, e.g. discretisation.elements=80 (repeatable)")
+    p.add_argument("--no-fields", action="store_true", help="leave the mesh and full-field shapes out")
+
+
+def _overrides(items: list[str]) -> dict:
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise UsageError(f"--param needs KEY=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        try:
+            out[k.strip()] = json.loads(v)
+        except json.JSONDecodeError:
+            out[k.strip()] = v
+    return out
+
+
+def run(args) -> int:
+    from preprocess.model_file import load_model
+    from reducer.basis import BasisWarning
+    from reducer.reduce import reduce_to_file
+
+    t0 = time.perf_counter()
+    overrides = _overrides(args.param)
+    model = load_model(args.model, overrides or None)
+    if overrides:
+        model.meta["overrides"] = overrides
+    with warnings.catch_warnings():  # the reducer's warnings are printed below as notes, one line each
+        warnings.simplefilter("ignore", BasisWarning)
+        sid = reduce_to_file(model, args.modeset, args.output, fields=not args.no_fields)
+    wall = time.perf_counter() - t0
+    f = ", ".join(f"{x:.4g}" for x in sid.frequencies_hz)
+    print(f"{args.output}: {sid.provenance['modeset_name']} on {model.name}, {sid.frame_type} frame, "
+          f"{sid.nq} elastic coordinates, mass {sid.mass:.6g} kg ({wall:.2f} s)")
+    print(f"  frequencies of the columns [Hz]: {f}")
+    for note in json.loads(sid.provenance.get("notes", "[]")):
+        print(f"  note: {note}")
+    return 0

@@ -1,0 +1,576 @@
+"""The SID contract: Standard Input Data of one flexible body, its HDF5 file, and its identities.
+
+This module is all that the multibody solver needs of a flexible body; it imports numpy and h5py
+only. Every matrix of the SID is a :class:`Taylor` object M(q) = M0 + sum_k M1[:, :, k] q_k,
+resolved in the body frame (tangent, chord or Buckens), SI units. Objects and formulas:
+shared/docs/sid.md; the file layout: docs/sid-hdf5.md.
+
+Conventions (also written into every file, see :data:`CONVENTIONS`):
+- M1 is stored nrow x ncol x nq, the mode index last.
+- AP: the columns of AP are the node axes in body coordinates, AP(q) = (I + psi~ q) AP0.
+- Oe columns: products of omega (xx, yy, zz, xy, yz, zx) = (w1^2, w2^2, w3^2, w1 w2, w2 w3, w1 w3).
+- J: the 3 x 3 inertia tensor about the body frame origin (off-diagonals -int x y dm).
+- Gr, Ge: block k (columns 3k..3k+2, 0-based k) belongs to qdot_k.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+SCHEMA_FORMAT = "flexsid SID"
+SCHEMA_VERSION = 1
+M1_INDEX_ORDER = "row, col, mode"
+OE_COLUMNS = ("xx", "yy", "zz", "xy", "yz", "zx")
+BODY_OBJECTS = ("mdCM", "J", "Ct", "Cr", "Me", "Gr", "Ge", "Oe", "ksigma", "Ke", "De")
+NODE_OBJECTS = ("origin", "phi", "psi", "AP", "sigma")
+REQUIRED_CONVENTIONS = ("units", "frame_type", "mode_normalisation", "ap_convention", "oe_column_order",
+                        "m1_index_order", "damping")
+CONVENTIONS = {
+    "units": "SI (m, kg, s, N, rad)",
+    "m1_index_order": M1_INDEX_ORDER,
+    "ap_convention": "columns = node axes in body coordinates; AP(q) = AP0 + sum_k skew(psi0[:, k]) AP0 q_k",
+    "oe_column_order": ", ".join(OE_COLUMNS),
+    "j_convention": "3x3 inertia tensor about the body frame origin, off-diagonals -int x_a x_b dm",
+    "gyroscopic_blocks": "Gr, Ge: columns 3k..3k+2 (0-based k) multiply qdot_k",
+}
+# structure codes of a taylor object's M0 (shared/docs/sid.md section 2)
+STRUCTURE_ZERO, STRUCTURE_DIAGONAL, STRUCTURE_SYMMETRIC, STRUCTURE_FULL, STRUCTURE_UNIT = 0, 1, 2, 3, 4
+
+
+class SIDSchemaError(ValueError):
+    """A SID object or file that does not meet the schema (``where``: the object's path)."""
+
+    def __init__(self, where: str, message: str):
+        self.where = where
+        super().__init__(f"{where}: {message}")
+
+
+def skew(v) -> np.ndarray:
+    """x~ with x~ v = x cross v."""
+    x, y, z = np.asarray(v, dtype=float).ravel()
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def structure_of(M0: np.ndarray, symmetric: bool = False) -> int:
+    """The structure code of M0, by exact tests: 0 zero, 4 unit, 1 diagonal, 2 symmetric
+    (only when ``symmetric`` says the object is of a symmetric kind), else 3 full."""
+    M0 = np.asarray(M0)
+    if not np.any(M0):
+        return STRUCTURE_ZERO
+    if M0.shape[0] == M0.shape[1]:
+        if np.array_equal(M0, np.eye(M0.shape[0])):
+            return STRUCTURE_UNIT
+        if np.array_equal(M0, np.diag(np.diag(M0))):
+            return STRUCTURE_DIAGONAL
+        if symmetric and np.array_equal(M0, M0.T):
+            return STRUCTURE_SYMMETRIC
+    return STRUCTURE_FULL
+
+
+@dataclass
+class Taylor:
+    """M(q) = M0 + M1 @ q: M0 (nrow, ncol), M1 (nrow, ncol, nq) when order >= 1, else None."""
+
+    order: int
+    nrow: int
+    ncol: int
+    nq: int
+    nqn: int
+    structure: int
+    M0: np.ndarray
+    M1: np.ndarray | None = None
+
+    @classmethod
+    def make(cls, M0, M1=None, nq: int | None = None, structure: int | None = None,
+             symmetric: bool = False) -> "Taylor":
+        """A Taylor object with its sizes and structure derived from M0 (and M1)."""
+        M0 = np.array(M0, dtype=float, ndmin=2)
+        M1 = None if M1 is None else np.array(M1, dtype=float)
+        if nq is None:
+            nq = 0 if M1 is None else M1.shape[2]
+        st = structure_of(M0, symmetric) if structure is None else int(structure)
+        return cls(0 if M1 is None else 1, M0.shape[0], M0.shape[1], int(nq), 0, st, M0, M1)
+
+    def evaluate(self, q=None) -> np.ndarray:
+        """M0 + M1 @ q for the elastic coordinates q (nq,); M0 when order is 0 or q is None."""
+        if q is None or self.order < 1 or self.M1 is None:
+            return self.M0.copy()
+        return self.M0 + self.M1 @ np.asarray(q, dtype=float)
+
+    def check(self, where: str, shape: tuple[int, int] | None = None, nq: int | None = None) -> None:
+        """Raise SIDSchemaError where sizes, order, structure or values are inconsistent."""
+        if self.order not in (0, 1):
+            raise SIDSchemaError(where, f"order must be 0 or 1, got {self.order}")
+        if self.structure not in (0, 1, 2, 3, 4):
+            raise SIDSchemaError(where, f"structure must be 0..4, got {self.structure}")
+        if self.nqn != 0:
+            raise SIDSchemaError(where, f"nqn must be 0 (no higher-order terms), got {self.nqn}")
+        if self.M0.shape != (self.nrow, self.ncol):
+            raise SIDSchemaError(where, f"M0 has shape {self.M0.shape}, nrow x ncol is {(self.nrow, self.ncol)}")
+        if shape is not None and (self.nrow, self.ncol) != tuple(shape):
+            raise SIDSchemaError(where, f"must be {shape[0]} x {shape[1]}, got {self.nrow} x {self.ncol}")
+        if nq is not None and self.nq not in (nq, 0 if self.order == 0 else nq):
+            raise SIDSchemaError(where, f"nq is {self.nq}, the body has {nq} elastic coordinates")
+        if self.order >= 1:
+            if self.M1 is None:
+                raise SIDSchemaError(where, "order is 1 but M1 is missing")
+            if self.M1.shape != (self.nrow, self.ncol, self.nq):
+                raise SIDSchemaError(where, f"M1 has shape {self.M1.shape}, expected {(self.nrow, self.ncol, self.nq)}")
+        if not np.all(np.isfinite(self.M0)) or (self.M1 is not None and not np.all(np.isfinite(self.M1))):
+            raise SIDSchemaError(where, "holds non-finite values")
+        if self.structure == STRUCTURE_ZERO and np.any(self.M0):
+            raise SIDSchemaError(where, "structure 0 (zero) but M0 is not zero")
+        if self.structure == STRUCTURE_UNIT and not np.array_equal(self.M0, np.eye(self.nrow, self.ncol)):
+            raise SIDSchemaError(where, "structure 4 (unit) but M0 is not the unit matrix")
+        if self.structure == STRUCTURE_DIAGONAL and not np.array_equal(self.M0, np.diag(np.diag(self.M0))):
+            raise SIDSchemaError(where, "structure 1 (diagonal) but M0 has off-diagonal entries")
+        if self.structure == STRUCTURE_SYMMETRIC and not np.array_equal(self.M0, self.M0.T):
+            raise SIDSchemaError(where, "structure 2 (symmetric) but M0 is not symmetric")
+
+
+@dataclass
+class SIDNode:
+    """A node frame: position origin (3x1), modes phi/psi (3 x nq), orientation AP (3x3), stress sigma (6x1)."""
+
+    label: str
+    rframe: str
+    origin: Taylor
+    phi: Taylor
+    psi: Taylor
+    AP: Taylor
+    sigma: Taylor | None = None
+
+    def objects(self) -> dict[str, Taylor]:
+        out = {"origin": self.origin, "phi": self.phi, "psi": self.psi, "AP": self.AP}
+        if self.sigma is not None:
+            out["sigma"] = self.sigma
+        return out
+
+
+@dataclass
+class Refmod:
+    """Body mass [kg], the number of elastic coordinates and a name per coordinate."""
+
+    mass: float
+    nelastq: int
+    ielastq: list[str]
+
+
+@dataclass
+class SID:
+    """The Standard Input Data of one flexible body (shared/docs/sid.md) plus flexsid's extras.
+
+    extras beyond the standard: frequencies_hz (per column, sqrt(Ke_ii/Me_ii)/2pi), mode_kinds
+    ("axial", "bending", "other"), mode_names, conventions and provenance (str -> str), mesh
+    ({"points": (n, 3), "cells": {meshio type: conn}}), fields (full-field shapes on the mesh
+    points, arrays with the mode index first) and groups (group -> {dataset -> array}) such as
+    the element-end section forces and the geometric parts of the first-order terms.
+    """
+
+    refmod: Refmod
+    frames: dict[str, SIDNode]
+    mdCM: Taylor
+    J: Taylor
+    Ct: Taylor
+    Cr: Taylor
+    Me: Taylor
+    Gr: Taylor
+    Ge: Taylor
+    Oe: Taylor
+    ksigma: Taylor
+    Ke: Taylor
+    De: Taylor
+    frequencies_hz: np.ndarray | None = None
+    mode_kinds: list[str] | None = None
+    mode_names: list[str] | None = None
+    conventions: dict[str, str] = field(default_factory=dict)
+    provenance: dict[str, str] = field(default_factory=dict)
+    mesh: dict | None = None
+    fields: dict[str, np.ndarray] | None = None
+    groups: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+
+    @property
+    def nq(self) -> int:
+        return int(self.refmod.nelastq)
+
+    @property
+    def mass(self) -> float:
+        return float(self.refmod.mass)
+
+    @property
+    def frame_type(self) -> str:
+        return self.conventions.get("frame_type", "unknown")
+
+    def body_objects(self) -> dict[str, Taylor]:
+        return {name: getattr(self, name) for name in BODY_OBJECTS}
+
+    def expected_shapes(self) -> dict[str, tuple[int, int]]:
+        n = self.nq
+        return {"mdCM": (3, 1), "J": (3, 3), "Ct": (n, 3), "Cr": (n, 3), "Me": (n, n), "Gr": (3, 3 * n),
+                "Ge": (n, 3 * n), "Oe": (n, 6), "ksigma": (n, 1), "Ke": (n, n), "De": (n, n)}
+
+    def check(self) -> None:
+        """Raise SIDSchemaError where any object's shape, order or values break the schema."""
+        n = self.nq
+        if not (np.isfinite(self.refmod.mass) and self.refmod.mass > 0):
+            raise SIDSchemaError("refmod.mass", f"must be a positive number, got {self.refmod.mass}")
+        if len(self.refmod.ielastq) != n:
+            raise SIDSchemaError("refmod.ielastq", f"has {len(self.refmod.ielastq)} names for {n} coordinates")
+        for name, shape in self.expected_shapes().items():
+            getattr(self, name).check(name, shape, n)
+        node_shapes = {"origin": (3, 1), "phi": (3, n), "psi": (3, n), "AP": (3, 3), "sigma": (6, 1)}
+        for label, node in self.frames.items():
+            for oname, t in node.objects().items():
+                t.check(f"frame/{label}/{oname}", node_shapes[oname], n)
+        for what, v in (("frequencies_hz", self.frequencies_hz), ("mode_kinds", self.mode_kinds),
+                        ("mode_names", self.mode_names)):
+            if v is not None and len(v) != n:
+                raise SIDSchemaError(f"modes/{what}", f"has {len(v)} entries for {n} coordinates")
+
+
+# ------------------------------------------------------------------------------------------
+# HDF5
+# ------------------------------------------------------------------------------------------
+
+def _str_array(values) -> np.ndarray:
+    import h5py
+
+    return np.array([str(v) for v in values], dtype=h5py.string_dtype())
+
+
+def _write_taylor(group, t: Taylor) -> None:
+    for key in ("order", "nrow", "ncol", "nq", "nqn", "structure"):
+        group.attrs[key] = int(getattr(t, key))
+    group.create_dataset("M0", data=np.asarray(t.M0, dtype=float))
+    if t.order >= 1:
+        ds = group.create_dataset("M1", data=np.asarray(t.M1, dtype=float))
+        ds.attrs["index_order"] = M1_INDEX_ORDER
+
+
+def write_sid_hdf5(sid: SID, path) -> Path:
+    """Write ``sid`` to ``path`` (HDF5, schema docs/sid-hdf5.md) atomically; returns the path."""
+    import h5py
+
+    from flexsid.atomic import atomic_path
+
+    sid.check()
+    conv = {**CONVENTIONS, **sid.conventions}
+    missing = [k for k in REQUIRED_CONVENTIONS if k not in conv]
+    if missing:
+        raise SIDSchemaError("conventions", f"missing {', '.join(missing)}")
+    with atomic_path(path, suffix=".h5") as tmp:
+        with h5py.File(tmp, "w", track_order=True) as f:
+            f.attrs["format"] = SCHEMA_FORMAT
+            f.attrs["schema_version"] = SCHEMA_VERSION
+            for k, v in conv.items():
+                f.attrs[k] = str(v)
+            g = f.create_group("refmod")
+            g.attrs["mass"] = float(sid.refmod.mass)
+            g.attrs["nelastq"] = int(sid.refmod.nelastq)
+            g.create_dataset("ielastq", data=_str_array(sid.refmod.ielastq))
+            fr = f.create_group("frame", track_order=True)
+            fr.attrs["node_order"] = _str_array(sid.frames)
+            for label, node in sid.frames.items():
+                ng = fr.create_group(_group_name(label), track_order=True)
+                ng.attrs["label"] = str(label)
+                ng.attrs["rframe"] = str(node.rframe)
+                for oname, t in node.objects().items():
+                    _write_taylor(ng.create_group(oname), t)
+            for name in BODY_OBJECTS:
+                _write_taylor(f.create_group(name), getattr(sid, name))
+            m = f.create_group("modes")
+            if sid.frequencies_hz is not None:
+                m.create_dataset("frequencies_hz", data=np.asarray(sid.frequencies_hz, dtype=float))
+            if sid.mode_kinds is not None:
+                m.create_dataset("kinds", data=_str_array(sid.mode_kinds))
+            if sid.mode_names is not None:
+                m.create_dataset("names", data=_str_array(sid.mode_names))
+            p = f.create_group("provenance")
+            for k, v in sid.provenance.items():
+                p.attrs[k] = v if isinstance(v, str) else json.dumps(v)
+            if sid.mesh is not None:
+                mg = f.create_group("mesh")
+                mg.create_dataset("points", data=np.asarray(sid.mesh["points"], dtype=float))
+                cg = mg.create_group("cells")
+                for ctype, conn in sid.mesh.get("cells", {}).items():
+                    cg.create_dataset(ctype, data=np.asarray(conn, dtype=np.int64))
+            if sid.fields:
+                fg = f.create_group("fields")
+                fg.attrs["index_order"] = "mode, point, component"
+                for k, v in sid.fields.items():
+                    fg.create_dataset(k, data=np.asarray(v))
+            for gname, data in sid.groups.items():
+                gg = f.require_group(gname)
+                for k, v in data.items():
+                    if isinstance(v, str):
+                        gg.attrs[k] = v
+                    else:
+                        arr = np.asarray(v)
+                        gg.create_dataset(k, data=_str_array(arr.ravel()) if arr.dtype.kind in "UO" else arr)
+    return Path(path)
+
+
+def _group_name(label: str) -> str:
+    """A node label as an HDF5 group name ('/' is the only character HDF5 names cannot hold)."""
+    if not str(label) or "/" in str(label) or str(label) in (".",):
+        raise SIDSchemaError(f"frame/{label}", "a node label must be non-empty and hold no '/'")
+    return str(label)
+
+
+class _Reader:
+    """Reads one SID file, turning every problem into an InputError that names file and place."""
+
+    def __init__(self, f, path: str):
+        self.f = f
+        self.path = path
+
+    def fail(self, where: str | None, message: str):
+        from flexsid.errors import InputError
+
+        raise InputError(message, file=self.path, field=where)
+
+    def group(self, name: str):
+        import h5py
+
+        obj = self.f.get(name)
+        if obj is None:
+            self.fail(name, "is missing")
+        if not isinstance(obj, h5py.Group):
+            self.fail(name, "must be a group")
+        return obj
+
+    def attr_int(self, g, key: str, where: str) -> int:
+        if key not in g.attrs:
+            self.fail(where, f"lacks the attribute {key!r}")
+        v = g.attrs[key]
+        try:
+            iv = int(v)
+        except (TypeError, ValueError):
+            self.fail(where, f"attribute {key!r} must be an integer, got {v!r}")
+        if float(v) != iv:
+            self.fail(where, f"attribute {key!r} must be an integer, got {v!r}")
+        return iv
+
+    def dataset(self, g, key: str, where: str) -> np.ndarray:
+        import h5py
+
+        obj = g.get(key)
+        if obj is None or not isinstance(obj, h5py.Dataset):
+            self.fail(f"{where}/{key}", "is missing")
+        try:
+            return obj[()]
+        except (OSError, RuntimeError, ValueError) as exc:
+            self.fail(f"{where}/{key}", f"cannot be read (damaged or truncated file): {exc}")
+
+    def strings(self, g, key: str, where: str) -> list[str]:
+        arr = self.dataset(g, key, where)
+        return [a.decode("utf-8") if isinstance(a, bytes) else str(a) for a in np.atleast_1d(arr)]
+
+    def taylor(self, g, where: str) -> Taylor:
+        ints = {k: self.attr_int(g, k, where) for k in ("order", "nrow", "ncol", "nq", "nqn", "structure")}
+        M0 = np.asarray(self.dataset(g, "M0", where), dtype=float)
+        M1 = None
+        if ints["order"] >= 1:
+            M1 = np.asarray(self.dataset(g, "M1", where), dtype=float)
+            order = g["M1"].attrs.get("index_order", None)
+            if order is not None and str(order) != M1_INDEX_ORDER:
+                self.fail(f"{where}/M1", f"has index order {order!r}; this reader needs {M1_INDEX_ORDER!r}")
+        return Taylor(ints["order"], ints["nrow"], ints["ncol"], ints["nq"], ints["nqn"], ints["structure"], M0, M1)
+
+
+def read_sid_hdf5(path) -> SID:
+    """Read and validate a SID file; a damaged, truncated, foreign or wrong-version file raises
+    :class:`flexsid.errors.InputError` naming the file and what is wrong."""
+    import h5py
+
+    from flexsid.errors import InputError
+
+    path = str(path)
+    if not Path(path).is_file():
+        raise InputError("SID file not found", file=path)
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise InputError(f"is not a readable HDF5 file (damaged, truncated or another format): {exc}",
+                         file=path) from None
+    with f:
+        r = _Reader(f, path)
+        fmt = f.attrs.get("format")
+        if fmt is None or str(fmt) != SCHEMA_FORMAT:
+            r.fail(None, f"is not a flexsid SID file: root attribute 'format' is {fmt!r}, expected {SCHEMA_FORMAT!r}")
+        if "schema_version" not in f.attrs:
+            r.fail(None, "has no root attribute 'schema_version'")
+        version = f.attrs["schema_version"]
+        shown = version.item() if isinstance(version, np.generic) else version
+        if not np.isscalar(version) or isinstance(shown, (str, bytes)) or int(shown) != SCHEMA_VERSION:
+            r.fail(None, f"has SID schema version {shown!r}; this flexsid reads version {SCHEMA_VERSION}")
+        conventions = {str(k): str(v) for k, v in f.attrs.items() if k not in ("format", "schema_version")}
+        for k in REQUIRED_CONVENTIONS:
+            if k not in conventions:
+                r.fail(None, f"lacks the root attribute {k!r}")
+        if conventions["m1_index_order"] != M1_INDEX_ORDER:
+            r.fail(None, f"stores M1 as {conventions['m1_index_order']!r}; this reader needs {M1_INDEX_ORDER!r}")
+        if conventions["oe_column_order"].replace(" ", "") != ",".join(OE_COLUMNS):
+            r.fail(None, f"has Oe columns {conventions['oe_column_order']!r}; expected {', '.join(OE_COLUMNS)}")
+        g = r.group("refmod")
+        if "mass" not in g.attrs:
+            r.fail("refmod", "lacks the attribute 'mass'")
+        nq = r.attr_int(g, "nelastq", "refmod")
+        refmod = Refmod(float(g.attrs["mass"]), nq, r.strings(g, "ielastq", "refmod"))
+        fr = r.group("frame")
+        order = [str(s.decode() if isinstance(s, bytes) else s) for s in fr.attrs.get("node_order", list(fr.keys()))]
+        frames = {}
+        for label in order:
+            if label not in fr:
+                r.fail(f"frame/{label}", "is listed in node_order but missing")
+            ng = fr[label]
+            objs = {}
+            for oname in NODE_OBJECTS:
+                if oname in ng:
+                    objs[oname] = r.taylor(ng[oname], f"frame/{label}/{oname}")
+                elif oname != "sigma":
+                    r.fail(f"frame/{label}/{oname}", "is missing")
+            frames[label] = SIDNode(str(ng.attrs.get("label", label)), str(ng.attrs.get("rframe", "body ref")), **objs)
+        body = {name: r.taylor(r.group(name), name) for name in BODY_OBJECTS}
+        extras = {"frequencies_hz": None, "mode_kinds": None, "mode_names": None}
+        if "modes" in f:
+            m = f["modes"]
+            if "frequencies_hz" in m:
+                extras["frequencies_hz"] = np.asarray(r.dataset(m, "frequencies_hz", "modes"), dtype=float)
+            if "kinds" in m:
+                extras["mode_kinds"] = r.strings(m, "kinds", "modes")
+            if "names" in m:
+                extras["mode_names"] = r.strings(m, "names", "modes")
+        provenance = {str(k): str(v) for k, v in f["provenance"].attrs.items()} if "provenance" in f else {}
+        mesh = None
+        if "mesh" in f:
+            mg = f["mesh"]
+            cg = mg["cells"] if "cells" in mg else {}
+            cells = {k: np.asarray(r.dataset(cg, k, "mesh/cells")) for k in cg}
+            mesh = {"points": np.asarray(r.dataset(mg, "points", "mesh")), "cells": cells}
+        fields = None
+        if "fields" in f:
+            fields = {k: np.asarray(r.dataset(f["fields"], k, "fields")) for k in f["fields"]}
+        known = {"refmod", "frame", "provenance", "mesh", "fields", *BODY_OBJECTS}
+        standard_modes = {"frequencies_hz", "kinds", "names"}
+        groups = {}
+        for gname in f:
+            if gname in known or not isinstance(f[gname], h5py.Group):
+                continue
+            gg = f[gname]
+            data = {k: (r.strings(gg, k, gname) if gg[k].dtype.kind in "OS" else np.asarray(r.dataset(gg, k, gname)))
+                    for k in gg if isinstance(gg[k], h5py.Dataset) and not (gname == "modes" and k in standard_modes)}
+            data.update({str(k): str(v) for k, v in gg.attrs.items()})
+            if data:
+                groups[gname] = data
+    sid = SID(refmod=refmod, frames=frames, **body, conventions=conventions, provenance=provenance, mesh=mesh,
+              fields=fields, groups=groups, **extras)
+    try:
+        sid.check()
+    except SIDSchemaError as exc:
+        raise InputError(str(exc).split(": ", 1)[1], file=path, field=exc.where) from None
+    return sid
+
+
+# ------------------------------------------------------------------------------------------
+# identities (shared/docs/sid.md section 3.3 and what follows from the definitions)
+# ------------------------------------------------------------------------------------------
+
+def _close(a, b, rtol: float = 1e-8, scale: float | None = None) -> tuple[bool, float]:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if scale is None:
+        scale = max(float(np.abs(a).max(initial=0.0)), float(np.abs(b).max(initial=0.0)), 1e-300)
+    s = scale
+    err = float(np.abs(a - b).max(initial=0.0))
+    return err <= rtol * s, err / s
+
+
+def _m1(t: Taylor, nq: int) -> np.ndarray:
+    return t.M1 if t.order >= 1 and t.M1 is not None else np.zeros((t.nrow, t.ncol, nq))
+
+
+def check_identities(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]]:
+    """Check what must hold between the SID objects; a list of (name, ok, detail).
+
+    The mass parts of Cr.M1 and Oe.M1 are their totals less the geometric parts stored in the
+    group ``stiffening`` (when a file has none, the totals are used).
+    """
+    out: list[tuple[str, bool, str]] = []
+    n = sid.nq
+
+    def add(name, ok, detail):
+        out.append((name, bool(ok), detail))
+
+    def rel(name, a, b, what, scale=None):
+        ok, e = _close(a, b, rtol, scale)
+        add(name, ok, f"{what}: max relative difference {e:.2e}")
+
+    Me, Ke = sid.Me.M0, sid.Ke.M0
+    rel("Me symmetric", Me, Me.T, "Me - Me^T")
+    rel("Ke symmetric", Ke, Ke.T, "Ke - Ke^T")
+    rel("De symmetric", sid.De.M0, sid.De.M0.T, "De - De^T", scale=max(np.abs(sid.De.M0).max(initial=0), 1e-300))
+    lam_m = np.linalg.eigvalsh(0.5 * (Me + Me.T)) if n else np.ones(1)
+    add("Me positive definite", lam_m.min() > 1e-12 * max(lam_m.max(), 1e-300),
+        f"smallest/largest eigenvalue {lam_m.min():.3e} / {lam_m.max():.3e}")
+    lam_k = np.linalg.eigvalsh(0.5 * (Ke + Ke.T)) if n else np.zeros(1)
+    add("Ke positive semi-definite", lam_k.min() >= -1e-9 * max(abs(lam_k).max(), 1e-300),
+        f"smallest eigenvalue {lam_k.min():.3e}")
+    J0 = sid.J.M0
+    rel("J symmetric", J0, J0.T, "J0 - J0^T")
+    lam_j = np.linalg.eigvalsh(0.5 * (J0 + J0.T))
+    add("J positive semi-definite", lam_j.min() >= -1e-9 * max(abs(lam_j).max(), 1e-300), f"eigenvalues {lam_j}")
+    add("mass positive", sid.mass > 0, f"mass {sid.mass:.6g} kg")
+
+    mdcm1 = _m1(sid.mdCM, n)
+    rel("mdCM.M1 = Ct.M0^T", mdcm1[:, 0, :], sid.Ct.M0.T, "mdCM.M1[:, 0, k] - Ct.M0[k, :]")
+    geo = sid.groups.get("stiffening")
+    if geo is not None and "Cr" in geo and "Oe" in geo:
+        cr1 = _m1(sid.Cr, n) - np.asarray(geo["Cr"])
+        oe1 = _m1(sid.Oe, n) - np.asarray(geo["Oe"])
+        ge = sid.Ge.M0.reshape(n, n, 3).transpose(0, 2, 1) if n else np.zeros((0, 3, 0))
+        small = 1e-12 * max(np.abs(Me).max(initial=0), 1.0)
+        rel("Ge_l = 2 Cr.M1_l (mass part)", ge, 2 * cr1, "Ge block l - 2 Cr.M1[:, :, l]",
+            scale=max(np.abs(ge).max(initial=0), np.abs(cr1).max(initial=0), small))
+        rel("Cr.M1 antisymmetric in (k, l) (mass part)", cr1, -cr1.transpose(2, 1, 0),
+            "Cr.M1[k, a, l] + Cr.M1[l, a, k]", scale=max(np.abs(cr1).max(initial=0), small))
+        trace = oe1[:, 0, :] + oe1[:, 1, :] + oe1[:, 2, :]
+        rel("Oe.M1 xx + yy + zz = -2 Me (mass part)", trace, -2 * Me, "sum of the diagonal Oe.M1 columns + 2 Me")
+    else:
+        add("mass parts of Cr.M1 and Oe.M1", True, "not checked: the file has no 'stiffening' group to split them")
+    oe1t, ct1 = _m1(sid.Oe, n), _m1(sid.Ct, n)
+    rel("Oe.M1 symmetric in (k, l)", oe1t, oe1t.transpose(2, 1, 0), "Oe.M1[k, i, l] - Oe.M1[l, i, k]")
+    rel("Ct.M1 symmetric in (k, l)", ct1, ct1.transpose(2, 1, 0), "Ct.M1[k, a, l] - Ct.M1[l, a, k]",
+        scale=max(np.abs(ct1).max(initial=0), 1e-300))
+
+    J1 = _m1(sid.J, n)
+    rel("J.M1 symmetric", J1, J1.transpose(1, 0, 2), "J.M1[a, b, k] - J.M1[b, a, k]")
+    gr = sid.Gr.M0.reshape(3, n, 3).transpose(0, 2, 1) if n else np.zeros((3, 3, 0))
+    rel("Gr_k + Gr_k^T = 2 J.M1_k", gr + gr.transpose(1, 0, 2), 2 * J1, "Gr block k + its transpose - 2 J.M1[:, :, k]",
+        scale=max(np.abs(J1).max(initial=0), np.abs(gr).max(initial=0), 1e-300))
+    pairs = {"xx": (0, 0), "yy": (1, 1), "zz": (2, 2), "xy": (0, 1), "yz": (1, 2), "zx": (2, 0)}
+    want = np.stack([(-0.5 if a == b else -1.0) * J1[a, b, :] for a, b in pairs.values()], axis=1)
+    rel("Oe.M0 = -J.M1 (aa/2, ab)", sid.Oe.M0, want, "Oe.M0[k, aa] + J.M1[a, a, k] / 2, Oe.M0[k, ab] + J.M1[a, b, k]",
+        scale=max(np.abs(sid.Oe.M0).max(initial=0), np.abs(want).max(initial=0), 1e-300))
+
+    for label, node in sid.frames.items():
+        rel(f"frame {label}: origin.M1 = phi.M0", _m1(node.origin, n)[:, 0, :], node.phi.M0, "origin.M1 - phi.M0",
+            scale=max(np.abs(node.phi.M0).max(initial=0), 1e-300))
+        ap0 = node.AP.M0
+        rel(f"frame {label}: AP0 orthonormal", ap0.T @ ap0, np.eye(3), "AP0^T AP0 - I", scale=1.0)
+        ap1 = _m1(node.AP, n)
+        want_ap = np.stack([skew(node.psi.M0[:, k]) @ ap0 for k in range(n)], axis=2) if n else ap1
+        rel(f"frame {label}: AP.M1 = psi~ AP0", ap1, want_ap, "AP.M1[:, :, k] - skew(psi.M0[:, k]) AP0",
+            scale=max(np.abs(node.psi.M0).max(initial=0), 1e-300))
+        ph1 = _m1(node.phi, n)
+        rel(f"frame {label}: phi.M1 symmetric in (k, l)", ph1, ph1.transpose(0, 2, 1),
+            "phi.M1[d, k, l] - phi.M1[d, l, k]", scale=max(np.abs(ph1).max(initial=0), 1e-300))
+
+    if sid.frequencies_hz is not None and n:
+        d = np.diag(Me)
+        f = np.sqrt(np.maximum(np.diag(Ke), 0.0) / d) / (2 * np.pi)
+        rel("frequencies = sqrt(Ke_ii / Me_ii) / 2 pi", f, sid.frequencies_hz, "stored - computed")
+    return out

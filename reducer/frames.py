@@ -1,0 +1,146 @@
+"""Body reference frames: the support that fixes each frame, its origin, and the stiffening statics.
+
+A frame is fixed by the supports its shape functions satisfy (docs/reducer.md):
+tangent = cantilever (clamped at the root), chord = simply supported (pinned at the root, held
+laterally at the tip), Buckens = free (mean axes; loads balanced by inertia relief).
+
+Geometric stiffening (shared/docs/sid.md section 4): every load the solver can apply for a unit
+kinematic quantity (node force or torque, translational or angular acceleration, spin product)
+causes a stress state in the body *as the frame holds it*; its geometric stiffness projected on
+the basis is the M1 term. A load at a support point causes no stress: the support takes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexsid.errors import InputError
+from preprocess.fe_model import FEModel
+from preprocess.statics import StaticSolver
+from preprocess.supports import Support, constrain, end_nodes, make_support, support_constraints
+
+from .fields import OE_MATRICES, linear_field, rigid_fields_3d
+
+FRAME_SUPPORT = {"tangent": "cantilever", "chord": "simply-supported", "buckens": "free"}
+# Oe columns whose in-plane load is nonzero for a planar model (yz, zx move points along z only)
+PLANAR_OE = ("xx", "yy", "zz", "xy")
+
+
+class SolverCache:
+    """One StaticSolver (one factorisation) per distinct support of a model."""
+
+    def __init__(self, model: FEModel):
+        self.model = model
+        self._solvers: dict[str, StaticSolver] = {}
+        self._systems: dict = {}
+
+    def system(self, support: Support):
+        key = support.describe()
+        if key not in self._systems:
+            self._systems[key] = constrain(self.model, support)
+        return self._systems[key]
+
+    def solver(self, support: Support) -> StaticSolver:
+        key = support.describe()
+        if key not in self._solvers:
+            self._solvers[key] = StaticSolver(self.model, support, system=self.system(support))
+        return self._solvers[key]
+
+
+def frame_support(model: FEModel, frame: str, root: str | None = None, tip: str | None = None) -> Support:
+    """The support that fixes ``frame`` (tangent | chord | buckens)."""
+    return make_support(model, FRAME_SUPPORT[frame], root=root, tip=tip)
+
+
+def frame_origin(model: FEModel, spec, root: str | None = None, file: str | None = None) -> np.ndarray:
+    """Body frame origin [m, model coordinates]: "root" (the root node), "cm", a node label or [x, y]."""
+    if isinstance(spec, (list, tuple, np.ndarray)):
+        return np.asarray(spec, dtype=float)
+    if spec == "root":
+        label = root if root is not None else end_nodes(model)[0]
+        return np.asarray(model.node(label, file=file, field="root").position, dtype=float)
+    if spec == "cm":
+        St, _ = rigid_fields_3d(model, (0.0, 0.0))
+        c = linear_field(model, np.eye(2), (0.0, 0.0))
+        return (St[:, :2].T @ (model.M @ c)) / model.mass
+    return np.asarray(model.node(spec, file=file, field="origin").position, dtype=float)
+
+
+def check_frame_conditions(model: FEModel, support: Support, X: np.ndarray, names: list[str], frame: str,
+                           file: str | None = None, rtol: float = 1e-8) -> None:
+    """Every shape must satisfy the geometric conditions of the frame (the support's holds)."""
+    G = support_constraints(model, support)
+    if G.shape[0] == 0:
+        return
+    R = np.abs(G @ X)
+    scale = np.abs(X).max(axis=0)
+    bad = np.flatnonzero(R.max(axis=0) > rtol * np.maximum(scale, 1e-300))
+    if bad.size:
+        j = int(bad[0])
+        raise InputError(
+            f"shape {names[j]!r} does not meet the {frame} frame conditions ({support.describe()}): "
+            f"a held DOF moves by {R[:, j].max():.3g} (shape max {scale[j]:.3g}); use shapes of the frame's "
+            "support or a transform", file=file, field="frame")
+
+
+@dataclass
+class UnitLoad:
+    """The FE load (ndof,) of a unit kinematic quantity, and where its stiffening goes.
+
+    target: phi | psi (node terms, on the right of the modal equation: M1 = -K_G), Ct | Cr | Oe
+    (body terms, on the left: M1 = +K_G); index: the row (phi, psi) or column (Ct, Cr, Oe).
+    """
+
+    target: str
+    index: int
+    node: str | None
+    name: str
+    vector: np.ndarray
+
+    @property
+    def sign(self) -> float:
+        return -1.0 if self.target in ("phi", "psi") else 1.0
+
+
+def stiffening_loads(model: FEModel, origin) -> list[UnitLoad]:
+    """Unit loads for every first-order term: node forces x, y and torques z at each named node,
+    translational accelerations x, y (inertia -M a), angular acceleration z (-M (e_z x c)), and
+    the in-plane spin products (centrifugal -M E_i c). Out-of-plane quantities load a planar
+    model nowhere and are left out (their M1 columns stay zero)."""
+    from preprocess.loads import node_force, node_torque
+
+    out = []
+    for label in model.named_nodes:
+        out.append(UnitLoad("phi", 0, label, f"node force x at {label}", node_force(model, label, 0)))
+        out.append(UnitLoad("phi", 1, label, f"node force y at {label}", node_force(model, label, 1)))
+        out.append(UnitLoad("psi", 2, label, f"node torque z at {label}", node_torque(model, label)))
+    St, Sr = rigid_fields_3d(model, origin)
+    MSt, MSr = model.M @ St, model.M @ Sr
+    out.append(UnitLoad("Ct", 0, None, "acceleration x", -MSt[:, 0]))
+    out.append(UnitLoad("Ct", 1, None, "acceleration y", -MSt[:, 1]))
+    out.append(UnitLoad("Cr", 2, None, "angular acceleration z", -MSr[:, 2]))
+    cols = list(OE_MATRICES)
+    for key in PLANAR_OE:
+        field = linear_field(model, OE_MATRICES[key][:2, :2], origin)
+        out.append(UnitLoad("Oe", cols.index(key), None, f"spin product {key}", -(model.M @ field)))
+    return out
+
+
+def stiffening_projections(model: FEModel, solver: StaticSolver, Se: np.ndarray,
+                           loads: list[UnitLoad]) -> tuple[list[np.ndarray], np.ndarray]:
+    """(G_s, U): G_s = Se^T K_G(u_s) Se (nq, nq) for each load's static solution u_s under the
+    frame's support (inertia relief for a free frame), one factorisation for all."""
+    F = np.column_stack([ld.vector for ld in loads])
+    U = solver.solve(F)
+    out = []
+    for j in range(U.shape[1]):
+        u = U[:, j]
+        if not np.any(u):
+            out.append(np.zeros((Se.shape[1], Se.shape[1])))
+            continue
+        KG = model.geometric_stiffness(u=u)
+        G = Se.T @ (KG @ Se)
+        out.append(0.5 * (G + G.T))
+    return out, U

@@ -1,0 +1,318 @@
+"""Mode-set files (TOML): which shape functions span a body's deformation, in which frame.
+
+Schema (docs/modesets.md)::
+
+    name = "C7"                       # default: the file name
+    description = "..."
+    frame = "chord"                   # tangent | chord | buckens
+    origin = "root"                   # body frame origin: root (default) | cm | a node label | [x, y] m
+    root = "1"  tip = "3"             # optional: the frame's support nodes (default: end nodes)
+    orthonormalise = false            # false | true (= "ritz") | "gram-schmidt"
+    damping = "none"                  # or [damping] kind = "rayleigh", alpha, beta | kind = "modal", ratios
+
+    [[eigenmodes]]                    # lowest eigenmodes of a support, one group per table
+    support = "simply-supported"      # free | cantilever | simply-supported | pinned
+    direction = "axial"               # axial | bending | any
+    count = 3
+
+    [[static]]                        # static modes: the deformation under a unit load
+    support = "simply-supported"
+    load = "node_force"               # node_force | node_torque | line_load | acceleration |
+    node = "3"                        #   angular_acceleration | centrifugal
+    direction = "x"                   # node may be a list or "*" (every named node),
+                                      # direction a list or "*" (x and y)
+    [[transform]]
+    kind = "chord_correction"         # W(x) - (x/l) W(l): subtract the rigid rotation about the
+    apply_to = ["pinned"]             #   root that zeroes the lateral tip value (paper's C4)
+
+Parsing checks the file alone; node labels are checked against the model when the basis is built.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from flexsid.errors import InputError
+from flexsid.paths import resolve_data_file
+from flexsid.schema import Table, load_toml
+
+FRAMES = ("tangent", "chord", "buckens")
+SUPPORTS = ("free", "cantilever", "simply-supported", "pinned")
+DIRECTIONS = ("axial", "bending", "any")
+STATIC_LOADS = ("node_force", "node_torque", "line_load", "acceleration", "angular_acceleration", "centrifugal")
+TRANSFORMS = ("chord_correction",)
+ORTHONORMALISE = ("ritz", "gram-schmidt")
+DAMPING = ("none", "rayleigh", "modal")
+
+
+@dataclass
+class EigenGroup:
+    """The ``count`` lowest eigenmodes of ``direction`` under ``support``."""
+
+    name: str
+    support: str
+    direction: str
+    count: int
+    field: str  # where it sits in the file, for messages
+    root: str | None = None
+    tip: str | None = None
+
+
+@dataclass
+class StaticGroup:
+    """Static modes: the deformation under ``support`` for each unit load the entry expands to."""
+
+    name: str
+    support: str
+    load: str
+    params: dict
+    field: str
+    nodes: list[str] | None = None  # None: not a node load; ["*"]: every named node
+    directions: list[str] | None = None
+    root: str | None = None
+    tip: str | None = None
+
+
+@dataclass
+class Transform:
+    kind: str
+    apply_to: list[str] | None  # group names; None: every eigenmode group
+    field: str
+
+
+@dataclass
+class Damping:
+    """none | rayleigh (De = alpha Me + beta Ke) | modal (ratios zeta_i of the Ritz modes)."""
+
+    kind: str = "none"
+    alpha: float = 0.0
+    beta: float = 0.0
+    ratios: list[float] = field(default_factory=list)
+
+    def describe(self) -> str:
+        if self.kind == "rayleigh":
+            return f"rayleigh alpha={self.alpha!r} 1/s beta={self.beta!r} s (De = alpha Me + beta Ke)"
+        if self.kind == "modal":
+            return "modal ratios " + ", ".join(repr(r) for r in self.ratios) + " (of the Ritz modes of Ke, Me)"
+        return "none (De = 0)"
+
+
+@dataclass
+class ModeSet:
+    name: str
+    file: str
+    text: str
+    sha256: str
+    description: str
+    frame: str
+    origin: object
+    root: str | None
+    tip: str | None
+    orthonormalise: str | None
+    damping: Damping
+    eigen: list[EigenGroup]
+    static: list[StaticGroup]
+    transforms: list[Transform]
+
+    @property
+    def frame_support(self) -> str:
+        from .frames import FRAME_SUPPORT
+
+        return FRAME_SUPPORT[self.frame]
+
+
+TOP_KEYS = ("name", "description", "frame", "origin", "root", "tip", "orthonormalise", "damping", "eigenmodes",
+            "static", "transform")
+EIGEN_KEYS = ("name", "support", "direction", "count", "root", "tip")
+STATIC_KEYS = ("name", "support", "load", "node", "direction", "value", "q0", "q1", "x0", "x1", "a", "alpha", "omega",
+               "root", "tip")
+TRANSFORM_KEYS = ("kind", "apply_to")
+DAMPING_KEYS = ("kind", "alpha", "beta", "ratios", "ratio")
+
+
+def _known(t: Table, keys: tuple[str, ...]) -> None:
+    """Reject unknown keys first, so that a misspelt key is named as such (with a hint)."""
+    import difflib
+
+    for k in t.keys():
+        if k not in keys:
+            close = difflib.get_close_matches(str(k), [a for a in keys if a not in t], n=1, cutoff=0.6)
+            raise t.error(k, "is not a known key" + (f" (did you mean {close[0]!r}?)" if close else ""))
+
+
+def _label(t: Table, key: str, default=None):
+    v = t.raw(key, default)
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (str, int)):
+        raise t.error(key, f"must be a node label (string), got {v!r}")
+    return str(v)
+
+
+def _labels(t: Table, key: str) -> list[str]:
+    v = t.raw(key)
+    items = v if isinstance(v, list) else [v]
+    if not items or any(isinstance(a, bool) or not isinstance(a, (str, int)) for a in items):
+        raise t.error(key, f"must be a node label, a list of labels or \"*\", got {v!r}")
+    return [str(a) for a in items]
+
+
+def _directions(t: Table, key: str, default) -> list[str]:
+    v = t.raw(key, default)
+    items = ["x", "y"] if v == "*" else (v if isinstance(v, list) else [v])
+    bad = [a for a in items if a not in ("x", "y")]
+    if not items or bad:
+        raise t.error(key, f"must be \"x\", \"y\", a list of them or \"*\", got {v!r}")
+    return list(dict.fromkeys(items))
+
+
+def _parse_static(t: Table, i: int, defaults: dict) -> StaticGroup:
+    _known(t, STATIC_KEYS)
+    fld = t.path
+    support = t.string("support", choices=SUPPORTS)
+    load = t.string("load", choices=STATIC_LOADS)
+    name = t.string("name", f"static {i + 1}")
+    root, tip = _label(t, "root", defaults["root"]), _label(t, "tip", defaults["tip"])
+    params: dict = {}
+    nodes = directions = None
+    if load in ("node_force", "node_torque"):
+        nodes = _labels(t, "node")
+        if load == "node_force":
+            directions = _directions(t, "direction", "x")
+        params["value"] = t.number("value", 1.0)
+        if params["value"] == 0:
+            raise t.error("value", "must not be 0")
+    elif load == "line_load":
+        params["direction"] = t.string("direction", choices=("x", "y"))
+        params["q0"] = t.number("q0", 1.0)
+        params["q1"] = t.number("q1", None)
+        params["x0"] = t.number("x0", 0.0)
+        params["x1"] = t.number("x1", None)
+        if params["x1"] is not None and not params["x1"] > params["x0"]:
+            raise t.error("x1", f"must be > x0 = {params['x0']}, got {params['x1']}")
+        if params["q0"] == 0 and not params["q1"]:
+            raise t.error("q0", "and q1 are both 0: the load vanishes")
+    elif load == "acceleration":
+        params["a"] = t.vector("a", 2, [1.0, 0.0])
+    elif load == "angular_acceleration":
+        params["alpha"] = t.number("alpha", 1.0)
+    elif load == "centrifugal":
+        params["omega"] = t.vector("omega", 3, [0.0, 0.0, 1.0])
+    t.finish()
+    return StaticGroup(name, support, load, params, fld, nodes, directions, root, tip)
+
+
+def _parse_damping(top: Table) -> Damping:
+    if "damping" not in top:
+        top.raw("damping", None)
+        return Damping()
+    v = top.raw("damping")
+    if isinstance(v, str):
+        if v != "none":
+            raise top.error("damping", f"as a string must be \"none\"; use a [damping] table for {v!r}")
+        return Damping()
+    t = Table(v, top.file, "damping")
+    _known(t, DAMPING_KEYS)
+    kind = t.string("kind", choices=DAMPING)
+    d = Damping(kind)
+    if kind == "rayleigh":
+        d.alpha = t.number("alpha", 0.0, nonnegative=True)
+        d.beta = t.number("beta", 0.0, nonnegative=True)
+    elif kind == "modal":
+        if "ratio" in t:
+            d.ratios = [t.number("ratio", nonnegative=True)]
+        else:
+            d.ratios = t.vector("ratios")
+            if not d.ratios or any(r < 0 for r in d.ratios):
+                raise t.error("ratios", f"must be a non-empty list of ratios >= 0, got {d.ratios!r}")
+    t.finish()
+    return d
+
+
+def load_modeset(name_or_path: str | Path) -> ModeSet:
+    """Read a mode-set file (a path, or a name in data/modesets) and validate it."""
+    p = resolve_data_file(str(name_or_path), "modesets")
+    if not p.is_file():
+        from flexsid.paths import data_dir
+
+        known = sorted(q.stem for q in (data_dir() / "modesets").glob("*.toml"))
+        raise InputError(f"is neither a mode-set file nor a shipped mode set ({', '.join(known)})",
+                         file=str(name_or_path))
+    raw = load_toml(p, "mode-set file")
+    file = str(p)
+    text = p.read_text(encoding="utf-8")
+    top = Table(raw, file)
+    _known(top, TOP_KEYS)
+    name = top.string("name", p.stem.removesuffix(".modeset"))
+    description = top.string("description", "")
+    frame = top.string("frame", choices=FRAMES)
+    o = top.raw("origin", "root")
+    if isinstance(o, list):
+        origin = top.vector("origin", 2)
+    elif isinstance(o, (str, int)) and not isinstance(o, bool):
+        origin = str(o)
+    else:
+        raise top.error("origin", f"must be \"root\", \"cm\", a node label or [x, y], got {o!r}")
+    defaults = {"root": _label(top, "root"), "tip": _label(top, "tip")}
+    orth = top.raw("orthonormalise", False)
+    if orth is True:
+        orth = "ritz"
+    elif orth is False:
+        orth = None
+    elif not (isinstance(orth, str) and orth in ORTHONORMALISE):
+        raise top.error("orthonormalise", f"must be true, false, \"ritz\" or \"gram-schmidt\", got {orth!r}")
+    damping = _parse_damping(top)
+
+    eigen = []
+    raw_e = top.raw("eigenmodes", [])
+    if not isinstance(raw_e, list):
+        raise top.error("eigenmodes", "must be an array of tables ([[eigenmodes]])")
+    for i, e in enumerate(raw_e):
+        t = Table(e, file, f"eigenmodes[{i + 1}]")
+        _known(t, EIGEN_KEYS)
+        support = t.string("support", choices=SUPPORTS)
+        direction = t.string("direction", "any", choices=DIRECTIONS)
+        count = t.number("count", integer=True, positive=True)
+        gname = t.string("name", f"{support} {direction}")
+        eigen.append(EigenGroup(gname, support, direction, count, t.path,
+                                _label(t, "root", defaults["root"]), _label(t, "tip", defaults["tip"])))
+        t.finish()
+
+    static = []
+    raw_s = top.raw("static", [])
+    if not isinstance(raw_s, list):
+        raise top.error("static", "must be an array of tables ([[static]])")
+    for i, s in enumerate(raw_s):
+        static.append(_parse_static(Table(s, file, f"static[{i + 1}]"), i, defaults))
+
+    transforms = []
+    raw_t = top.raw("transform", [])
+    if not isinstance(raw_t, list):
+        raise top.error("transform", "must be an array of tables ([[transform]])")
+    group_names = [g.name for g in eigen] + [g.name for g in static]
+    for i, tr in enumerate(raw_t):
+        t = Table(tr, file, f"transform[{i + 1}]")
+        _known(t, TRANSFORM_KEYS)
+        kind = t.string("kind", choices=TRANSFORMS)
+        apply_to = None
+        if "apply_to" in t:
+            v = t.raw("apply_to")
+            apply_to = v if isinstance(v, list) else [v]
+            for a in apply_to:
+                if a not in group_names:
+                    known = ", ".join(map(repr, group_names))
+                    raise t.error("apply_to", f"names no group: {a!r}; the groups are {known}")
+        if kind == "chord_correction" and frame != "chord":
+            raise t.error("kind", f"chord_correction makes shapes meet the chord frame, but frame is {frame!r}")
+        transforms.append(Transform(kind, apply_to, t.path))
+        t.finish()
+    if not eigen and not static:
+        raise InputError("defines no shape functions: give [[eigenmodes]] and/or [[static]] entries", file=file)
+    if len(set(group_names)) != len(group_names):
+        dup = next(n for n in group_names if group_names.count(n) > 1)
+        raise InputError(f"two groups share the name {dup!r}; give each a distinct name", file=file, field="name")
+    top.finish()
+    return ModeSet(name, file, text, hashlib.sha256(text.encode("utf-8")).hexdigest(), description, frame, origin,
+                   defaults["root"], defaults["tip"], orth, damping, eigen, static, transforms)

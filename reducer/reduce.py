@@ -1,0 +1,179 @@
+"""reduce(model, modeset) -> SID: the complete Standard Input Data of a body for a mode set.
+
+Chain: mode set -> basis (eigen + static modes, transformed, checked, normalised, optionally
+orthonormalised) -> frame support and origin -> stiffening statics (one factorisation, every
+unit load) -> mass-type objects, geometric first-order terms, node frames, modal stresses,
+damping -> SID with conventions, provenance, mesh and full-field shapes.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from pathlib import Path
+
+import numpy as np
+
+from flexsid import __version__
+from flexsid.errors import InputError
+from flexsid.sid import SID, CONVENTIONS, Refmod, write_sid_hdf5
+from preprocess.fe_model import FEModel
+from preprocess.supports import end_nodes
+
+from . import stress
+from .basis import Basis, build_basis
+from .fields import component_masses
+from .frames import SolverCache, frame_origin, frame_support, stiffening_loads, stiffening_projections
+from .modeset import Damping, ModeSet, load_modeset
+from .sid_objects import body_objects, geometric_terms, mass_objects, node_objects
+
+STIFFENING_RULE = ("M1 of phi, psi (minus: right-hand side), Ct, Cr, Oe (plus: left-hand side) = "
+                   "Se^T K_G(u) Se, u the static solution of the unit load under the frame's support "
+                   "(Buckens: inertia relief); Cr and Oe add their mass parts")
+SIGMA_CONVENTION = ("node sigma rows (Fx, Fy, Fz, Mx, My, Mz) = (N, Q, 0, 0, 0, M) per unit q: section force "
+                    "and moment on the part x- of a cut from the part x+ (tension +, M = EI v''), from the "
+                    "element right of the node (left at the last node); M0 = 0 (no pre-stress)")
+
+
+def generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """K v = lam M v for symmetric K and positive definite M: (lam ascending, V with V^T M V = I)."""
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    lam, W = np.linalg.eigh(Li @ K @ Li.T)
+    return lam, Li.T @ W
+
+
+def damping_matrix(d: Damping, Me: np.ndarray, Ke: np.ndarray, file: str | None = None) -> np.ndarray:
+    """De [per unit q]: zero, alpha Me + beta Ke (rayleigh), or Me V diag(2 zeta_i omega_i) V^T Me
+    (modal, V the Me-normalised eigenvectors of (Ke, Me), zeta_i for the i-th lowest)."""
+    nq = Me.shape[0]
+    if d.kind == "none":
+        return np.zeros((nq, nq))
+    if d.kind == "rayleigh":
+        return d.alpha * Me + d.beta * Ke
+    z = np.asarray(d.ratios, dtype=float)
+    if z.size == 1:
+        z = np.full(nq, z[0])
+    if z.size != nq:
+        raise InputError(f"has {z.size} ratios for {nq} modes: give one, or one per mode", file=file,
+                         field="damping.ratios")
+    lam, V = generalized_eigh(Ke, Me)
+    MV = Me @ V
+    De = (MV * (2 * z * np.sqrt(np.maximum(lam, 0.0)))) @ MV.T
+    return 0.5 * (De + De.T)
+
+
+def _mesh_and_fields(model: FEModel, Se: np.ndarray) -> tuple[dict | None, dict | None]:
+    if model.mesh_points is None or model.point_dofs is None:
+        return None, None
+    pts = np.zeros((model.mesh_points.shape[0], 3))
+    pts[:, :2] = model.mesh_points
+    pd = model.point_dofs
+    nq = Se.shape[1]
+    disp = np.zeros((nq, pts.shape[0], 3))
+    for c in (0, 1):
+        ok = pd[:, c] >= 0
+        disp[:, ok, c] = Se[pd[ok, c]].T
+    fields = {"displacement": disp}
+    if np.any(pd[:, 2] >= 0):
+        rot = np.zeros((nq, pts.shape[0]))
+        ok = pd[:, 2] >= 0
+        rot[:, ok] = Se[pd[ok, 2]].T
+        fields["rotation"] = rot
+    sig = stress.point_stresses(model, Se)
+    if sig is not None:
+        fields["stress"] = sig
+    return {"points": pts, "cells": {k: np.asarray(v) for k, v in model.mesh_cells.items()}}, fields
+
+
+def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True) -> SID:
+    """The SID of ``model`` for the mode set (a ModeSet, a file or a name in data/modesets)."""
+    ms = modeset if isinstance(modeset, ModeSet) else load_modeset(modeset)
+    cache = SolverCache(model)
+    basis: Basis = build_basis(model, ms, cache)
+    Se = basis.shapes
+    nq = Se.shape[1]
+    fsup = frame_support(model, ms.frame, ms.root, ms.tip)
+    root = ms.root if ms.root is not None else end_nodes(model)[0]
+    origin = frame_origin(model, ms.origin, root=root, file=ms.file)
+
+    loads = stiffening_loads(model, origin)
+    G, _ = stiffening_projections(model, cache.solver(fsup), Se, loads)
+    labels = list(model.named_nodes)
+    geo = geometric_terms(loads, G, nq, labels)
+    mo = mass_objects(model, Se, origin, component_masses(model))
+    orth = ms.orthonormalise is not None
+    ritz = ms.orthonormalise == "ritz"
+    if orth and _near(mo["Me"], np.eye(nq)):  # orthonormalised: set round-off away (Me = I exactly)
+        mo["Me"] = np.eye(nq)
+    if ritz and _near(mo["Ke"], np.diag(np.diag(mo["Ke"]))):
+        mo["Ke"] = np.diag(np.diag(mo["Ke"]))
+    Me, Ke = mo["Me"], mo["Ke"]
+    De = damping_matrix(ms.damping, Me, Ke, ms.file)
+    body = body_objects(mo, geo, De)
+    frames = node_objects(model, Se, origin, geo, stress.node_sigma(model, Se))
+
+    freq = np.sqrt(np.maximum(np.diag(Ke), 0.0) / np.diag(Me)) / (2 * np.pi)
+    ritz_hz = np.sqrt(np.maximum(generalized_eigh(Ke, Me)[0], 0.0)) / (2 * np.pi)
+    conventions = {
+        **CONVENTIONS,
+        "frame_type": ms.frame,
+        "frame_support": fsup.describe(),
+        "body_origin": f"({float(origin[0])!r}, {float(origin[1])!r}, 0.0) m in model coordinates ({ms.origin})",
+        "mode_normalisation": ("unit modal mass per column (Phi_j^T M Phi_j = 1)"
+                               + ("; mass-orthonormal, Me = I" if orth else "")
+                               + ("; Ritz modes, Ke diagonal" if ritz else "")),
+        "damping": ms.damping.describe(),
+        "geometric_stiffening": STIFFENING_RULE,
+        "sigma_convention": SIGMA_CONVENTION,
+        "planar": ("planar model: z components zero, all mass at z = 0 (J_xx = int y^2 dm, J_yy = int x^2 dm); "
+                   "out-of-plane loads (a_z, omega_x/y-dot, spin products yz, zx) give no stiffening"),
+        "fields": "displacement (mode, point, xyz) [m]; rotation (mode, point) [rad]; "
+                  "stress (mode, point, [sxx, syy, sxy]) [Pa], averaged over the cells at a point",
+    }
+    provenance = {
+        "flexsid_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "model_name": model.name,
+        "model_file": str(model.source),
+        "model_sha256": str(model.meta.get("file_sha256", "")),
+        "model_family": model.family,
+        "model_ndof": str(model.ndof),
+        "modeset_name": ms.name,
+        "modeset_file": ms.file,
+        "modeset_sha256": ms.sha256,
+        "modeset_text": ms.text,
+        "notes": json.dumps(basis.notes),
+    }
+    if "overrides" in model.meta:
+        provenance["model_overrides"] = json.dumps(model.meta["overrides"], default=str)
+    groups = {
+        "modes": {"types": basis.types, "groups": basis.groups, "ritz_frequencies_hz": ritz_hz},
+        "stiffening": {"Cr": geo["Cr"], "Oe": geo["Oe"], "loads": [ld.name for ld in loads],
+                       "description": "geometric parts of Cr.M1 and Oe.M1 (the rest is their mass part); "
+                                      "phi, psi, Ct M1 are geometric only"},
+        "section_forces": {**stress.element_end_forces(model, Se), "index_order": "station, mode",
+                           "description": "section forces N, Q [N], M [N m] per unit q at the element ends, "
+                                          "on each side; " + SIGMA_CONVENTION.split(": ", 1)[1]},
+    }
+    mesh = flds = None
+    if fields:
+        mesh, flds = _mesh_and_fields(model, Se)
+    return SID(
+        refmod=Refmod(mass=mo["mass"], nelastq=nq, ielastq=list(basis.names)),
+        frames=frames, **body,
+        frequencies_hz=freq, mode_kinds=list(basis.kinds), mode_names=list(basis.names),
+        conventions=conventions, provenance=provenance, mesh=mesh, fields=flds, groups=groups,
+    )
+
+
+def _near(A: np.ndarray, B: np.ndarray, rtol: float = 1e-8) -> bool:
+    """A equals B up to round-off (relative to the largest entry of B)."""
+    return bool(np.abs(A - B).max(initial=0.0) <= rtol * max(np.abs(B).max(initial=0.0), 1e-300))
+
+
+def reduce_to_file(model: FEModel, modeset: ModeSet | str | Path, output: str | Path, *, fields: bool = True) -> SID:
+    """reduce() and write the SID to ``output`` (HDF5, atomically); returns the SID."""
+    sid = reduce(model, modeset, fields=fields)
+    write_sid_hdf5(sid, output)
+    return sid

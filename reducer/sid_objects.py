@@ -1,0 +1,149 @@
+"""Every SID object of a body from its FE matrices, rigid fields and mode basis Se (ndof, nq).
+
+Body frame = model axes, origin o; c = position - o. Planar model: z components zero, 3D shapes
+kept. The formulas (shared/docs/sid.md section 3) in the FE form used here, for modes Phi_k:
+
+- P_k[a, b] = int Phi_k,a c_b dm  (from linear fields, exact for both families)
+- second moments S_ab = int c_a c_b dm; J0 = tr(S) I - S; J1_k = 2 tr(P_k) I - P_k - P_k^T
+- Ct0 = Se^T M St, Cr0 = Se^T M Sr, mdCM1[:, 0, k] = Ct0[k, :], Me = Se^T M Se, Ke = Se^T K Se
+- Gr block k = -2 (P_k - tr(P_k) I); Ge block l = 2 Cr1_l (mass part)
+- Cr1[k, z, l] = int (Phi_l x Phi_k)_z dm = (A^T - A)[k, l], A = Se^T Mxy Se
+- Oe0[k, i] = sum_ab E_i[a, b] P_k[a, b]; Oe1[k, i, l] = int Phi_k^T E_i Phi_l dm (+ stiffening)
+- first-order geometric terms: sign * Se^T K_G(u_load) Se (reducer.frames)
+
+No loop runs over elements or nodes; the loops are over the few stiffening loads and named nodes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexsid.sid import SIDNode, Taylor, skew
+from preprocess.fe_model import FEModel
+
+from .fields import OE_MATRICES, ComponentMasses, component_masses, linear_field, rigid_fields_3d
+from .frames import UnitLoad
+
+
+def _sym(A: np.ndarray) -> np.ndarray:
+    return 0.5 * (A + A.T)
+
+
+def moment_fields(model: FEModel, origin) -> dict[tuple[int, int], np.ndarray]:
+    """F[(a, b)]: the field whose component a equals c_b (planar a, b in {0, 1})."""
+    out = {}
+    for a in (0, 1):
+        for b in (0, 1):
+            B = np.zeros((2, 2))
+            B[a, b] = 1.0
+            out[(a, b)] = linear_field(model, B, origin)
+    return out
+
+
+def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | None = None) -> dict:
+    """The mass-type SID data: arrays keyed by object name (M0 and mass parts of M1)."""
+    nq = Se.shape[1]
+    M = model.M
+    cm = cm or component_masses(model)
+    St, Sr = rigid_fields_3d(model, origin)
+    MSe = M @ Se
+    F = moment_fields(model, origin)
+    MF = {k: M @ v for k, v in F.items()}
+
+    mass = float(St[:, 0] @ (M @ St[:, 0]))
+    cfield = F[(0, 0)] + F[(1, 1)]  # c itself (u = c_x, v = c_y)
+    Mc = M @ cfield
+    mdcm0 = np.array([St[:, 0] @ Mc, St[:, 1] @ Mc, 0.0]).reshape(3, 1)
+    S = np.zeros((3, 3))
+    S[0, 0] = F[(0, 0)] @ MF[(0, 0)]
+    S[0, 1] = S[1, 0] = F[(0, 0)] @ MF[(0, 1)]
+    Jzz = Sr[:, 2] @ (M @ Sr[:, 2])  # includes rotary inertia of rotation DOFs where a model has it
+    S[1, 1] = Jzz - S[0, 0]  # int y^2 dm (+ rotary inertia); exactly 0 for a beam on y = 0 but for round-off
+    if abs(S[1, 1]) <= 1e-12 * Jzz:
+        S[1, 1] = 0.0
+    J0 = np.trace(S) * np.eye(3) - S
+
+    P = np.zeros((nq, 3, 3))
+    for (a, b), mf in MF.items():
+        P[:, a, b] = mf @ Se
+    trP = np.trace(P, axis1=1, axis2=2)
+    eye = np.eye(3)
+    J1 = (2 * trP[:, None, None] * eye - P - P.transpose(0, 2, 1)).transpose(1, 2, 0)  # (3, 3, nq)
+    C4 = P - trP[:, None, None] * eye  # int c~ Phi_k~ dm, (nq, 3, 3)
+    Gr = (-2 * C4).transpose(1, 0, 2).reshape(3, 3 * nq)  # block k = -2 C4_k
+
+    Ct0 = MSe.T @ St
+    Cr0 = MSe.T @ Sr
+    Me = _sym(Se.T @ MSe)
+    Ke = _sym(Se.T @ (model.K @ Se))
+    Mxx = _sym(Se.T @ (cm.Mxx @ Se))
+    Myy = _sym(Se.T @ (cm.Myy @ Se))
+    A = Se.T @ (cm.Mxy @ Se)  # A[k, l] = int Phi_k,x Phi_l,y dm
+    Cr1 = np.zeros((nq, 3, nq))
+    Cr1[:, 2, :] = A.T - A
+    Ge = 2 * Cr1.transpose(0, 2, 1).reshape(nq, 3 * nq)  # block l, column a = 2 Cr1[:, a, l]
+
+    Oe0 = np.zeros((nq, 6))
+    Oe1 = np.zeros((nq, 6, nq))
+    for i, E in enumerate(OE_MATRICES.values()):
+        Oe0[:, i] = np.einsum("ab,kab->k", E, P)
+        Oe1[:, i, :] = E[0, 0] * Mxx + E[1, 1] * Myy + E[0, 1] * A + E[1, 0] * A.T
+    mdcm1 = Ct0.T[:, None, :]  # (3, 1, nq)
+    return {"mass": mass, "mdCM0": mdcm0, "mdCM1": mdcm1, "J0": J0, "J1": J1, "Ct0": Ct0, "Cr0": Cr0,
+            "Cr1": Cr1, "Me": Me, "Ke": Ke, "Gr": Gr, "Ge": Ge, "Oe0": Oe0, "Oe1": Oe1}
+
+
+def geometric_terms(loads: list[UnitLoad], G: list[np.ndarray], nq: int, labels) -> dict:
+    """First-order geometric parts: Ct, Cr, Oe (nq, ncol, nq) and phi/psi per node (3, nq, nq)."""
+    out = {"Ct": np.zeros((nq, 3, nq)), "Cr": np.zeros((nq, 3, nq)), "Oe": np.zeros((nq, 6, nq)),
+           "phi": {lb: np.zeros((3, nq, nq)) for lb in labels}, "psi": {lb: np.zeros((3, nq, nq)) for lb in labels}}
+    for ld, g in zip(loads, G):
+        if ld.target in ("phi", "psi"):
+            out[ld.target][ld.node][ld.index] += ld.sign * g
+        else:
+            out[ld.target][:, ld.index, :] += ld.sign * g
+    return out
+
+
+def node_objects(model: FEModel, Se: np.ndarray, origin, geo: dict, sigma: dict[str, np.ndarray]) -> dict[str, SIDNode]:
+    """A SIDNode per named node: origin, phi, psi, AP (AP0 = I: node axes = body axes), sigma."""
+    nq = Se.shape[1]
+    out = {}
+    for label, nd in model.named_nodes.items():
+        u, v, th = nd.dofs
+        phi0 = np.zeros((3, nq))
+        phi0[0], phi0[1] = Se[u], Se[v]
+        psi0 = np.zeros((3, nq))
+        psi0[2] = Se[th]
+        pos = np.zeros((3, 1))
+        pos[:2, 0] = np.asarray(nd.position, dtype=float) - np.asarray(origin, dtype=float)
+        ap1 = np.stack([skew(psi0[:, k]) for k in range(nq)], axis=2) if nq else np.zeros((3, 3, 0))
+        sig1 = sigma[label][:, None, :]
+        out[label] = SIDNode(
+            label=label, rframe="body ref",
+            origin=Taylor.make(pos, phi0[:, None, :]),
+            phi=Taylor.make(phi0, geo["phi"][label]),
+            psi=Taylor.make(psi0, geo["psi"][label]),
+            AP=Taylor.make(np.eye(3), ap1),
+            sigma=Taylor.make(np.zeros((6, 1)), sig1),
+        )
+    return out
+
+
+def body_objects(mo: dict, geo: dict, De: np.ndarray) -> dict[str, Taylor]:
+    """The body Taylor objects from the mass-type data ``mo`` and the geometric parts ``geo``."""
+    nq = mo["Me"].shape[0]
+    Me, Ke = mo["Me"], mo["Ke"]
+    return {
+        "mdCM": Taylor.make(mo["mdCM0"], mo["mdCM1"]),
+        "J": Taylor.make(mo["J0"], mo["J1"], symmetric=True),
+        "Ct": Taylor.make(mo["Ct0"], geo["Ct"]),
+        "Cr": Taylor.make(mo["Cr0"], mo["Cr1"] + geo["Cr"]),
+        "Me": Taylor.make(Me, nq=nq, symmetric=True),
+        "Gr": Taylor.make(mo["Gr"], nq=nq),
+        "Ge": Taylor.make(mo["Ge"], nq=nq),
+        "Oe": Taylor.make(mo["Oe0"], mo["Oe1"] + geo["Oe"]),
+        "ksigma": Taylor.make(np.zeros((nq, 1)), nq=nq),
+        "Ke": Taylor.make(Ke, nq=nq, symmetric=True),
+        "De": Taylor.make(De, nq=nq, symmetric=True),
+    }
