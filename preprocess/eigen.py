@@ -98,8 +98,14 @@ def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
 
 
 def solve_modes(model: FEModel, support: Support | str, count: int | None = None, fmax: float | None = None,
-                sigma: float | None = None, backend: str = "auto", system: ConstrainedSystem | None = None) -> Modes:
-    """The lowest ``count`` elastic modes, or all below ``fmax`` [Hz] (at least one of them)."""
+                sigma: float | None = None, backend: str = "auto", system: ConstrainedSystem | None = None,
+                subspace: str | None = None) -> Modes:
+    """The lowest ``count`` elastic modes, or all below ``fmax`` [Hz] (at least one of them).
+
+    ``subspace`` = "axial" or "bending" restricts the search to that kind of motion where the
+    model splits (``preprocess.symmetry``: frame elements, mirror-symmetric 2D meshes, with a
+    support that keeps the symmetry); elsewhere it is ignored (``info["subspace"]`` says which).
+    """
     if isinstance(support, str):
         support = make_support(model, support)
     if count is None and fmax is None:
@@ -117,9 +123,11 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
         sigma = -0.05 * estimate_first_omega2(model) if nr else 0.0
 
     info = {"n_reduced": int(n), "n_rigid": int(nr), "sigma": float(sigma)}
+    Pr = _reduced_projector(model, sys, subspace) if subspace is not None else None
+    info["subspace"] = subspace if Pr is not None else None
     if n <= DENSE_LIMIT:
-        nsub = min(count, nmax) if count is not None and fmax is None else None
-        lam, Y = _dense_modes(sys, Rr, nsub)
+        nsub = min(count, nmax) if count is not None and fmax is None and Pr is None else None
+        lam, Y = _dense_modes(sys, Rr, nsub, Pr)
         info["method"] = "dense"
         if fmax is not None:
             keep = lam <= (2 * np.pi * fmax) ** 2
@@ -129,7 +137,7 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
         else:
             lam, Y = lam[:count], Y[:, :count]
     else:
-        lam, Y, fac = _lanczos_modes(sys, Rr, count, fmax, sigma, backend)
+        lam, Y, fac = _lanczos_modes(sys, Rr, count, fmax, sigma, backend, Pr)
         info.update(method="shift-invert Lanczos", backend=fac.backend, solves=fac.nsolves)
     X = sys.reduction.expand(Y)
     X = _normalise(model, X)
@@ -148,10 +156,36 @@ def _complement_basis(Mr, Rr):
     return sla.null_space(np.asarray(C))
 
 
-def _dense_modes(sys: ConstrainedSystem, Rr, nsub: int | None = None):
+def _reduced_projector(model: FEModel, sys: ConstrainedSystem, subspace: str):
+    """y -> P y on the reduced coordinates, or None if the model or its support breaks the split."""
+    from .symmetry import projector
+
+    P = projector(model, subspace)
+    if P is None:
+        return None
+    red = sys.reduction
+
+    def Pr(y):
+        return red.restrict(P(red.expand(y)))
+
+    # the support must keep the symmetry: P maps admissible fields to admissible ones
+    rng = np.random.default_rng(0)
+    y = rng.standard_normal(sys.K.shape[0])
+    x = P(red.expand(y))
+    if np.linalg.norm(red.expand(red.restrict(x)) - x) > 1e-9 * max(np.linalg.norm(x), 1e-300):
+        return None
+    return Pr
+
+
+def _dense_modes(sys: ConstrainedSystem, Rr, nsub: int | None = None, Pr=None):
     K = sys.K.toarray()
     M = sys.M.toarray()
     Z = _complement_basis(sys.M, Rr)
+    if Pr is not None:
+        B = Pr(np.eye(K.shape[0]) if Z is None else Z)
+        if Z is not None:
+            B = B - Rr @ ((sys.M @ Rr).T @ B)
+        Z = sla.orth(B)
     if Z is not None:
         K, M = Z.T @ K @ Z, Z.T @ M @ Z
     try:
@@ -164,7 +198,7 @@ def _dense_modes(sys: ConstrainedSystem, Rr, nsub: int | None = None):
     return lam, Y
 
 
-def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend):
+def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend, Pr=None):
     Kr, Mr = sys.K, sys.M
     n = Kr.shape[0]
     nr = Rr.shape[1]
@@ -173,9 +207,13 @@ def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend):
 
     def op(b):
         x = fac.solve(b)
+        if Pr is not None:  # stay in the axial or bending subspace (M-orthogonal projector)
+            x = Pr(x)
         if nr:
             # M-orthogonal projection away from the rigid fields (Rr is M-orthonormal)
             x = x - Rr @ (MR.T @ x)
+            if Pr is not None:
+                x = Pr(x)
         return x
 
     OP = spla.LinearOperator((n, n), matvec=op, matmat=op, dtype=float)
