@@ -4,8 +4,8 @@ Node loads act on named nodes (for 2D models on their master DOFs); line loads a
 vectors of q(x) [N/m]; inertia loads are d'Alembert forces -M a(c) of an acceleration field of
 the model frame, a(c) = a0 + B (c - origin) in the plane (B 2x2), which covers translational
 accelerations, gravity (+M g), angular accelerations (B = alpha [[0, -1], [1, 0]]) and
-centrifugal loads (B = in-plane block of omega~ omega~). Rotation DOFs take the rotation of the
-field, (B_yx - B_xy) / 2.
+centrifugal loads (B = in-plane block of omega~ omega~). Rotation DOFs take the slope of the
+field, B_yx (theta = v' of the frame element).
 """
 
 from __future__ import annotations
@@ -69,7 +69,9 @@ def field_values(model: FEModel, a0=(0.0, 0.0), B=None, origin=(0.0, 0.0)) -> np
     d = model.dof_xy - np.asarray(origin, dtype=float)
     a = np.asarray(a0, dtype=float) + d @ B.T
     k = model.dof_kind
-    return np.where(k == DOF_U, a[:, 0], np.where(k == DOF_V, a[:, 1], 0.5 * (B[1, 0] - B[0, 1])))
+    # rotation DOFs: the slope d a_y / dx = B_yx, which is what the frame element's theta = v'
+    # interpolates exactly (for a rigid rotation B_yx = alpha); 2D master DOFs carry no mass
+    return np.where(k == DOF_U, a[:, 0], np.where(k == DOF_V, a[:, 1], B[1, 0]))
 
 
 def acceleration(model: FEModel, a=(1.0, 0.0)) -> np.ndarray:

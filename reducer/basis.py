@@ -17,6 +17,7 @@ from flexsid.errors import InputError
 from preprocess.eigen import Modes, classify, solve_modes
 from preprocess.fe_model import DOF_U, DOF_V, FEModel
 from preprocess.supports import make_support
+from preprocess.symmetry import projector
 
 from .frames import SolverCache, check_frame_conditions, frame_support
 from .modeset import EigenGroup, ModeSet, StaticGroup
@@ -62,14 +63,18 @@ class _ModeCache:
         self._modes: dict[str, Modes] = {}
 
     def get(self, support, direction: str, count: int, group: EigenGroup, file: str) -> tuple[Modes, np.ndarray]:
-        key = support.describe()
         system = self.cache.system(support)
         nmax = system.K.shape[0] - system.n_rigid
-        k = count if direction == "any" else min(nmax, 4 * count + 10)
+        # axial or bending modes alone: solve in that subspace where the model splits (no need to
+        # wade through dozens of bending modes of a thin strip to reach its axial ones)
+        sub = direction if direction in ("axial", "bending") and projector(self.model, direction) is not None else None
+        key = (support.describe(), sub)
+        k = count if direction == "any" or sub is not None else min(nmax, 4 * count + 10)
         while True:
             modes = self._modes.get(key)
             if modes is None or (modes.count < k and modes.count < nmax):
-                modes = solve_modes(self.model, support, count=min(k, max(nmax - 1, 1)), system=system)
+                modes = solve_modes(self.model, support, count=min(k, max(nmax - 1, 1)), system=system,
+                                    subspace=sub)
                 self._modes[key] = modes
             idx = modes.select(None if direction == "any" else direction, count)
             if idx.size >= count or modes.count >= nmax - 1 or k >= nmax:
@@ -79,6 +84,10 @@ class _ModeCache:
             raise InputError(f"asks for {count} {direction} eigenmodes under {group.support}; the model has "
                              f"only {idx.size} among its {modes.count} lowest", file=file, field=group.field + ".count")
         return modes, idx
+
+    def full(self, support) -> Modes | None:
+        """The modes of the whole problem (no subspace) solved so far for ``support``."""
+        return self._modes.get((support.describe(), None))
 
 
 def mode_cache(model: FEModel, cache: SolverCache) -> _ModeCache:

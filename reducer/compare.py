@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from preprocess.eigen import solve_modes
+from preprocess.eigen import classify, solve_modes
+from preprocess.symmetry import projector
 from preprocess.fe_model import FEModel
 from preprocess.statics import StaticSolver
 
@@ -250,20 +251,7 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         sup = frame_support(model, ms.frame, ms.root, ms.tip)
         system = cache.system(sup)
         lam, Y = _ritz_modes(model, basis.shapes, system.rigid)
-        key = sup.describe()
-        # FE modes of the frame's support: the lowest nq + 10 (one solve per support, shared)
-        nmax = system.K.shape[0] - system.n_rigid - 1
-        fm = fe_modes.get(key)
-        f_top = 1.5 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi)
-        if nmax <= SMALL_MODEL:  # small models: every FE mode up to 1.5 x the highest reduced one
-            if fm is None or (fm.frequencies_hz[-1] < f_top and fm.count < nmax):
-                fm = solve_modes(model, sup, fmax=f_top, system=system)
-                fe_modes[key] = fm
-        else:
-            need = min(lam.size + 10, MAX_FE_MODES, nmax)
-            if fm is None or fm.count < need:
-                fm = solve_modes(model, sup, count=need, system=system)
-                fe_modes[key] = fm
+        fm = _fe_modes(model, sup, system, lam, Y, fe_modes)
         mac = mac_matrix(model, Y, fm.shapes)
         match = np.argmax(mac, axis=1)
         # a reduced mode far above the FE modes computed has no partner among them
@@ -285,6 +273,52 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         comp.reference = {k: _reference_summary(model, ref, v, xs) for k, v in ref._by_support.items()}
     comp.timing_s = time.perf_counter() - t0
     return comp
+
+
+def _fe_modes(model: FEModel, sup, system, lam: np.ndarray, Y: np.ndarray, store: dict):
+    """FE modes of the support to match the reduced modes (lam, Y) against, cached in ``store``.
+
+    Small models: every FE mode up to 1.5 x the highest reduced frequency. Larger ones: where the
+    model splits into axial and bending motion, as many of each kind as the reduced set has plus
+    a margin (so the axial modes of a thin strip are found without its dozens of bending modes
+    below them); otherwise the lowest nq + 10.
+    """
+    nmax = system.K.shape[0] - system.n_rigid - 1
+    key = (sup.describe(), None)
+    fm = store.get(key)
+    if nmax <= SMALL_MODEL:
+        f_top = 1.5 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi)
+        if fm is None or (fm.frequencies_hz[-1] < f_top and fm.count < nmax):
+            fm = solve_modes(model, sup, fmax=f_top, system=system)
+            store[key] = fm
+        return fm
+    kinds, _ = classify(model, Y)
+    if projector(model, "axial") is not None:
+        parts = []
+        for kind, margin in (("axial", 3), ("bending", 6)):
+            need = min(sum(k == kind for k in kinds) + margin, MAX_FE_MODES, nmax)
+            sk = (sup.describe(), kind)
+            m = store.get(sk)
+            if m is None or m.count < need:
+                m = solve_modes(model, sup, count=need, system=system, subspace=kind)
+                store[sk] = m
+            parts.append(m)
+        return _merge(parts)
+    need = min(lam.size + 10, MAX_FE_MODES, nmax)
+    if fm is None or fm.count < need:
+        fm = solve_modes(model, sup, count=need, system=system)
+        store[key] = fm
+    return fm
+
+
+def _merge(parts):
+    om = np.concatenate([p.omega2 for p in parts])
+    order = np.argsort(om)
+    X = np.column_stack([p.shapes for p in parts])[:, order]
+    kinds = sum((list(p.kinds) for p in parts), [])
+    share = np.concatenate([p.energy_share_x for p in parts])
+    return dataclasses.replace(parts[0], omega2=om[order], shapes=X, kinds=[kinds[i] for i in order],
+                               energy_share_x=share[order])
 
 
 def _forces(model: FEModel, U: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
