@@ -19,7 +19,6 @@ import scipy.sparse.linalg as spla
 from flexsid.errors import InputError, NumericalError
 
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
-from .linalg import Factorization
 from .supports import ConstrainedSystem, Support, constrain, make_support
 
 DENSE_LIMIT = 800
@@ -138,7 +137,7 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
             lam, Y = lam[:count], Y[:, :count]
     else:
         lam, Y, fac = _lanczos_modes(sys, Rr, count, fmax, sigma, backend, Pr)
-        info.update(method="shift-invert Lanczos", backend=fac.backend, solves=fac.nsolves)
+        info.update(method="shift-invert Lanczos", backend=fac.backend, solves=fac.nsolves - fac.solves0)
     X = sys.reduction.expand(Y)
     X = _normalise(model, X)
     lam = np.einsum("ij,ij->j", X, model.K @ X)  # Rayleigh quotients (mass-normalised)
@@ -202,7 +201,8 @@ def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend, Pr=N
     Kr, Mr = sys.K, sys.M
     n = Kr.shape[0]
     nr = Rr.shape[1]
-    fac = Factorization(Kr - sigma * Mr, backend=backend, what="shifted stiffness K - sigma M")
+    fac = sys.factorization(sigma, backend)  # shared with static solves and later eigen solves
+    solves0 = fac.nsolves
     MR = Mr @ Rr if nr else None
 
     def op(b):
@@ -237,4 +237,5 @@ def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend, Pr=N
             vals, vecs = vals[keep], vecs[:, keep]
             break
         k = 2 * k
+    fac.solves0 = solves0
     return vals, vecs, fac

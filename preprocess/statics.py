@@ -49,7 +49,10 @@ class StaticSolver:
             keep = np.setdiff1d(np.arange(K.shape[0]), aux)
             self._aux, self._keep, self._Rr = aux, keep, Rr
             K = K[keep][:, keep]
-        self.factorization = Factorization(K, backend=backend, what="stiffness under " + support.describe())
+        if nr:
+            self.factorization = Factorization(K, backend=backend, what="stiffness under " + support.describe())
+        else:
+            self.factorization = sys.factorization(0.0, backend)  # shared with eigen solves at sigma = 0
 
     def _refined(self, K, f):
         """Solve with one step of iterative refinement (relative error near machine precision)."""

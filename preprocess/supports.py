@@ -93,6 +93,19 @@ class ConstrainedSystem:
     def n_rigid(self) -> int:
         return self.rigid.shape[1]
 
+    def factorization(self, sigma: float = 0.0, backend: str = "auto"):
+        """The factorisation of K - sigma M, made once per (sigma, backend) and kept: eigen solves
+        and static load cases under this support share it."""
+        from .linalg import Factorization
+
+        cache = self.__dict__.setdefault("_factorizations", {})
+        key = (float(sigma), backend)
+        if key not in cache:
+            A = self.K if sigma == 0.0 else self.K - sigma * self.M
+            cache[key] = Factorization(A, backend=backend, what="stiffness under " + self.support.describe()
+                                       + ("" if sigma == 0.0 else f" shifted by sigma = {sigma:g}"))
+        return cache[key]
+
     def rigid_reduced(self) -> np.ndarray:
         return self.reduction.restrict(self.rigid)
 

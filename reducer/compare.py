@@ -96,13 +96,15 @@ def _ritz_modes(model: FEModel, X: np.ndarray, R: np.ndarray):
 
 
 def stations(model: FEModel, n: int = 201) -> np.ndarray:
-    """Stations along the beam for internal forces: uniform for frame elements, the mesh's node
-    columns for 2D models (where section cuts are exact)."""
+    """Stations along the beam for internal forces: uniform for frame elements, mesh node columns
+    (about n of them, where the nodal section cuts are exact) for 2D models."""
     if model.family == "frame1d":
         L = model.length
         xs = np.linspace(0.0, L, n)
         return np.unique(np.concatenate([xs, model.meta["x_nodes"]]))
     xs = np.unique(np.round(model.mesh_points[:, 0], 12))
+    if xs.size > n:  # at most about n mesh columns, ends included
+        xs = xs[np.unique(np.round(np.linspace(0, xs.size - 1, n)).astype(int))]
     return xs
 
 
