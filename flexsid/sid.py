@@ -397,76 +397,83 @@ def read_sid_hdf5(path) -> SID:
     except OSError as exc:
         raise InputError(f"is not a readable HDF5 file (damaged, truncated or another format): {exc}",
                          file=path) from None
-    with f:
-        r = _Reader(f, path)
-        fmt = f.attrs.get("format")
-        if fmt is None or str(fmt) != SCHEMA_FORMAT:
-            r.fail(None, f"is not a flexsid SID file: root attribute 'format' is {fmt!r}, expected {SCHEMA_FORMAT!r}")
-        if "schema_version" not in f.attrs:
-            r.fail(None, "has no root attribute 'schema_version'")
-        version = f.attrs["schema_version"]
-        shown = version.item() if isinstance(version, np.generic) else version
-        if not np.isscalar(version) or isinstance(shown, (str, bytes)) or int(shown) != SCHEMA_VERSION:
-            r.fail(None, f"has SID schema version {shown!r}; this flexsid reads version {SCHEMA_VERSION}")
-        conventions = {str(k): str(v) for k, v in f.attrs.items() if k not in ("format", "schema_version")}
-        for k in REQUIRED_CONVENTIONS:
-            if k not in conventions:
-                r.fail(None, f"lacks the root attribute {k!r}")
-        if conventions["m1_index_order"] != M1_INDEX_ORDER:
-            r.fail(None, f"stores M1 as {conventions['m1_index_order']!r}; this reader needs {M1_INDEX_ORDER!r}")
-        if conventions["oe_column_order"].replace(" ", "") != ",".join(OE_COLUMNS):
-            r.fail(None, f"has Oe columns {conventions['oe_column_order']!r}; expected {', '.join(OE_COLUMNS)}")
-        g = r.group("refmod")
-        if "mass" not in g.attrs:
-            r.fail("refmod", "lacks the attribute 'mass'")
-        nq = r.attr_int(g, "nelastq", "refmod")
-        refmod = Refmod(float(g.attrs["mass"]), nq, r.strings(g, "ielastq", "refmod"))
-        fr = r.group("frame")
-        order = [str(s.decode() if isinstance(s, bytes) else s) for s in fr.attrs.get("node_order", list(fr.keys()))]
-        frames = {}
-        for label in order:
-            if label not in fr:
-                r.fail(f"frame/{label}", "is listed in node_order but missing")
-            ng = fr[label]
-            objs = {}
-            for oname in NODE_OBJECTS:
-                if oname in ng:
-                    objs[oname] = r.taylor(ng[oname], f"frame/{label}/{oname}")
-                elif oname != "sigma":
-                    r.fail(f"frame/{label}/{oname}", "is missing")
-            frames[label] = SIDNode(str(ng.attrs.get("label", label)), str(ng.attrs.get("rframe", "body ref")), **objs)
-        body = {name: r.taylor(r.group(name), name) for name in BODY_OBJECTS}
-        extras = {"frequencies_hz": None, "mode_kinds": None, "mode_names": None}
-        if "modes" in f:
-            m = f["modes"]
-            if "frequencies_hz" in m:
-                extras["frequencies_hz"] = np.asarray(r.dataset(m, "frequencies_hz", "modes"), dtype=float)
-            if "kinds" in m:
-                extras["mode_kinds"] = r.strings(m, "kinds", "modes")
-            if "names" in m:
-                extras["mode_names"] = r.strings(m, "names", "modes")
-        provenance = {str(k): str(v) for k, v in f["provenance"].attrs.items()} if "provenance" in f else {}
-        mesh = None
-        if "mesh" in f:
-            mg = f["mesh"]
-            cg = mg["cells"] if "cells" in mg else {}
-            cells = {k: np.asarray(r.dataset(cg, k, "mesh/cells")) for k in cg}
-            mesh = {"points": np.asarray(r.dataset(mg, "points", "mesh")), "cells": cells}
-        fields = None
-        if "fields" in f:
-            fields = {k: np.asarray(r.dataset(f["fields"], k, "fields")) for k in f["fields"]}
-        known = {"refmod", "frame", "provenance", "mesh", "fields", *BODY_OBJECTS}
-        standard_modes = {"frequencies_hz", "kinds", "names"}
-        groups = {}
-        for gname in f:
-            if gname in known or not isinstance(f[gname], h5py.Group):
-                continue
-            gg = f[gname]
-            data = {k: (r.strings(gg, k, gname) if gg[k].dtype.kind in "OS" else np.asarray(r.dataset(gg, k, gname)))
-                    for k in gg if isinstance(gg[k], h5py.Dataset) and not (gname == "modes" and k in standard_modes)}
-            data.update({str(k): str(v) for k, v in gg.attrs.items()})
-            if data:
-                groups[gname] = data
+    try:
+        with f:
+            r = _Reader(f, path)
+            fmt = f.attrs.get("format")
+            if fmt is None or str(fmt) != SCHEMA_FORMAT:
+                r.fail(None, f"is not a flexsid SID file: root attribute 'format' is {fmt!r}, expected {SCHEMA_FORMAT!r}")
+            if "schema_version" not in f.attrs:
+                r.fail(None, "has no root attribute 'schema_version'")
+            version = f.attrs["schema_version"]
+            shown = version.item() if isinstance(version, np.generic) else version
+            if not np.isscalar(version) or isinstance(shown, (str, bytes)) or int(shown) != SCHEMA_VERSION:
+                r.fail(None, f"has SID schema version {shown!r}; this flexsid reads version {SCHEMA_VERSION}")
+            conventions = {str(k): str(v) for k, v in f.attrs.items() if k not in ("format", "schema_version")}
+            for k in REQUIRED_CONVENTIONS:
+                if k not in conventions:
+                    r.fail(None, f"lacks the root attribute {k!r}")
+            if conventions["m1_index_order"] != M1_INDEX_ORDER:
+                r.fail(None, f"stores M1 as {conventions['m1_index_order']!r}; this reader needs {M1_INDEX_ORDER!r}")
+            if conventions["oe_column_order"].replace(" ", "") != ",".join(OE_COLUMNS):
+                r.fail(None, f"has Oe columns {conventions['oe_column_order']!r}; expected {', '.join(OE_COLUMNS)}")
+            g = r.group("refmod")
+            if "mass" not in g.attrs:
+                r.fail("refmod", "lacks the attribute 'mass'")
+            nq = r.attr_int(g, "nelastq", "refmod")
+            refmod = Refmod(float(g.attrs["mass"]), nq, r.strings(g, "ielastq", "refmod"))
+            fr = r.group("frame")
+            order = [str(s.decode() if isinstance(s, bytes) else s) for s in fr.attrs.get("node_order", list(fr.keys()))]
+            frames = {}
+            for label in order:
+                if label not in fr:
+                    r.fail(f"frame/{label}", "is listed in node_order but missing")
+                ng = fr[label]
+                objs = {}
+                for oname in NODE_OBJECTS:
+                    if oname in ng:
+                        objs[oname] = r.taylor(ng[oname], f"frame/{label}/{oname}")
+                    elif oname != "sigma":
+                        r.fail(f"frame/{label}/{oname}", "is missing")
+                frames[label] = SIDNode(str(ng.attrs.get("label", label)), str(ng.attrs.get("rframe", "body ref")), **objs)
+            body = {name: r.taylor(r.group(name), name) for name in BODY_OBJECTS}
+            extras = {"frequencies_hz": None, "mode_kinds": None, "mode_names": None}
+            if "modes" in f:
+                m = f["modes"]
+                if "frequencies_hz" in m:
+                    extras["frequencies_hz"] = np.asarray(r.dataset(m, "frequencies_hz", "modes"), dtype=float)
+                if "kinds" in m:
+                    extras["mode_kinds"] = r.strings(m, "kinds", "modes")
+                if "names" in m:
+                    extras["mode_names"] = r.strings(m, "names", "modes")
+            provenance = {str(k): str(v) for k, v in f["provenance"].attrs.items()} if "provenance" in f else {}
+            mesh = None
+            if "mesh" in f:
+                mg = f["mesh"]
+                cg = mg["cells"] if "cells" in mg else {}
+                cells = {k: np.asarray(r.dataset(cg, k, "mesh/cells")) for k in cg}
+                mesh = {"points": np.asarray(r.dataset(mg, "points", "mesh")), "cells": cells}
+            fields = None
+            if "fields" in f:
+                fields = {k: np.asarray(r.dataset(f["fields"], k, "fields")) for k in f["fields"]}
+            known = {"refmod", "frame", "provenance", "mesh", "fields", *BODY_OBJECTS}
+            standard_modes = {"frequencies_hz", "kinds", "names"}
+            groups = {}
+            for gname in f:
+                if gname in known or not isinstance(f[gname], h5py.Group):
+                    continue
+                gg = f[gname]
+                data = {k: (r.strings(gg, k, gname) if gg[k].dtype.kind in "OS" else np.asarray(r.dataset(gg, k, gname)))
+                        for k in gg if isinstance(gg[k], h5py.Dataset) and not (gname == "modes" and k in standard_modes)}
+                data.update({str(k): str(v) for k, v in gg.attrs.items()})
+                if data:
+                    groups[gname] = data
+    except InputError:
+        raise
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError,
+            UnicodeDecodeError) as exc:  # h5py on a damaged file: report, never a traceback
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"is damaged or not a valid SID file ({type(exc).__name__}: {msg})", file=path) from None
     sid = SID(refmod=refmod, frames=frames, **body, conventions=conventions, provenance=provenance, mesh=mesh,
               fields=fields, groups=groups, **extras)
     try:
