@@ -247,13 +247,28 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     results: list[SetResult] = []
     ref = _Reference(model, loadcase, cache) if loadcase is not None else None
     xs = stations(model, nstations) if loadcase is not None else None
-    root_label = tip_label = None
+    # 1) every basis and its Ritz modes (eigen solves shared through the cache)
+    built = []
     for ms in sets:
         basis = build_basis(model, ms, cache)
         sup = frame_support(model, ms.frame, ms.root, ms.tip)
         system = cache.system(sup)
         lam, Y = _ritz_modes(model, basis.shapes, system.rigid)
-        fm = _fe_modes(model, sup, system, lam, Y, fe_modes)
+        built.append((ms, basis, sup, system, lam, Y))
+    # 2) FE modes per support, once, for what the most demanding sets of that support need
+    needs: dict[str, dict] = {}
+    for ms, basis, sup, system, lam, Y in built:
+        kinds, _ = classify(model, Y)
+        n = needs.setdefault(sup.describe(), {"sup": sup, "system": system, "axial": 0, "bending": 0, "total": 0,
+                                              "f_top": 0.0})
+        n["axial"] = max(n["axial"], sum(k == "axial" for k in kinds))
+        n["bending"] = max(n["bending"], sum(k == "bending" for k in kinds))
+        n["total"] = max(n["total"], lam.size)
+        n["f_top"] = max(n["f_top"], 1.5 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi))
+    fe = {key: _fe_modes(model, n, fe_modes) for key, n in needs.items()}
+    # 3) matching and the static load case
+    for ms, basis, sup, system, lam, Y in built:
+        fm = fe[sup.describe()]
         mac = mac_matrix(model, Y, fm.shapes)
         match = np.argmax(mac, axis=1)
         # a reduced mode far above the FE modes computed has no partner among them
@@ -268,7 +283,6 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         )
         if ref is not None:
             res.static = _static(model, ref, sup, basis.shapes, xs)
-            root_label, tip_label = sup.holds[0][0] if sup.holds else None, sup.holds[-1][0] if sup.holds else None
         results.append(res)
     comp = Comparison(model, loadcase, results, xs, timing_s=time.perf_counter() - t0)
     if ref is not None:
@@ -277,38 +291,37 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     return comp
 
 
-def _fe_modes(model: FEModel, sup, system, lam: np.ndarray, Y: np.ndarray, store: dict):
-    """FE modes of the support to match the reduced modes (lam, Y) against, cached in ``store``.
+def _fe_modes(model: FEModel, need: dict, store: dict):
+    """FE modes of a support to match reduced modes against, cached in ``store``.
 
-    Small models: every FE mode up to 1.5 x the highest reduced frequency. Larger ones: where the
-    model splits into axial and bending motion, as many of each kind as the reduced set has plus
-    a margin (so the axial modes of a thin strip are found without its dozens of bending modes
-    below them); otherwise the lowest nq + 10.
+    Small models: every FE mode up to ``f_top`` (1.5 x the highest reduced frequency). Larger ones:
+    where the model splits into axial and bending motion, as many of each kind as the reduced sets
+    have plus a margin (so the axial modes of a thin strip are found without its dozens of bending
+    modes below them); otherwise the lowest ``total`` + 10.
     """
+    sup, system = need["sup"], need["system"]
     nmax = system.K.shape[0] - system.n_rigid - 1
     key = (sup.describe(), None)
     fm = store.get(key)
     if nmax <= SMALL_MODEL:
-        f_top = 1.5 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi)
-        if fm is None or (fm.frequencies_hz[-1] < f_top and fm.count < nmax):
-            fm = solve_modes(model, sup, fmax=f_top, system=system)
+        if fm is None or (fm.frequencies_hz[-1] < need["f_top"] and fm.count < nmax):
+            fm = solve_modes(model, sup, fmax=need["f_top"], system=system)
             store[key] = fm
         return fm
-    kinds, _ = classify(model, Y)
     if projector(model, "axial") is not None:
         parts = []
         for kind, margin in (("axial", 3), ("bending", 6)):
-            need = min(sum(k == kind for k in kinds) + margin, MAX_FE_MODES, nmax)
+            n = min(need[kind] + margin, MAX_FE_MODES, nmax)
             sk = (sup.describe(), kind)
             m = store.get(sk)
-            if m is None or m.count < need:
-                m = solve_modes(model, sup, count=need, system=system, subspace=kind)
+            if m is None or m.count < n:
+                m = solve_modes(model, sup, count=n, system=system, subspace=kind)
                 store[sk] = m
             parts.append(m)
         return _merge(parts)
-    need = min(lam.size + 10, MAX_FE_MODES, nmax)
-    if fm is None or fm.count < need:
-        fm = solve_modes(model, sup, count=need, system=system)
+    n = min(need["total"] + 10, MAX_FE_MODES, nmax)
+    if fm is None or fm.count < n:
+        fm = solve_modes(model, sup, count=n, system=system)
         store[key] = fm
     return fm
 
