@@ -247,7 +247,9 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     results: list[SetResult] = []
     ref = _Reference(model, loadcase, cache) if loadcase is not None else None
     xs = stations(model, nstations) if loadcase is not None else None
-    # 1) every basis and its Ritz modes (eigen solves shared through the cache)
+    # 1) every basis and its Ritz modes (eigen solves shared through the cache, each solved once
+    #    for the largest count any set asks of it)
+    _prewarm(model, sets, cache)
     built = []
     for ms in sets:
         basis = build_basis(model, ms, cache)
@@ -289,6 +291,20 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         comp.reference = {k: _reference_summary(model, ref, v, xs) for k, v in ref._by_support.items()}
     comp.timing_s = time.perf_counter() - t0
     return comp
+
+
+def _prewarm(model: FEModel, sets: list, cache: SolverCache) -> None:
+    from preprocess.supports import make_support
+
+    mc = mode_cache(model, cache)
+    largest: dict = {}
+    for ms in sets:
+        for g in ms.eigen:
+            key = (g.support, g.root, g.tip, g.direction)
+            if key not in largest or g.count > largest[key][1].count:
+                largest[key] = (ms, g)
+    for (support, root, tip, direction), (ms, g) in largest.items():
+        mc.get(make_support(model, support, root=root, tip=tip), direction, g.count, g, ms.file)
 
 
 def _fe_modes(model: FEModel, need: dict, store: dict):
