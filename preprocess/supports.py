@@ -119,8 +119,39 @@ def support_constraints(model: FEModel, support: Support) -> sp.csr_matrix:
     return dof_constraints(np.array(dofs, dtype=np.int64), model.ndof)
 
 
+def check_connected(model: FEModel) -> None:
+    """Refuse a model that falls apart (disconnected mesh parts, nodes of no element): the rigid
+    motions of every part but one would be free and no support of the named nodes could hold them."""
+    if model.meta.get("_connected"):
+        return
+    from scipy.sparse.csgraph import connected_components
+
+    from flexsid.errors import NumericalError
+
+    A = abs(sp.csr_matrix(model.K))
+    if model.constraints is not None and model.constraints.shape[0]:
+        G = abs(sp.csr_matrix(model.constraints))
+        A = A + G.T @ G
+    ncomp, labels = connected_components(A, directed=False)
+    if ncomp > 1:
+        sizes = np.bincount(labels)
+        main = int(np.argmax(sizes))
+        parts = []
+        for c in [c for c in np.argsort(-sizes) if c != main][:3]:
+            xy = model.dof_xy[labels == c].mean(axis=0)
+            parts.append(f"{sizes[c]} DOFs around ({xy[0]:.4g}, {xy[1]:.4g}) m")
+        more = f" and {ncomp - 4} more" if ncomp > 4 else ""
+        raise NumericalError(
+            f"the stiffness is singular: the model falls apart into {ncomp} parts that no element or tie "
+            f"connects; besides the main part: {'; '.join(parts)}{more}. Their rigid-body motions "
+            "(translation x, translation y, rotation z each) are free: connect the mesh or remove them",
+            file=model.source)
+    model.meta["_connected"] = True
+
+
 def constrain(model: FEModel, support: Support) -> ConstrainedSystem:
     """Apply the interface ties and the support; compute the rigid modes that remain."""
+    check_connected(model)
     G = stack(model.constraints, support_constraints(model, support), n=model.ndof)
     red = build_reduction(G, model.ndof)
     Kr = red.reduce_matrix(model.K)
