@@ -129,6 +129,11 @@ def check_connected(model: FEModel) -> None:
     from flexsid.errors import NumericalError
 
     A = abs(sp.csr_matrix(model.K))
+    if model.point_dofs is not None:  # the DOFs of one mesh point belong together (u and v of a
+        pd = model.point_dofs  # straight frame element are uncoupled in K)
+        for a, b in ((0, 1), (1, 2)):
+            ok = (pd[:, a] >= 0) & (pd[:, b] >= 0)
+            A = A + sp.csr_matrix((np.ones(ok.sum()), (pd[ok, a], pd[ok, b])), shape=A.shape)
     if model.constraints is not None and model.constraints.shape[0]:
         G = abs(sp.csr_matrix(model.constraints))
         A = A + G.T @ G
