@@ -1,0 +1,282 @@
+"""Bodies of the floating frame of reference formulation, evaluated from their SID objects.
+
+A body has the position coordinates x = [r (3), p (4), q (nq)] and the velocity coordinates
+u = [v (3), omega (3), q_dot (nq)]: r and v the position and velocity of the body frame origin in
+the inertial frame, p the Euler parameters of the body frame, omega its angular velocity in body
+coordinates, q the elastic coordinates. A rigid body is the case nq = 0 (``mbs.bodies_rigid``).
+
+The equations of motion of one body (shared/docs/sid.md section 3.4, with the translational row
+multiplied by R so that v_dot is the inertial acceleration; a_b = R^T v_dot):
+
+    M(q) u_dot = Q(x, u) + (node forces) - (constraint forces)
+
+    M = [[m I,        R mdCM~^T,  R Ct^T],
+         [mdCM~ R^T,  J,          Cr^T  ],
+         [Ct R^T,     Cr,         Me    ]]
+
+    Q = [ m g - R (w~ w~ mdCM + 2 w~ Ct^T q_dot),
+          mdCM~ g_b - w~ J w - Gr(q_dot) w,
+          Ct g_b - Ge(q_dot) w - Oe Omega - ksigma - Ke q - De q_dot ]
+
+with g_b = R^T g and every object at the current q through its Taylor expansion
+M(q) = M0 + M1 q. Ct(q) (a - g) carries self-weight and acceleration stiffening, Oe(q) the spin
+stiffening; node forces enter through phi(q)^T F and psi(q)^T L (``mbs.markers``), which carries
+the stiffening by node forces. ``BodyData.without_stiffening`` removes the geometric first-order
+parts (Ct.M1, phi.M1, psi.M1, ksigma.M1 and the geometric parts of Oe.M1 and Cr.M1) to show what
+they do.
+
+Bodies with the same nq are stacked in a :class:`BodyGroup` and evaluated together with einsum:
+there is no Python loop over bodies or nodes inside an evaluation.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .rotations import cross, quat_to_matrix
+
+OMEGA_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))  # Oe columns xx yy zz xy yz zx
+
+
+@dataclass
+class NodeData:
+    """One SID node frame: origin(q) = o0 + o1 q, phi(q), psi(q), AP(q), sigma(q).
+
+    Shapes: o0 (3,), o1 (3, nq), phi0/psi0 (3, nq), phi1/psi1 (3, nq, nq), AP0 (3, 3),
+    AP1 (3, 3, nq), sigma0 (6,), sigma1 (6, nq) (None where the SID has no sigma).
+    """
+
+    label: str
+    o0: np.ndarray
+    o1: np.ndarray
+    phi0: np.ndarray
+    phi1: np.ndarray
+    psi0: np.ndarray
+    psi1: np.ndarray
+    AP0: np.ndarray
+    AP1: np.ndarray
+    sigma0: np.ndarray | None = None
+    sigma1: np.ndarray | None = None
+
+    @classmethod
+    def rigid(cls, label: str, position, nq: int = 0) -> "NodeData":
+        z3 = np.zeros((3, nq))
+        return cls(label, np.asarray(position, dtype=float), z3, z3.copy(), np.zeros((3, nq, nq)), z3.copy(),
+                   np.zeros((3, nq, nq)), np.eye(3), np.zeros((3, 3, nq)))
+
+
+@dataclass
+class BodyData:
+    """The objects of one body as plain arrays (the SID's Taylor objects split into M0 and M1).
+
+    mass; S0 (3,), S1 (3, nq): mdCM; J0 (3, 3), J1 (3, 3, nq); Ct0, Cr0 (nq, 3); Ct1, Cr1
+    (nq, 3, nq); Me, Ke, De (nq, nq); Gr0 (3, nq, 3) = Gr.M0 as [a, k, c] (block k, column c);
+    Gr1 (3, nq, 3, nq) or None; Ge0 (nq, nq, 3) = Ge.M0 as [j, l, c]; Ge1 or None;
+    Oe0 (nq, 6), Oe1 (nq, 6, nq); ks0 (nq,), ks1 (nq, nq): ksigma. ``geometric`` holds the
+    geometric (stiffening) parts of Cr.M1 and Oe.M1 where the SID states them.
+    """
+
+    name: str
+    kind: str
+    nq: int
+    mass: float
+    S0: np.ndarray
+    S1: np.ndarray
+    J0: np.ndarray
+    J1: np.ndarray
+    Ct0: np.ndarray
+    Ct1: np.ndarray
+    Cr0: np.ndarray
+    Cr1: np.ndarray
+    Me: np.ndarray
+    Gr0: np.ndarray
+    Gr1: np.ndarray | None
+    Ge0: np.ndarray
+    Ge1: np.ndarray | None
+    Oe0: np.ndarray
+    Oe1: np.ndarray
+    ks0: np.ndarray
+    ks1: np.ndarray
+    Ke: np.ndarray
+    De: np.ndarray
+    nodes: dict[str, NodeData] = field(default_factory=dict)
+    geometric: dict[str, np.ndarray] = field(default_factory=dict)
+    stiffening: bool = True
+    source: str | None = None
+    frequencies_hz: np.ndarray | None = None
+    mode_names: list[str] | None = None
+    sid: object | None = None  # the SID object (flexsid.sid.SID) for outputs that need more
+
+    @property
+    def nx(self) -> int:
+        return 7 + self.nq
+
+    @property
+    def nv(self) -> int:
+        return 6 + self.nq
+
+    def without_stiffening(self) -> "BodyData":
+        """A copy with the first-order geometric stiffening terms removed."""
+        if not self.stiffening or self.nq == 0:
+            out = copy.copy(self)
+            out.stiffening = False
+            return out
+        out = copy.copy(self)
+        out.stiffening = False
+        n = self.nq
+        out.Ct1 = np.zeros_like(self.Ct1)
+        out.ks1 = np.zeros_like(self.ks1)
+        for name in ("Oe", "Cr"):
+            total = getattr(self, name + "1")
+            geo = self.geometric.get(name)
+            if geo is None:
+                if name == "Cr" and not np.any(total + total.transpose(2, 1, 0)):
+                    continue  # an antisymmetric Cr.M1 is all mass part
+                from flexsid.errors import InputError
+
+                raise InputError(f"has no geometric part of {name}.M1 (group 'stiffening'), so the "
+                                 "stiffening terms cannot be switched off", file=self.source)
+            setattr(out, name + "1", total - np.asarray(geo, dtype=float).reshape(total.shape))
+        nodes = {}
+        for label, nd in self.nodes.items():
+            nd2 = copy.copy(nd)
+            nd2.phi1 = np.zeros((3, n, n))
+            nd2.psi1 = np.zeros((3, n, n))
+            nodes[label] = nd2
+        out.nodes = nodes
+        return out
+
+
+def _stack(datas: list[BodyData], name: str) -> np.ndarray:
+    return np.stack([np.asarray(getattr(d, name), dtype=float) for d in datas])
+
+
+class BodyGroup:
+    """Bodies of equal nq, stacked: arrays with a leading body axis (nb, ...)."""
+
+    def __init__(self, datas: list[BodyData]):
+        self.datas = datas
+        self.nb = len(datas)
+        self.nq = datas[0].nq
+        assert all(d.nq == self.nq for d in datas)
+        nq = self.nq
+        self.nx = 7 + nq
+        self.nv = 6 + nq
+        self.m = np.array([d.mass for d in datas])
+        for name in ("S0", "S1", "J0", "J1", "Ct0", "Ct1", "Cr0", "Cr1", "Me", "Gr0", "Ge0", "Oe0", "Oe1",
+                     "ks0", "ks1", "Ke", "De"):
+            setattr(self, name, _stack(datas, name))
+        self.Gr1 = None
+        if any(d.Gr1 is not None and np.any(d.Gr1) for d in datas):
+            self.Gr1 = np.stack([d.Gr1 if d.Gr1 is not None else np.zeros((3, nq, 3, nq)) for d in datas])
+        self.Ge1 = None
+        if any(d.Ge1 is not None and np.any(d.Ge1) for d in datas):
+            self.Ge1 = np.stack([d.Ge1 if d.Ge1 is not None else np.zeros((nq, nq, 3, nq)) for d in datas])
+        self.has_elastic = nq > 0
+        self.has_ct1 = bool(np.any(self.Ct1))
+        self.has_oe1 = bool(np.any(self.Oe1))
+
+    # ------------------------------------------------------------------------------------
+    def objects(self, q: np.ndarray) -> dict:
+        """The objects at q (nb, nq): S, J, Ct, Cr, Oe, ksigma."""
+        S = self.S0 + np.einsum("bak,bk->ba", self.S1, q)
+        J = self.J0 + np.einsum("bcak,bk->bca", self.J1, q)
+        Ct = self.Ct0 + np.einsum("bjak,bk->bja", self.Ct1, q) if self.has_ct1 else self.Ct0
+        Cr = self.Cr0 + np.einsum("bjak,bk->bja", self.Cr1, q)
+        Oe = self.Oe0 + np.einsum("bjik,bk->bji", self.Oe1, q) if self.has_oe1 else self.Oe0
+        ks = self.ks0 + np.einsum("bjk,bk->bj", self.ks1, q)
+        return {"S": S, "J": J, "Ct": Ct, "Cr": Cr, "Oe": Oe, "ks": ks}
+
+    def evaluate(self, X: np.ndarray, U: np.ndarray, gravity: np.ndarray, load_factor: float = 1.0):
+        """Mass matrices M (nb, nv, nv), right-hand sides Q (nb, nv), rotations R (nb, 3, 3).
+
+        X (nb, nx), U (nb, nv), gravity (3,) inertial [m/s^2]; ``load_factor`` scales gravity.
+        """
+        nq = self.nq
+        p = X[:, 3:7]
+        w = U[:, 3:6]
+        R = quat_to_matrix(p)
+        nb, nv = self.nb, self.nv
+        if nq:
+            q, qd = X[:, 7:], U[:, 6:]
+            ob = self.objects(q)
+            S, J, Ct, Cr, Oe = ob["S"], ob["J"], ob["Ct"], ob["Cr"], ob["Oe"]
+        else:
+            S, J = self.S0, self.J0
+        M = np.zeros((nb, nv, nv))
+        m = self.m
+        M[:, 0, 0] = m
+        M[:, 1, 1] = m
+        M[:, 2, 2] = m
+        RS = _mv(R, S)  # mdCM in inertial coordinates
+        mst = -(_skew(RS) @ R)  # R mdCM~^T = -(R S)~ R
+        M[:, :3, 3:6] = mst
+        M[:, 3:6, :3] = mst.transpose(0, 2, 1)
+        M[:, 3:6, 3:6] = J
+        g = np.asarray(gravity, dtype=float) * load_factor
+        gb = g @ R  # R^T g, (nb, 3)
+        Q = np.empty((nb, nv))
+        wS = cross(w, S)
+        ht_b = cross(w, wS)
+        Jw = _mv(J, w)
+        Q[:, :3] = m[:, None] * g[None, :]
+        Q[:, 3:6] = cross(S, gb) - cross(w, Jw)
+        if nq:
+            RCt = R @ Ct.transpose(0, 2, 1)  # R Ct^T (nb, 3, nq)
+            M[:, :3, 6:] = RCt
+            M[:, 6:, :3] = RCt.transpose(0, 2, 1)
+            M[:, 3:6, 6:] = Cr.transpose(0, 2, 1)
+            M[:, 6:, 3:6] = Cr
+            M[:, 6:, 6:] = self.Me
+            ctq = (qd[:, None, :] @ Ct)[:, 0, :]
+            ht_b = ht_b + 2.0 * cross(w, ctq)
+            Gr = self.Gr0 if self.Gr1 is None else self.Gr0 + np.einsum("bakcl,bl->bakc", self.Gr1, q)
+            Q[:, 3:6] -= np.einsum("bakc,bk,bc->ba", Gr, qd, w)
+            Ge = self.Ge0 if self.Ge1 is None else self.Ge0 + np.einsum("bjlcm,bm->bjlc", self.Ge1, q)
+            Om = _omega_products(w)
+            Q[:, 6:] = (_mv(Ct, gb) - np.einsum("bjlc,bl,bc->bj", Ge, qd, w) - _mv(Oe, Om) - ob["ks"]
+                        - _mv(self.Ke, q) - _mv(self.De, qd))
+        Q[:, :3] -= _mv(R, ht_b)
+        return M, Q, R
+
+    def energy(self, X: np.ndarray, U: np.ndarray, M: np.ndarray, gravity: np.ndarray) -> dict:
+        """Kinetic, elastic and gravitational energy per body (nb,) [J].
+
+        Gravity: -g . (m r + R mdCM(q)) - 1/2 g_b . (Ct.M1 q) q (the second-order part that the
+        self-weight stiffening term stands for).
+        """
+        q = X[:, 7:]
+        R = quat_to_matrix(X[:, 3:7])
+        kin = 0.5 * np.einsum("bi,bij,bj->b", U, M, U)
+        ela = 0.5 * np.einsum("bj,bjk,bk->b", q, self.Ke, q)
+        S = self.S0 + np.einsum("bak,bk->ba", self.S1, q)
+        g = np.asarray(gravity, dtype=float)
+        gb = np.einsum("bji,j->bi", R, g)
+        pot = -(self.m * (X[:, :3] @ g) + np.einsum("ba,ba->b", S, gb))
+        if self.has_ct1:
+            pot = pot - 0.5 * np.einsum("bjak,bj,bk,ba->b", self.Ct1, q, q, gb)
+        return {"kinetic": kin, "elastic": ela, "gravity": pot}
+
+
+def _mv(A, v):
+    return (A @ v[..., None])[..., 0]
+
+
+def _skew(v):
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def _omega_products(w: np.ndarray) -> np.ndarray:
+    """Omega = (w1^2, w2^2, w3^2, w1 w2, w2 w3, w1 w3), (nb, 6)."""
+    return np.stack([w[:, 0] ** 2, w[:, 1] ** 2, w[:, 2] ** 2, w[:, 0] * w[:, 1], w[:, 1] * w[:, 2],
+                     w[:, 0] * w[:, 2]], axis=1)

@@ -1,0 +1,149 @@
+"""Dynamics from an initial state: one front door, integrators behind a registry.
+
+:func:`simulate` starts from a consistent state (``mbs.statics.assemble`` makes one), steps the
+chosen integrator to ``t_end``, and samples the state at the output times from the integrator's
+interpolant (each sample projected onto the constraints, for reporting only). At every sample
+the multipliers are recomputed from the index-1 system, so reactions are available as time
+series. Integrators (``INTEGRATORS``):
+
+- ``BDF`` (default), ``Radau``, ``LSODA``, ``DOP853``, ``RK45``: scipy's methods on the index-1
+  form with coordinate projection (``mbs.integrator_scipy``). BDF and Radau are the stiff ones
+  (axial and high bending modes of flexible bodies); DOP853 suits rigid systems.
+
+(IDA from scikit-sundae on a stabilised index-2 form is a planned optional path; it is not built.)
+
+docs/mbs.md compares them (measured) and says why BDF is the default.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexsid.errors import InputError, NumericalError
+
+INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45")
+
+
+@dataclass
+class DynamicResult:
+    t: np.ndarray  # (nt,)
+    x: np.ndarray  # (nt, nx)
+    u: np.ndarray  # (nt, nv)
+    lam: np.ndarray  # (nt, m)
+    stats: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+    constraint_violation: np.ndarray | None = None  # (nt,) max |g| of the raw integrator state
+
+
+def make_integrator(system, method: str, t0, x0, u0, t_end, **kw):
+    if method not in INTEGRATORS:
+        raise InputError(f"unknown integrator {method!r}; one of {', '.join(INTEGRATORS)}")
+    from .integrator_scipy import ScipyIntegrator
+
+    return ScipyIntegrator(system, t0, x0, u0, t_end, method=method, **kw)
+
+
+def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_step: float | None = None,
+             output_times=None, method: str = "BDF", rtol: float = 1e-6, atol: float = 1e-8,
+             max_step: float = np.inf, project: bool = True, progress: bool | None = None,
+             multipliers: bool = True, stop=None) -> DynamicResult:
+    """Integrate from (t0, x0, u0) to t_end; samples at ``output_times`` or every ``output_step``.
+
+    ``stop(t, x, u) -> bool`` ends the run early (e.g. at rest). ``progress``: a tqdm bar
+    (default: when stderr is a terminal).
+    """
+    x0 = system.x0() if x0 is None else np.asarray(x0, dtype=float)
+    u0 = system.u0() if u0 is None else np.asarray(u0, dtype=float)
+    if output_times is None:
+        step = output_step if output_step else (t_end - t0) / 200.0
+        n = int(np.floor((t_end - t0) / step + 1e-9))
+        output_times = t0 + step * np.arange(n + 1)
+        if output_times[-1] < t_end - 1e-12 * max(1.0, abs(t_end)):
+            output_times = np.append(output_times, t_end)
+    ts_out = np.asarray(output_times, dtype=float)
+    integ = make_integrator(system, method, t0, x0, u0, t_end, rtol=rtol, atol=atol, max_step=max_step,
+                            project=project)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=float(t_end - t0), unit="s(sim)", desc=f"{system.name}", leave=False,
+                       bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
+        except ImportError:  # tqdm is optional
+            bar = None
+    T, X, U, L, V = [], [], [], [], []
+    k = 0
+    wall0 = time.perf_counter()
+
+    def sample(t, x, u, raw_violation):
+        x = system.normalize(x)
+        xs, us = x, u
+        if project and system.m:
+            try:
+                xs = system.project_positions(t, x, tol=1e-13, maxiter=5)
+                us = system.project_velocities(t, xs, u)
+            except NumericalError:
+                xs, us = x, u
+        lam = np.zeros(system.m)
+        if multipliers and system.m:
+            _, lam, _ = system.accelerations(t, xs, us)
+        T.append(t)
+        X.append(xs)
+        U.append(us)
+        L.append(lam)
+        V.append(raw_violation)
+
+    def violation(t, x):
+        if not system.m:
+            return 0.0
+        return float(np.abs(system.evaluate(t, system.normalize(x), np.zeros(system.nv), jacobian=False,
+                                            jets=False, forces=False)["g"]).max(initial=0.0))
+
+    while k < len(ts_out) and ts_out[k] <= t0 + 1e-14:
+        sample(t0, x0, u0, violation(t0, x0))
+        k += 1
+    t_prev = t0
+    stopped = False
+    while integ.t < t_end - 1e-14 * max(1.0, abs(t_end)) and not stopped:
+        msg = integ.step()
+        if msg is not None:
+            if bar:
+                bar.close()
+            x, u = integ.state()
+            raise NumericalError(f"system {system.name}: integration failed at t = {integ.t:.6g} s ({msg}); "
+                                 f"try a smaller rtol/atol or max_step, or another integrator")
+        t_now = integ.t
+        if k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
+            dense = integ.dense()
+            xr, ur = integ.state()
+            viol = violation(t_now, xr)
+            while k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
+                tk = ts_out[k]
+                if abs(tk - t_now) <= 1e-14 * max(1.0, abs(t_now)):
+                    xk, uk = xr, ur
+                else:
+                    xk, uk = dense(tk)
+                sample(tk, xk, uk, viol)
+                k += 1
+                if stop is not None and stop(T[-1], X[-1], U[-1]):
+                    stopped = True
+                    break
+        if bar:
+            bar.update(t_now - t_prev)
+        t_prev = t_now
+    if bar:
+        bar.close()
+    wall = time.perf_counter() - wall0
+    st = integ.stats()
+    st["simulated_s"] = float(T[-1] - t0) if T else 0.0
+    st["wall_s"] = wall
+    st["wall_per_simulated_s"] = wall / max(st["simulated_s"], 1e-300)
+    return DynamicResult(np.array(T), np.array(X), np.array(U), np.array(L).reshape(len(T), -1), st, wall,
+                         np.array(V))

@@ -1,0 +1,161 @@
+"""Force elements: forces and torques applied at markers, and their generalized forces.
+
+A force F and a torque L (inertial) applied at a marker give the generalized force W^T [F; L]
+on its body (``mbs.markers``: W holds phi(q) and psi(q), so node forces stiffen). Elements:
+
+- ``spring_damper`` between markers i and j: tension f = k (l - l0) + c l_dot + f0 along
+  e = (p_j - p_i) / l; on j: -f e, on i: +f e. Potential 1/2 k (l - l0)^2 + f0 l.
+- ``rotational_spring_damper`` in a revolute joint (its markers and axis n_i): torque on j about
+  n_i: tau = -k (theta - theta0) - c theta_dot + tau0, theta the joint angle (as the drive's),
+  theta_dot = n_i . (omega_j - omega_i); on i: -tau n_i. Potential 1/2 k (theta - theta0)^2 - tau0 theta.
+- ``friction`` (dry, Coulomb) in a prismatic joint: f = -mu |N| v / sqrt(v^2 + v_eps^2) along the
+  slide axis, v = n_i . (p_dot_j - p_dot_i) the sliding velocity, |N| the magnitude of the joint's
+  normal reaction (its two normal multipliers). The regularisation v / sqrt(v^2 + v_eps^2) is
+  smooth, odd, tends to sign(v) for |v| >> v_eps and is 0.71 sign(v) at |v| = v_eps. Torque
+  reactions of the joint do not add friction (a point-contact slider).
+- ``node_load``: a constant force and torque at a marker, in inertial axes or in the marker's axes
+  (a follower load), scaled by the load factor of statics.
+
+Gravity is a system-wide acceleration (``mbs.body_flexible``, through Ct(q) g_b).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .joints import axis_triple
+from .rotations import cross
+
+
+@dataclass
+class ForceElement:
+    name: str
+    type: str  # spring_damper | rotational_spring_damper | friction | node_load
+    i: int = -1  # marker index
+    j: int = -1  # marker index
+    stiffness: float = 0.0
+    damping: float = 0.0
+    length: float = 0.0  # l0 or theta0
+    preload: float = 0.0  # f0 or tau0
+    axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    coefficient: float = 0.0
+    velocity_scale: float = 1e-3
+    joint: int = -1  # joint index (friction)
+    normal_rows: np.ndarray | None = None  # global constraint rows of the normal reaction
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    frame: str = "inertial"
+    active: bool = True
+
+
+class ForceSet:
+    """All force elements, evaluated by type with stacked arrays."""
+
+    def __init__(self, elements: list[ForceElement]):
+        self.elements = elements
+        self.needs_multipliers = any(e.type == "friction" and e.active for e in elements)
+
+    def _select(self, kind):
+        return [e for e in self.elements if e.type == kind and e.active]
+
+    def evaluate(self, ms, nv: int, lam: np.ndarray | None = None, load_factor: float = 1.0,
+                 values: bool = False):
+        """Generalized forces (nv,) of all elements; with ``values`` also per-element data."""
+        ncol = nv + 1
+        Qflat = np.zeros(ncol)
+        info = {}
+
+        def add(idx, F, T):
+            wr = np.concatenate([F, T], axis=1)  # (n, 6)
+            gen = np.einsum("nkv,nk->nv", ms.W[idx], wr)
+            Qflat[:] += np.bincount(ms.cols[idx].ravel(), gen.ravel(), minlength=ncol)
+
+        def energy_and(e, **kw):
+            if values:
+                info[e.name] = kw
+
+        sp = self._select("spring_damper")
+        if sp:
+            I = np.array([e.i for e in sp])
+            J = np.array([e.j for e in sp])
+            k = np.array([e.stiffness for e in sp])
+            c = np.array([e.damping for e in sp])
+            l0 = np.array([e.length for e in sp])
+            f0 = np.array([e.preload for e in sp])
+            d = ms.p[J] - ms.p[I]
+            ln = np.linalg.norm(d, axis=1)
+            e_ = d / np.where(ln > 0, ln, 1.0)[:, None]
+            ld = np.einsum("ni,ni->n", e_, ms.pd[J] - ms.pd[I])
+            f = k * (ln - l0) + c * ld + f0
+            F = f[:, None] * e_
+            z = np.zeros_like(F)
+            add(I, F, z)
+            add(J, -F, z)
+            for n_, el in enumerate(sp):
+                energy_and(el, force=float(f[n_]), length=float(ln[n_]), rate=float(ld[n_]),
+                           potential=float(0.5 * k[n_] * (ln[n_] - l0[n_]) ** 2 + f0[n_] * ln[n_]))
+        rs = self._select("rotational_spring_damper")
+        if rs:
+            I = np.array([e.i for e in rs])
+            J = np.array([e.j for e in rs])
+            tri = np.array([axis_triple(e.axis) for e in rs])
+            th, n_i = joint_angle(ms, I, J, tri)
+            thd = np.einsum("ni,ni->n", n_i, ms.omega[J] - ms.omega[I])
+            k = np.array([e.stiffness for e in rs])
+            c = np.array([e.damping for e in rs])
+            th0 = np.array([e.length for e in rs])
+            tau = -k * (th - th0) - c * thd + np.array([e.preload for e in rs])
+            T = tau[:, None] * n_i
+            z = np.zeros_like(T)
+            add(J, z, T)
+            add(I, z, -T)
+            for n_, el in enumerate(rs):
+                energy_and(el, torque=float(tau[n_]), angle=float(th[n_]), rate=float(thd[n_]),
+                           potential=float(0.5 * k[n_] * (th[n_] - th0[n_]) ** 2 - el.preload * th[n_]))
+        fr = self._select("friction")
+        if fr:
+            I = np.array([e.i for e in fr])
+            J = np.array([e.j for e in fr])
+            tri = np.array([axis_triple(e.axis) for e in fr])
+            n_i = np.einsum("nc,nic->ni", tri[:, 2, :], ms.A[I])
+            v = np.einsum("ni,ni->n", n_i, ms.pd[J] - ms.pd[I])
+            if lam is None:
+                N = np.zeros(len(fr))
+            else:
+                N = np.array([np.linalg.norm(lam[e.normal_rows]) if e.normal_rows is not None else 0.0 for e in fr])
+            mu = np.array([e.coefficient for e in fr])
+            ve = np.array([e.velocity_scale for e in fr])
+            f = -mu * N * v / np.sqrt(v * v + ve * ve)
+            F = f[:, None] * n_i
+            z = np.zeros_like(F)
+            add(J, F, z)
+            add(I, -F, z)
+            for n_, el in enumerate(fr):
+                energy_and(el, force=float(f[n_]), normal=float(N[n_]), velocity=float(v[n_]), potential=0.0)
+        nl = self._select("node_load")
+        if nl:
+            I = np.array([e.i for e in nl])
+            F0 = np.array([e.force for e in nl]) * load_factor
+            T0 = np.array([e.torque for e in nl]) * load_factor
+            fol = np.array([e.frame == "marker" for e in nl])
+            A = ms.A[I]
+            F = np.where(fol[:, None], np.einsum("nij,nj->ni", A, F0), F0)
+            T = np.where(fol[:, None], np.einsum("nij,nj->ni", A, T0), T0)
+            add(I, F, T)
+            for n_, el in enumerate(nl):
+                energy_and(el, force=F[n_].tolist(), torque=T[n_].tolist(),
+                           potential=float(-F[n_] @ ms.p[I[n_]]) if el.frame == "inertial" and not np.any(T0[n_]) else 0.0)
+        Q = Qflat[:nv]
+        return (Q, info) if values else Q
+
+
+def joint_angle(ms, I, J, tri):
+    """Angle about n_i from t1_i to t1_j (n,) and the inertial axis n_i (n, 3)."""
+    t1i = np.einsum("nc,nic->ni", tri[:, 0, :], ms.A[I])
+    ni = np.einsum("nc,nic->ni", tri[:, 2, :], ms.A[I])
+    t1j = np.einsum("nc,nic->ni", tri[:, 0, :], ms.A[J])
+    s = np.einsum("ni,ni->n", ni, cross(t1i, t1j))
+    c = np.einsum("ni,ni->n", t1i, t1j)
+    return np.arctan2(s, c), ni

@@ -1,0 +1,194 @@
+"""Markers: frames at SID nodes (or points of rigid bodies, or of the ground) where joints and force
+elements attach.
+
+A marker on a flexible body sits at a SID node: position origin(q) = o0 + o1 q and axes
+A_b(q) = AP(q) R_m = (AP0 + AP1 q) R_m in body coordinates (columns = marker axes), R_m a fixed
+rotation of the marker relative to the node frame (e.g. the paper's Gamma^{3,1}). A bracket at a
+deformed node therefore carries the node's rotation. In the inertial frame p = r + R o and
+A = R A_b.
+
+For every marker the evaluation gives (leading axis: marker):
+
+- p (3), A (3, 3) and their first and second time derivatives along the motion (the second with
+  u_dot = 0, i.e. the velocity-dependent part: what joints need for gamma);
+- the kinematic Jacobian MJ (12, nv_body) of the 12 marker coordinates (p, a_0, a_1, a_2) with
+  respect to the body's velocity coordinates, the exact derivative of the position-level
+  expressions: d p = [I, -R o~, R o1] du, d a_c = [0, -(R a_c)~ R, R AP1_c] du;
+- the force Jacobian MJf: as MJ with phi(q) = phi0 + phi1 q in place of o1 and a rotation
+  psi1 q added for the axes: joint reactions enter the body equations through MJf^T, so that
+  phi(q)^T F (and psi(q)^T L) carry the stiffening by node forces;
+- the wrench map W (6, nv_body) = [[I, -R o~, R phi(q)], [0, R, R psi(q)]]: generalized force of
+  a force F and a torque L (inertial) applied at the marker is W^T [F; L];
+- the inertial angular velocity of the marker, R (omega + psi0 q_dot).
+
+Columns are padded to the largest nv of all bodies; ``cols`` maps them to global velocity
+columns (padding and ground markers map to a dummy column, dropped by the assembly).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .body_flexible import NodeData
+from .rotations import cross, skew
+
+
+@dataclass
+class Marker:
+    """A marker: ``body`` index (-1 for the ground), the node it sits at, its rotation R_m."""
+
+    name: str
+    body: int
+    node: NodeData
+    rotation: np.ndarray  # R_m (3, 3): marker axes in node axes
+
+
+@dataclass
+class MarkerState:
+    p: np.ndarray  # (nM, 3)
+    A: np.ndarray  # (nM, 3, 3) columns = axes, inertial
+    pd: np.ndarray
+    Ad: np.ndarray
+    pdd: np.ndarray  # velocity-dependent parts of the accelerations
+    Add: np.ndarray
+    omega: np.ndarray  # (nM, 3) inertial angular velocity of the marker frame
+    MJ: np.ndarray | None  # (nM, 12, nvmax)
+    MJf: np.ndarray | None
+    W: np.ndarray | None  # (nM, 6, nvmax)
+    cols: np.ndarray  # (nM, nvmax) global velocity column, dummy = nv_total
+
+
+def _mv(A, v):
+    """Stacked matrix-vector products A (..., i, j) v (..., j)."""
+    return (A @ v[..., None])[..., 0]
+
+
+class MarkerSet:
+    """All markers of a system, grouped by body group for stacked evaluation."""
+
+    def __init__(self, markers: list[Marker], body_group: np.ndarray, body_slot: np.ndarray, groups,
+                 body_iv: list[np.ndarray], nv_total: int):
+        self.markers = markers
+        self.nM = len(markers)
+        self.nvmax = max([g.nv for g in groups] + [6])
+        self.dummy = nv_total
+        self.index = {m.name: i for i, m in enumerate(markers)}
+        cols = np.full((self.nM, self.nvmax), nv_total, dtype=np.int64)
+        ground = [i for i, m in enumerate(markers) if m.body < 0]
+        self.ground = np.array(ground, dtype=np.int64)
+        self.ground_p = np.array([markers[i].node.o0 for i in ground]).reshape(-1, 3)
+        self.ground_A = np.array([markers[i].node.AP0 @ markers[i].rotation for i in ground]).reshape(-1, 3, 3)
+        self.per_group = []
+        for gi, g in enumerate(groups):
+            ids = [i for i, m in enumerate(markers) if m.body >= 0 and body_group[m.body] == gi]
+            if not ids:
+                self.per_group.append(None)
+                continue
+            nodes = [markers[i].node for i in ids]
+            Rm = np.array([markers[i].rotation for i in ids])
+            d = {
+                "ids": np.array(ids, dtype=np.int64),
+                "slot": np.array([body_slot[markers[i].body] for i in ids], dtype=np.int64),
+                "o0": np.array([n.o0 for n in nodes]),
+                "o1": np.array([n.o1 for n in nodes]).reshape(len(ids), 3, g.nq),
+                "phi0": np.array([n.phi0 for n in nodes]).reshape(len(ids), 3, g.nq),
+                "phi1": np.array([n.phi1 for n in nodes]).reshape(len(ids), 3, g.nq, g.nq),
+                "psi0": np.array([n.psi0 for n in nodes]).reshape(len(ids), 3, g.nq),
+                "psi1": np.array([n.psi1 for n in nodes]).reshape(len(ids), 3, g.nq, g.nq),
+                "A0": np.einsum("mij,mjk->mik", np.array([n.AP0 for n in nodes]), Rm),
+                "A1": np.einsum("mijq,mjk->mikq", np.array([n.AP1 for n in nodes]).reshape(len(ids), 3, 3, g.nq), Rm),
+            }
+            d["has_phi1"] = bool(np.any(d["phi1"]))
+            d["has_psi1"] = bool(np.any(d["psi1"]))
+            for k, i in enumerate(ids):
+                cols[i, : g.nv] = body_iv[markers[i].body]
+            self.per_group.append(d)
+        self.cols = cols
+
+    def evaluate(self, groups, Xg, Ug, Rg, jacobians: bool = True) -> MarkerState:
+        nM, nvmax = self.nM, self.nvmax
+        p = np.zeros((nM, 3))
+        A = np.zeros((nM, 3, 3))
+        pd = np.zeros((nM, 3))
+        Ad = np.zeros((nM, 3, 3))
+        pdd = np.zeros((nM, 3))
+        Add = np.zeros((nM, 3, 3))
+        om = np.zeros((nM, 3))
+        MJ = MJf = W = None
+        if jacobians:
+            MJ = np.zeros((nM, 12, nvmax))
+            MJf = np.zeros((nM, 12, nvmax))
+            W = np.zeros((nM, 6, nvmax))
+        if len(self.ground):
+            p[self.ground] = self.ground_p
+            A[self.ground] = self.ground_A
+        for g, d, X, U, Rb in zip(groups, self.per_group, Xg, Ug, Rg):
+            if d is None:
+                continue
+            ids, s = d["ids"], d["slot"]
+            nq = g.nq
+            R = Rb[s]
+            w = U[s, 3:6]
+            if nq:
+                q, qd = X[s, 7:], U[s, 6:]
+                o = d["o0"] + _mv(d["o1"], q)
+                Ab = d["A0"] + (d["A1"] @ q[:, None, :, None])[..., 0]
+                oq = _mv(d["o1"], qd)  # o_dot in body coordinates
+                aq = (d["A1"] @ qd[:, None, :, None])[..., 0]  # A_b_dot (elastic part)
+            else:
+                o = d["o0"]
+                Ab = d["A0"]
+            Ro = _mv(R, o)
+            p[ids] = X[s, :3] + Ro
+            Ai = R @ Ab
+            A[ids] = Ai
+            wo = cross(w, o)
+            AbT = Ab.transpose(0, 2, 1)  # rows = axes
+            wA = cross(w[:, None, :], AbT)  # (m, c, 3)
+            wwA = cross(w[:, None, :], wA)
+            if nq:
+                pd[ids] = U[s, :3] + _mv(R, wo + oq)
+                aqT = aq.transpose(0, 2, 1)
+                Ad[ids] = R @ (wA + aqT).transpose(0, 2, 1)
+                pdd[ids] = _mv(R, cross(w, wo) + 2.0 * cross(w, oq))
+                Add[ids] = R @ (wwA + 2.0 * cross(w[:, None, :], aqT)).transpose(0, 2, 1)
+                om[ids] = _mv(R, w + _mv(d["psi0"], qd))
+            else:
+                pd[ids] = U[s, :3] + _mv(R, wo)
+                Ad[ids] = R @ wA.transpose(0, 2, 1)
+                pdd[ids] = _mv(R, cross(w, wo))
+                Add[ids] = R @ wwA.transpose(0, 2, 1)
+                om[ids] = _mv(R, w)
+            if not jacobians:
+                continue
+            nm = len(ids)
+            J = np.zeros((nm, 12, g.nv))
+            J[:, 0, 0] = J[:, 1, 1] = J[:, 2, 2] = 1.0
+            sk = skew(np.concatenate([Ro[:, None, :], Ai.transpose(0, 2, 1)], axis=1))  # (m, 4, 3, 3)
+            J[:, :, 3:6] = -(sk @ R[:, None]).reshape(nm, 12, 3)
+            Jf = J.copy()
+            Wm = np.zeros((nm, 6, g.nv))
+            Wm[:, 0:3, :6] = J[:, 0:3, :6]
+            Wm[:, 3:6, 3:6] = R
+            if nq:
+                J[:, 0:3, 6:] = R @ d["o1"]
+                RA1 = (R[:, None] @ d["A1"].transpose(0, 2, 1, 3))  # (nm, c, 3, nq)
+                J[:, 3:12, 6:] = RA1.reshape(nm, 9, nq)
+                Jf[:, 3:12, 6:] = J[:, 3:12, 6:]
+                phi = d["phi0"] + (d["phi1"] @ q[:, None, :, None])[..., 0] if d["has_phi1"] else d["phi0"]
+                Rphi = R @ phi
+                Jf[:, 0:3, 6:] = Rphi
+                psi = d["psi0"]
+                if d["has_psi1"]:
+                    dpsi = (d["psi1"] @ q[:, None, :, None])[..., 0]
+                    Rdpsi = R @ dpsi
+                    Jf[:, 3:12, 6:] -= (sk[:, 1:] @ Rdpsi[:, None]).reshape(nm, 9, nq)
+                    psi = psi + dpsi
+                Wm[:, 0:3, 6:] = Rphi
+                Wm[:, 3:6, 6:] = R @ psi
+            MJ[ids, :, : g.nv] = J
+            MJf[ids, :, : g.nv] = Jf
+            W[ids, :, : g.nv] = Wm
+        return MarkerState(p, A, pd, Ad, pdd, Add, om, MJ, MJf, W, self.cols)

@@ -1,0 +1,235 @@
+"""Outputs named in a system file, evaluated at a state (t, x, u, lambda).
+
+========================  ===================================================================
+type                      values
+========================  ===================================================================
+``position``              inertial position of a marker (``marker``) or of several (``markers``)
+``angle``                 orientation of a marker frame in the inertial frame: ``alpha3`` (about
+                          z, the paper's alpha_3 of a planar system) and the rotation vector
+``deformation``           at a node of a flexible body (``body``, ``node``): rotational deformation
+                          theta = psi0 q (the paper's theta, relative to the body frame) and
+                          displacement phi0 q, in body axes
+``reaction``              a joint's force F and torque L on each of its two bodies at the marker
+                          point, resolved in that body's frame (the paper's F^{k,i}, L^{k,i}), from
+                          the multipliers; also in inertial axes
+``internal_forces``       along a flexible beam (``body``): F_n(x) = N(x) + EA (w2')^2 / 2 and
+                          L_b(x) = M(x) from the SID's modal section forces (group
+                          ``section_forces``, else the node sigma), Q(x)
+``energy``                kinetic, elastic, gravity, springs, total [J]
+``coordinates``           elastic coordinates q of a body, as q1 ... qn
+``force_element``         a force element's force/torque, length/angle and rates
+========================  ===================================================================
+
+Every output is a dict of numbers and lists; :func:`flatten` turns it into scalar columns for CSV.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexsid.errors import InputError
+
+from .rotations import planar_angle, rotvec_from_matrix
+
+
+def _body_R(ev, system, b):
+    return ev["Rg"][system.body_group[b]][system.body_slot[b]]
+
+
+def _body_q(system, x, b):
+    return x[system.ix[b][7:]]
+
+
+def reactions(built, ev, lam):
+    """Per joint: {"i": {...}, "j": {...}} with F, L in body axes and inertial axes."""
+    sysm = built.system
+    full = sysm._full_lam(lam)
+    rx = sysm.joints.reactions(ev["ms"], ev["grads"], full)
+    out = {}
+    for name, k in built.joint_index.items():
+        jt = sysm.joint_list[k]
+        d = {}
+        for side, mid in (("i", jt.i), ("j", jt.j)):
+            F, L = rx[k][side]
+            mk = sysm.marker_list[mid]
+            if mk.body >= 0:
+                R = _body_R(ev, sysm, mk.body)
+                body = sysm.body_names[mk.body]
+            else:
+                R = np.eye(3)
+                body = "ground"
+            d[side] = {"marker": mk.name, "body": body, "F": (R.T @ F).tolist(), "L": (R.T @ L).tolist(),
+                       "F_inertial": F.tolist(), "L_inertial": L.tolist(),
+                       "point_inertial": ev["ms"].p[mid].tolist()}
+        rows = sysm.joints.row0[k] + np.arange(jt.nrows)
+        d["multipliers"] = full[rows].tolist()
+        d["rows"] = jt.row_names()
+        if jt.drive is not None:
+            d["drive_torque"] = float(-full[rows[-1]])
+        out[name] = d
+    return out
+
+
+def _axial_stiffness(sid, g, xs):
+    """EA at the stations: from the group when stated, else recovered from an axial mode's
+    normal force and displacement field (exact for linear axial elements)."""
+    if "EA" in g:
+        return np.asarray(g["EA"], dtype=float)
+    if sid.fields is None or "displacement" not in sid.fields or sid.mesh is None:
+        return None
+    pts = np.asarray(sid.mesh["points"])[:, 0]
+    order = np.array([int(np.argmin(np.abs(pts - x))) for x in xs])
+    U = np.asarray(sid.fields["displacement"])[:, order, 0]  # (mode, station)
+    N = np.asarray(g["N_right"], dtype=float)  # (station, mode)
+    j = int(np.argmax(np.abs(np.diff(U, axis=1)).sum(axis=1)))
+    du = np.diff(U[j]) / np.diff(xs)
+    ea_el = N[:-1, j] / np.where(np.abs(du) > 1e-300, du, np.nan)
+    ea = np.empty(len(xs))
+    ea[:-1] = ea_el
+    ea[-1] = ea_el[-1]
+    return ea
+
+
+def internal_forces(bd, q):
+    """F_n(x), L_b(x), Q(x) along a flexible beam at the SID's stations (both sides of each)."""
+    sid = bd.sid
+    g = sid.groups.get("section_forces") if sid is not None else None
+    if g is None:
+        # node sigma only
+        xs, Fn, Lb, Qs, labels = [], [], [], [], []
+        for lab, nd in bd.nodes.items():
+            if nd.sigma1 is None:
+                continue
+            s = nd.sigma0 + nd.sigma1 @ q
+            xs.append(float(nd.o0[0]))
+            Fn.append(float(s[0]))
+            Qs.append(float(s[1]))
+            Lb.append(float(s[5]))
+            labels.append(lab)
+        return {"x": xs, "nodes": labels, "F_n": Fn, "L_b": Lb, "Q": Qs, "source": "node sigma (linear)"}
+    xs = np.asarray(g["x"], dtype=float)
+    out = {"x": xs.tolist()}
+    theta = None
+    if sid.fields is not None and "rotation" in sid.fields and sid.mesh is not None:
+        pts = np.asarray(sid.mesh["points"])[:, 0]
+        order = np.array([int(np.argmin(np.abs(pts - x))) for x in xs])
+        theta = np.asarray(sid.fields["rotation"])[:, order].T @ q  # (station,)
+    ea = _axial_stiffness(sid, g, xs)
+    for side in ("left", "right"):
+        N = np.asarray(g[f"N_{side}"], dtype=float) @ q
+        M = np.asarray(g[f"M_{side}"], dtype=float) @ q
+        Qv = np.asarray(g[f"Q_{side}"], dtype=float) @ q
+        quad = 0.5 * ea * theta**2 if (theta is not None and ea is not None) else np.zeros_like(N)
+        out[f"F_n_{side}"] = (N + quad).tolist()
+        out[f"L_b_{side}"] = M.tolist()
+        out[f"Q_{side}"] = Qv.tolist()
+        out[f"N_linear_{side}"] = N.tolist()
+    # one value per station: right side, left at the last station
+    out["F_n"] = out["F_n_right"][:-1] + out["F_n_left"][-1:]
+    out["L_b"] = out["L_b_right"][:-1] + out["L_b_left"][-1:]
+    if theta is not None:
+        out["w2_prime"] = theta.tolist()
+    if ea is not None:
+        out["EA"] = ea.tolist()
+    out["source"] = "section_forces group; F_n = EA (w1' + w2'^2/2)"
+    return out
+
+
+def evaluate_outputs(built, t: float, x: np.ndarray, u: np.ndarray, lam: np.ndarray, specs: list[dict],
+                     *, full: bool = True) -> dict:
+    """Values of the named outputs (``specs``: the [[outputs]] tables) and, with ``full``, the state
+    of every body, every joint's reactions and the energy."""
+    sysm = built.system
+    ev = sysm.evaluate(t, x, u, jets=False, lam=lam if len(lam) == sysm.m else None)
+    ms = ev["ms"]
+    res = {}
+    rx = reactions(built, ev, lam) if sysm.m_all else {}
+    for k, o in enumerate(specs):
+        name = o.get("name") or f"output_{k}"
+        typ = o["type"]
+        where = f"outputs[{k}]"
+        if typ == "position":
+            refs = [o["marker"]] if o.get("marker") else list(o.get("markers") or [])
+            if not refs:
+                raise InputError("needs marker or markers", file=str(built.doc.path), field=where)
+            vals = {r: ms.p[built.marker_index[r]].tolist() for r in refs}
+            res[name] = vals[refs[0]] if len(refs) == 1 and o.get("marker") else vals
+        elif typ == "angle":
+            mid = built.marker_index[o["marker"]]
+            A = ms.A[mid]
+            res[name] = {"alpha3": float(planar_angle(A)), "rotation_vector": rotvec_from_matrix(_orth(A)).tolist()}
+        elif typ == "deformation":
+            b, nd = _body_node(built, o, where)
+            q = _body_q(sysm, x, b)
+            res[name] = {"theta": (nd.psi0 @ q).tolist(), "displacement": (nd.phi0 @ q).tolist()}
+        elif typ == "reaction":
+            jn = o.get("joint")
+            if jn not in rx:
+                raise InputError(f"names no joint of the system: {jn!r}", file=str(built.doc.path), field=f"{where}.joint")
+            res[name] = rx[jn]
+        elif typ == "internal_forces":
+            b = _body(built, o, where)
+            res[name] = internal_forces(sysm.bodies[b].data, _body_q(sysm, x, b))
+        elif typ == "energy":
+            res[name] = sysm.energy(t, x, u)
+        elif typ == "coordinates":
+            b = _body(built, o, where)
+            res[name] = {f"q{i + 1}": float(v) for i, v in enumerate(_body_q(sysm, x, b))}
+        elif typ == "force_element":
+            fn = o.get("force")
+            if fn not in built.force_index:
+                raise InputError(f"names no force element of the system: {fn!r}", file=str(built.doc.path),
+                                 field=f"{where}.force")
+            _, info = sysm.forces.evaluate(ms, sysm.nv, lam=sysm._full_lam(lam), values=True)
+            res[name] = info[fn]
+    if not full:
+        return res
+    bodies = {}
+    for b, bs in enumerate(sysm.bodies):
+        R = _body_R(ev, sysm, b)
+        bodies[bs.data.name] = {"position": x[sysm.ix[b][:3]].tolist(), "rotation_vector": rotvec_from_matrix(R).tolist(),
+                                "alpha3": float(planar_angle(R)), "velocity": u[sysm.iv[b][:3]].tolist(),
+                                "angular_velocity_inertial": (R @ u[sysm.iv[b][3:6]]).tolist(),
+                                "q": _body_q(sysm, x, b).tolist()}
+    return {"outputs": res, "bodies": bodies, "reactions": rx, "energy": sysm.energy(t, x, u),
+            "constraint_violation": float(np.abs(ev["g"]).max(initial=0.0))}
+
+
+def _orth(A):
+    U, _, Vt = np.linalg.svd(A)
+    return U @ Vt
+
+
+def _body(built, o, where):
+    bn = o.get("body")
+    if bn not in built.body_index:
+        raise InputError(f"names no body of the system: {bn!r}", file=str(built.doc.path), field=f"{where}.body")
+    return built.body_index[bn]
+
+
+def _body_node(built, o, where):
+    b = _body(built, o, where)
+    bd = built.system.bodies[b].data
+    lab = str(o.get("node"))
+    if lab not in bd.nodes:
+        raise InputError(f"names node {lab!r}, which body {bd.name!r} has not (nodes: {', '.join(bd.nodes)})",
+                         file=str(built.doc.path), field=f"{where}.node")
+    return b, bd.nodes[lab]
+
+
+def flatten(d, prefix: str = "") -> dict:
+    """Nested dicts/lists of numbers -> {"a.b.0": value} (strings dropped)."""
+    out = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(flatten(v, f"{prefix}{k}."))
+    elif isinstance(d, (list, tuple)):
+        if len(d) == 3 and all(isinstance(v, (int, float)) for v in d):
+            for c, v in zip("xyz", d):
+                out[f"{prefix}{c}"] = float(v)
+        else:
+            for i, v in enumerate(d):
+                out.update(flatten(v, f"{prefix}{i}."))
+    elif isinstance(d, (int, float, np.floating, np.integer)) and not isinstance(d, bool):
+        out[prefix[:-1]] = float(d)
+    return out

@@ -1,0 +1,110 @@
+"""The one place where ``mbs`` reads SID data: flexsid.sid.SID -> BodyData.
+
+``mbs`` knows a flexible body only through its SID file, read by :func:`flexsid.sid.read_sid_hdf5`
+(the contract shared with the reducer). This adapter splits every Taylor object into M0 and M1
+(zeros where the object is of order 0), reshapes the gyroscopic blocks and keeps the node frames.
+It checks the conventions the equations rely on (M1 index order, AP columns convention, Oe column
+order) and that AP.M1 = psi~ AP0 and origin.M1 = phi.M0 hold (``mbs.markers`` uses origin.M1 and
+AP.M1 for the kinematics and phi(q), psi(q) for the forces).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from flexsid.errors import InputError
+
+from .body_flexible import BodyData, NodeData
+
+
+def _m0(t) -> np.ndarray:
+    return np.asarray(t.M0, dtype=float)
+
+
+def _m1(t, nq: int) -> np.ndarray:
+    if t is None:
+        return None
+    if t.order >= 1 and t.M1 is not None:
+        return np.asarray(t.M1, dtype=float)
+    return np.zeros((t.nrow, t.ncol, nq))
+
+
+def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
+    """A :class:`BodyData` from a ``flexsid.sid.SID`` object."""
+    from flexsid import sid as sidmod
+
+    n = sid.nq
+    conv = sid.conventions or {}
+    if conv.get("m1_index_order", sidmod.M1_INDEX_ORDER) != sidmod.M1_INDEX_ORDER:
+        raise InputError(f"stores M1 as {conv['m1_index_order']!r}; mbs needs {sidmod.M1_INDEX_ORDER!r}", file=source)
+    ap = conv.get("ap_convention", "columns")
+    if not ap.startswith("columns"):
+        raise InputError(f"has AP convention {ap!r}; mbs needs columns = node axes in body coordinates", file=source)
+    nodes = {}
+    for label, nd in sid.frames.items():
+        o1 = _m1(nd.origin, n)[:, 0, :]
+        phi0 = _m0(nd.phi)
+        psi0 = _m0(nd.psi)
+        AP0 = _m0(nd.AP)
+        AP1 = _m1(nd.AP, n)
+        scale = max(1.0, float(np.abs(phi0).max(initial=0.0)))
+        if np.abs(o1 - phi0).max(initial=0.0) > 1e-8 * scale:
+            raise InputError("origin.M1 differs from phi.M0", file=source, field=f"frame/{label}/origin")
+        want = np.stack([_skew1(psi0[:, k]) @ AP0 for k in range(n)], axis=2) if n else AP1
+        if np.abs(AP1 - want).max(initial=0.0) > 1e-8 * max(1.0, float(np.abs(psi0).max(initial=0.0))):
+            raise InputError("AP.M1 differs from skew(psi.M0) AP0 (columns convention)", file=source,
+                             field=f"frame/{label}/AP")
+        sig0 = sig1 = None
+        if nd.sigma is not None:
+            sig0 = _m0(nd.sigma)[:, 0]
+            sig1 = _m1(nd.sigma, n)[:, 0, :]
+        nodes[str(label)] = NodeData(str(label), _m0(nd.origin)[:, 0], o1, phi0, _m1(nd.phi, n), psi0, _m1(nd.psi, n),
+                                     AP0, AP1, sig0, sig1)
+    gr1 = None if sid.Gr.order < 1 else _m1(sid.Gr, n).reshape(3, n, 3, n)
+    ge1 = None if sid.Ge.order < 1 else _m1(sid.Ge, n).reshape(n, n, 3, n)
+    geo = {}
+    stiff = sid.groups.get("stiffening", {}) if getattr(sid, "groups", None) else {}
+    for key in ("Cr", "Oe"):
+        if key in stiff and not isinstance(stiff[key], str):
+            geo[key] = np.asarray(stiff[key], dtype=float)
+    return BodyData(
+        name=name, kind="flexible", nq=n, mass=float(sid.mass),
+        S0=_m0(sid.mdCM)[:, 0], S1=_m1(sid.mdCM, n)[:, 0, :],
+        J0=_m0(sid.J), J1=_m1(sid.J, n),
+        Ct0=_m0(sid.Ct), Ct1=_m1(sid.Ct, n), Cr0=_m0(sid.Cr), Cr1=_m1(sid.Cr, n),
+        Me=_m0(sid.Me),
+        Gr0=_m0(sid.Gr).reshape(3, n, 3), Gr1=gr1,
+        Ge0=_m0(sid.Ge).reshape(n, n, 3), Ge1=ge1,
+        Oe0=_m0(sid.Oe), Oe1=_m1(sid.Oe, n),
+        ks0=_m0(sid.ksigma)[:, 0], ks1=_m1(sid.ksigma, n)[:, 0, :],
+        Ke=_m0(sid.Ke), De=_m0(sid.De),
+        nodes=nodes, geometric=geo, source=source,
+        frequencies_hz=None if sid.frequencies_hz is None else np.asarray(sid.frequencies_hz, dtype=float),
+        mode_names=list(sid.mode_names) if sid.mode_names else list(sid.refmod.ielastq), sid=sid,
+    )
+
+
+_CACHE: dict = {}
+
+
+def load_sid_body(path, name: str) -> BodyData:
+    """Read a SID file (flexsid.sid.read_sid_hdf5) and adapt it; files are read once per process
+    (keyed by path and modification time)."""
+    from flexsid.sid import read_sid_hdf5
+
+    p = Path(path).resolve()
+    if not p.is_file():
+        raise InputError("SID file not found", file=str(path))
+    key = (str(p), p.stat().st_mtime_ns)
+    sid = _CACHE.get(key)
+    if sid is None:
+        sid = read_sid_hdf5(p)
+        _CACHE[key] = sid
+    return body_data_from_sid(sid, name, source=str(path))
+
+
+def _skew1(v):
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])

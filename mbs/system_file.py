@@ -1,0 +1,438 @@
+"""System files (TOML): bodies, markers, joints, force elements, outputs, analyses.
+
+Schema: docs/mbs.md ("System files"). Every value is checked with ``flexsid.schema.Table``:
+messages name the file and the field (``pendulum.toml: joints[0].type must be one of ...``),
+unknown keys are errors. Parameters (``[parameters]``, ``"$name"``, ``"${expr}"``, ``--param``)
+are resolved first (``mbs.parameters``). SID paths are relative to the system file.
+
+:func:`load_system_file` reads and validates the document; :func:`build_system` makes a
+:class:`mbs.assembly.System` from it, optionally with force elements or joints removed (the
+"change of the system" of an analysis) or settings changed.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flexsid.errors import InputError
+from flexsid.schema import Table, load_toml
+
+from .assembly import BodyInSystem, System
+from .bodies_rigid import inertia_matrix, rigid_body_data
+from .body_flexible import NodeData
+from .forces import ForceElement
+from .joints import Drive, Joint
+from .markers import Marker
+from .parameters import resolve_parameters, substitute
+from .rotations import matrix_from_rotvec, quat_from_rotvec
+
+BODY_TYPES = ("rigid", "flexible")
+JOINT_TYPES = ("revolute", "prismatic", "spherical", "fixed")
+DRIVE_TYPES = ("angle", "angular_velocity", "spinup", "smooth_angle")
+FORCE_TYPES = ("spring_damper", "rotational_spring_damper", "friction", "node_load")
+OUTPUT_TYPES = ("position", "angle", "deformation", "reaction", "internal_forces", "energy", "coordinates",
+                "force_element")
+ANALYSIS_TYPES = ("static", "dynamic")
+INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45")
+
+
+@dataclass
+class SystemDoc:
+    """A validated system file: the substituted document and what was read from it."""
+
+    path: Path
+    data: dict
+    params: dict
+    name: str
+    description: str
+    gravity: np.ndarray
+    stiffening: bool
+    analyses: list[dict] = field(default_factory=list)
+    outputs: list[dict] = field(default_factory=list)
+
+    @property
+    def folder(self) -> Path:
+        return self.path.parent
+
+
+@dataclass
+class BuiltSystem:
+    system: System
+    doc: SystemDoc
+    body_index: dict
+    marker_index: dict
+    joint_index: dict
+    force_index: dict
+    removed: list = field(default_factory=list)
+
+
+def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | None = None) -> SystemDoc:
+    """Read, substitute parameters and validate a system file (everything but the SID files)."""
+    p = Path(path)
+    raw = load_toml(p, "system file")
+    file = str(p)
+    params = resolve_parameters(raw, overrides or {}, file=file)
+    data = {k: (v if k == "parameters" else substitute(v, params, file=file, field=k)) for k, v in raw.items()}
+    root = Table(data, file)
+    root.allow("parameters")
+    root.raw("parameters", {})
+    st = root.table("system")
+    name = st.string("name", p.stem.replace(".toml", ""))
+    description = st.string("description", "")
+    gravity = np.array(st.vector("gravity", 3, [0.0, 0.0, 0.0]))
+    stiff = st.boolean("geometric_stiffening", True)
+    st.finish()
+    if stiffening is not None:
+        stiff = stiff and stiffening
+    doc = SystemDoc(p, data, params, name, description, gravity, stiff)
+    # validate all parts once by building the tables (SID files are opened by build_system)
+    _check_structure(root, doc)
+    root.finish()
+    return doc
+
+
+def _names(root: Table, key: str) -> list[str]:
+    items = root.raw(key, [])
+    if not isinstance(items, list) or not all(isinstance(it, dict) for it in items):
+        raise root.error(key, "must be an array of tables ([[" + key + "]])")
+    return items
+
+
+def _check_structure(root: Table, doc: SystemDoc):
+    seen = {}
+    for key in ("bodies", "joints", "forces", "outputs", "analyses"):
+        items = _names(root, key)
+        names = set()
+        for k, it in enumerate(items):
+            t = Table(it, doc.path, f"{key}[{k}]")
+            nm = t.string("name", None if key != "outputs" else f"output_{k}")
+            if nm is None:
+                raise t.error("name", "is required")
+            if nm in names:
+                raise t.error("name", f"{nm!r} is used twice in [[{key}]]")
+            if key == "bodies" and nm == "ground":
+                raise t.error("name", "'ground' is reserved for the inertial frame")
+            names.add(nm)
+        seen[key] = names
+    root.raw("ground", {})
+    if not _names(root, "bodies"):
+        raise root.error("bodies", "needs at least one body ([[bodies]])")
+    doc.outputs = _names(root, "outputs")
+    analyses = _names(root, "analyses")
+    if not analyses:
+        analyses = [{"name": "static", "type": "static"}]
+    done = set()
+    checked = []
+    for k, a in enumerate(analyses):
+        t = Table(a, doc.path, f"analyses[{k}]")
+        nm = t.string("name")
+        typ = t.string("type", choices=ANALYSIS_TYPES)
+        frm = t.string("from", None)
+        if frm is not None and frm not in done:
+            raise t.error("from", f"must name an earlier analysis, got {frm!r}" +
+                          (f" (earlier: {', '.join(sorted(done))})" if done else ""))
+        rem = t.raw("remove", [])
+        if not isinstance(rem, list) or not all(isinstance(r, str) for r in rem):
+            raise t.error("remove", f"must be a list of force element or joint names, got {rem!r}")
+        for r in rem:
+            if r not in seen["forces"] and r not in seen["joints"]:
+                raise t.error("remove", f"names no force element or joint: {r!r}")
+        setv = t.raw("set", {})
+        if not isinstance(setv, dict):
+            raise t.error("set", "must be a table of dotted fields, e.g. {\"joints.A.drive.angle\" = 1.0}")
+        out = {"name": nm, "type": typ, "from": frm, "remove": rem, "set": setv}
+        if typ == "static":
+            out["load_steps"] = t.number("load_steps", 1, integer=True, positive=True)
+            out["tol"] = t.number("tol", 1e-10, positive=True)
+            out["maxiter"] = t.number("maxiter", 40, integer=True, positive=True)
+        else:
+            out["t_end"] = t.number("t_end", positive=True)
+            out["output_step"] = t.number("output_step", None, positive=True)
+            out["method"] = t.string("method", "BDF", choices=INTEGRATORS)
+            out["rtol"] = t.number("rtol", 1e-6, positive=True)
+            out["atol"] = t.number("atol", 1e-8, positive=True)
+            out["max_step"] = t.number("max_step", None, positive=True) or float("inf")
+            out["until_rest"] = t.number("until_rest", None, positive=True)
+            out["final_static"] = t.boolean("final_static", False)
+            out["project"] = t.boolean("project", True)
+        t.finish()
+        done.add(nm)
+        checked.append(out)
+    doc.analyses = checked
+    for k, o in enumerate(doc.outputs):
+        t = Table(o, doc.path, f"outputs[{k}]")
+        t.string("name", None)
+        typ = t.string("type", choices=OUTPUT_TYPES)
+        for key in ("marker", "markers", "joint", "body", "node", "force", "nodes"):
+            t.raw(key, None)
+        t.finish()
+
+
+# ------------------------------------------------------------------------------------------
+
+def _apply_set(data: dict, setv: dict, file: str, field: str):
+    """Apply {"joints.A.drive.angle": 1.0} to the document (array tables addressed by name)."""
+    for dotted, value in setv.items():
+        parts = dotted.split(".")
+        if len(parts) < 3 or parts[0] not in ("bodies", "joints", "forces"):
+            raise InputError(f"key {dotted!r} must look like 'joints.NAME.field' (bodies, joints or forces)",
+                             file=file, field=field)
+        items = data.get(parts[0], [])
+        tgt = next((it for it in items if it.get("name") == parts[1]), None)
+        if tgt is None:
+            raise InputError(f"key {dotted!r}: no {parts[0][:-1]} named {parts[1]!r}", file=file, field=field)
+        for p in parts[2:-1]:
+            tgt = tgt.setdefault(p, {})
+            if not isinstance(tgt, dict):
+                raise InputError(f"key {dotted!r}: {p!r} is not a table", file=file, field=field)
+        tgt[parts[-1]] = value
+
+
+def _rotation(t: Table, prefix: str = "") -> np.ndarray:
+    """A rotation from ``rotation`` (rotation vector [rad] or 3x3 matrix with the axes as columns),
+    ``angle`` (about z [rad]) or ``angle_deg`` (about z [deg])."""
+    keys = [k for k in ("rotation", "angle", "angle_deg") if k in t]
+    if len(keys) > 1:
+        raise t.error(keys[1], f"conflicts with {keys[0]}: give one of rotation, angle, angle_deg")
+    if "rotation" in t:
+        v = t.raw("rotation")
+        a = np.asarray(v, dtype=float) if isinstance(v, list) else None
+        if a is not None and a.shape == (3,):
+            return matrix_from_rotvec(a)
+        if a is not None and a.shape == (3, 3):
+            if np.abs(a.T @ a - np.eye(3)).max() > 1e-9 or np.linalg.det(a) < 0:
+                raise t.error("rotation", "must be a rotation matrix (orthonormal, det +1)")
+            return a
+        raise t.error("rotation", f"must be a rotation vector [rx, ry, rz] or a 3x3 matrix, got {v!r}")
+    if "angle" in t:
+        return matrix_from_rotvec([0.0, 0.0, t.number("angle")])
+    if "angle_deg" in t:
+        return matrix_from_rotvec([0.0, 0.0, np.radians(t.number("angle_deg"))])
+    return np.eye(3)
+
+
+def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, field: str = "analyses") -> BuiltSystem:
+    """The System of a document, with ``remove`` (force/joint names) taken out and ``set_values``
+    applied (dotted fields)."""
+    from .sid_adapter import load_sid_body
+
+    data = copy.deepcopy(doc.data)
+    file = str(doc.path)
+    if set_values:
+        _apply_set(data, set_values, file, field)
+    bodies, body_index, markers_decl = [], {}, {}
+    for k, b in enumerate(data.get("bodies", [])):
+        t = Table(b, file, f"bodies[{k}]")
+        name = t.string("name")
+        typ = t.string("type", choices=BODY_TYPES)
+        if typ == "rigid":
+            mass = t.number("mass", positive=True)
+            com = t.vector("com", 3, [0.0, 0.0, 0.0])
+            try:
+                inertia = inertia_matrix(t.raw("inertia"))
+            except (ValueError, TypeError) as exc:
+                raise t.error("inertia", str(exc)) from None
+            about = t.string("inertia_about", "com", choices=("com", "origin"))
+            pts = t.raw("points", {})
+            if not isinstance(pts, dict):
+                raise t.error("points", "must be a table label = [x, y, z]")
+            points = {}
+            for lab, pv in pts.items():
+                if not (isinstance(pv, list) and len(pv) == 3):
+                    raise t.error(f"points.{lab}", f"must be [x, y, z], got {pv!r}")
+                points[str(lab)] = np.asarray(pv, dtype=float)
+            bd = rigid_body_data(name, mass, com, inertia, about=about, nodes=points)
+            if np.linalg.eigvalsh(bd.J0).min() < -1e-12 * max(1.0, np.abs(bd.J0).max()):
+                raise t.error("inertia", "is not positive semi-definite")
+        else:
+            sid = t.string("sid")
+            sp = Path(sid)
+            if not sp.is_absolute():
+                sp = doc.folder / sp
+            if not sp.is_file():
+                raise t.error("sid", f"SID file not found: {sp}")
+            bd = load_sid_body(sp, name)
+            zeta = t.number("damping_ratio", 0.0, nonnegative=True)
+            ray = t.vector("rayleigh", 2, [0.0, 0.0])
+            if zeta or any(ray):
+                bd = copy.copy(bd)
+                d = np.diag(bd.Me)
+                w = np.sqrt(np.maximum(np.diag(bd.Ke), 0.0) / d)
+                bd.De = bd.De + np.diag(2 * zeta * w * d) + ray[0] * bd.Me + ray[1] * bd.Ke
+            if not doc.stiffening:
+                bd = bd.without_stiffening()
+        R0 = _rotation(t)
+        pos = np.array(t.vector("position", 3, [0.0, 0.0, 0.0]))
+        vel = np.array(t.vector("velocity", 3, [0.0, 0.0, 0.0]))
+        w_in = np.array(t.vector("angular_velocity", 3, [0.0, 0.0, 0.0]))
+        q = np.zeros(bd.nq)
+        qd = np.zeros(bd.nq)
+        if bd.nq:
+            q = np.array(t.vector("q", bd.nq, [0.0] * bd.nq))
+            qd = np.array(t.vector("qdot", bd.nq, [0.0] * bd.nq))
+        from .rotations import quat_from_matrix
+
+        x0 = np.concatenate([pos, quat_from_matrix(R0), q])
+        u0 = np.concatenate([vel, R0.T @ w_in, qd])
+        mk = t.raw("markers", {})
+        if not isinstance(mk, dict):
+            raise t.error("markers", "must be a table label = { node = ... }")
+        markers_decl[name] = (mk, f"bodies[{k}].markers", bd)
+        t.finish()
+        body_index[name] = len(bodies)
+        bodies.append(BodyInSystem(bd, x0, u0))
+    gt = Table(data.get("ground", {}), file, "ground")
+    gmk = gt.raw("markers", {})
+    gt.finish()
+    markers: list[Marker] = []
+    marker_index: dict = {}
+
+    def marker(ref, fieldname):
+        if not isinstance(ref, str) or "." not in ref:
+            raise InputError(f"must name a marker as 'body.marker' (or 'ground.marker'), got {ref!r}", file=file,
+                             field=fieldname)
+        if ref in marker_index:
+            return marker_index[ref]
+        bname, mname = ref.split(".", 1)
+        if bname == "ground":
+            decl = gmk.get(mname)
+            if decl is None:
+                raise InputError(f"names ground marker {mname!r}, which [ground.markers] does not define "
+                                 f"(defined: {', '.join(gmk) or 'none'})", file=file, field=fieldname)
+            mt = Table(decl, file, f"ground.markers.{mname}")
+            node = NodeData.rigid(mname, mt.vector("position", 3, [0.0, 0.0, 0.0]))
+            rot = _rotation(mt)
+            mt.finish()
+            body = -1
+        else:
+            if bname not in body_index:
+                raise InputError(f"names body {bname!r}, which is not defined (bodies: {', '.join(body_index)})",
+                                 file=file, field=fieldname)
+            body = body_index[bname]
+            mk, mfield, bd = markers_decl[bname]
+            if mname in mk:
+                mt = Table(mk[mname], file, f"{mfield}.{mname}")
+                if "node" in mt and "position" in mt:
+                    raise mt.error("position", "conflicts with node: a marker sits at a node or at a position")
+                if "position" in mt:
+                    if bd.nq:
+                        raise mt.error("position", "a marker on a flexible body must sit at a SID node (node = ...)")
+                    node = NodeData.rigid(mname, mt.vector("position", 3))
+                else:
+                    lab = str(mt.raw("node"))
+                    node = _node(bd, lab, file, f"{mfield}.{mname}.node")
+                rot = _rotation(mt)
+                mt.finish()
+            else:
+                node = _node(bd, mname, file, fieldname)
+                rot = np.eye(3)
+        marker_index[ref] = len(markers)
+        markers.append(Marker(ref, body, node, rot))
+        return marker_index[ref]
+
+    joints, joint_index = [], {}
+    for k, j in enumerate(data.get("joints", [])):
+        t = Table(j, file, f"joints[{k}]")
+        name = t.string("name")
+        typ = t.string("type", choices=JOINT_TYPES)
+        if name in remove:
+            continue
+        mlist = t.raw("markers")
+        if not (isinstance(mlist, list) and len(mlist) == 2):
+            raise t.error("markers", f"must be [base, follower] marker names, got {mlist!r}")
+        i = marker(mlist[0], t.field("markers") + "[0]")
+        jj = marker(mlist[1], t.field("markers") + "[1]")
+        if markers[i].body == markers[jj].body:
+            raise t.error("markers", "joins a body to itself")
+        axis = np.array(t.vector("axis", 3, [1.0, 0.0, 0.0] if typ == "prismatic" else [0.0, 0.0, 1.0]))
+        if np.linalg.norm(axis) == 0:
+            raise t.error("axis", "must not be zero")
+        drive = None
+        if "drive" in t:
+            if typ != "revolute":
+                raise t.error("drive", "is only for revolute joints")
+            dt = t.table("drive")
+            kind = dt.string("type", choices=DRIVE_TYPES)
+            if kind == "angle":
+                drive = Drive("angle", angle0=dt.number("angle"))
+            elif kind == "angular_velocity":
+                drive = Drive("angular_velocity", angle0=dt.number("angle0", 0.0), omega=dt.number("omega"))
+            elif kind == "spinup":
+                drive = Drive("spinup", angle0=dt.number("angle0", 0.0), omega=dt.number("omega"),
+                              ramp_time=dt.number("ramp_time", positive=True))
+            else:
+                drive = Drive("smooth_angle", angle0=dt.number("angle0", 0.0), angle1=dt.number("angle1"),
+                              ramp_time=dt.number("ramp_time", positive=True))
+            dt.finish()
+        t.finish()
+        joint_index[name] = len(joints)
+        joints.append(Joint(name, typ, i, jj, axis, drive))
+    forces, force_index = [], {}
+    for k, f in enumerate(data.get("forces", [])):
+        t = Table(f, file, f"forces[{k}]")
+        name = t.string("name")
+        typ = t.string("type", choices=FORCE_TYPES)
+        if name in remove:
+            continue
+        fe = ForceElement(name, typ)
+        if typ == "spring_damper":
+            mlist = t.raw("markers")
+            if not (isinstance(mlist, list) and len(mlist) == 2):
+                raise t.error("markers", f"must be two marker names, got {mlist!r}")
+            fe.i = marker(mlist[0], t.field("markers") + "[0]")
+            fe.j = marker(mlist[1], t.field("markers") + "[1]")
+            fe.stiffness = t.number("stiffness", 0.0, nonnegative=True)
+            fe.damping = t.number("damping", 0.0, nonnegative=True)
+            fe.length = t.number("length", 0.0, nonnegative=True)
+            fe.preload = t.number("preload", 0.0)
+        elif typ in ("rotational_spring_damper", "friction"):
+            jn = t.string("joint")
+            if jn not in joint_index:
+                raise t.error("joint", f"names no joint of the system: {jn!r}" + (" (removed)" if jn in remove else ""))
+            jt = joints[joint_index[jn]]
+            want = "revolute" if typ == "rotational_spring_damper" else "prismatic"
+            if jt.type != want:
+                raise t.error("joint", f"must be a {want} joint, {jn!r} is {jt.type}")
+            fe.i, fe.j, fe.axis, fe.joint = jt.i, jt.j, jt.axis, joint_index[jn]
+            if typ == "rotational_spring_damper":
+                fe.stiffness = t.number("stiffness", 0.0, nonnegative=True)
+                fe.damping = t.number("damping", 0.0, nonnegative=True)
+                fe.length = t.number("angle0", 0.0)
+                fe.preload = t.number("preload", 0.0)
+            else:
+                fe.coefficient = t.number("coefficient", nonnegative=True)
+                fe.velocity_scale = t.number("velocity_scale", 1e-3, positive=True)
+        else:
+            fe.i = marker(t.string("marker"), t.field("marker"))
+            fe.force = np.array(t.vector("force", 3, [0.0, 0.0, 0.0]))
+            fe.torque = np.array(t.vector("torque", 3, [0.0, 0.0, 0.0]))
+            fe.frame = t.string("frame", "inertial", choices=("inertial", "marker"))
+        t.finish()
+        force_index[name] = len(forces)
+        forces.append(fe)
+    # markers named by outputs
+    for k, o in enumerate(doc.outputs):
+        for key in ("marker",):
+            if o.get(key) is not None:
+                marker(o[key], f"outputs[{k}].{key}")
+        for ref in o.get("markers", None) or []:
+            marker(ref, f"outputs[{k}].markers")
+    system = System(doc.name, bodies, markers, joints, forces, gravity=doc.gravity)
+    # rows of the prismatic joints' normal reactions for friction
+    for fe in forces:
+        if fe.type == "friction":
+            r0 = system.joints.row0[fe.joint]
+            fe.normal_rows = np.array([r0, r0 + 1])
+    return BuiltSystem(system, doc, body_index, marker_index, joint_index, force_index, list(remove))
+
+
+def _node(bd, label, file, fieldname):
+    if label in bd.nodes:
+        return bd.nodes[label]
+    have = ", ".join(bd.nodes)
+    raise InputError(f"names node {label!r} of body {bd.name!r}, which has none such (nodes: {have})",
+                     file=file, field=fieldname)

@@ -1,0 +1,167 @@
+"""System files: parameters, validation messages naming file and field, the run command's outputs."""
+
+import json
+
+import numpy as np
+import pytest
+
+from flexsid.errors import InputError, UsageError
+from test_mbs_helpers import sid_file, tmp_dir, write_system
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+PENDULUM = ROOT / "data" / "systems" / "pendulum_rigid.toml"
+
+
+def _load(path, overrides=None):
+    from mbs.system_file import load_system_file
+
+    return load_system_file(path, overrides or {})
+
+
+def test_parameters_and_expressions_and_override():
+    doc = _load(PENDULUM, {"mass": 3.0})
+    body = doc.data["bodies"][0]
+    assert body["mass"] == 3.0
+    assert body["inertia"][1] == pytest.approx(3.0 * 1.0 / 12)
+    assert body["com"][0] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("edit, where", [
+    (("type = \"revolute\"", "type = \"revolut\""), "joints[0].type"),
+    (("mass = \"$mass\"", "mass = \"$mas\""), "bodies[0].mass"),
+    (("mass = \"$mass\"", "mass = -1.0"), "bodies[0].mass"),
+    (("name = \"pivot\"", "name = \"pivot\"\ndamping = 3"), "joints[0].damping"),
+    (("markers = [\"ground.O\", \"rod.origin\"]", "markers = [\"ground.X\", \"rod.origin\"]"), "joints[0].markers[0]"),
+    (("com = [\"${length / 2}\", 0.0, 0.0]", "com = [\"${length / }\", 0.0, 0.0]"), "bodies[0].com[0]"),
+])
+def test_errors_name_file_and_field(edit, where):
+    from mbs.system_file import build_system
+
+    text = PENDULUM.read_text().replace(*edit)
+    p = write_system(text, "bad")
+    with pytest.raises(InputError) as exc:
+        build_system(_load(p))
+    msg = str(exc.value)
+    assert msg.startswith(p.name + ": " + where), msg
+
+
+def test_unknown_param_override_is_an_error():
+    with pytest.raises(InputError, match="--param masss is not a parameter.*did you mean 'mass'"):
+        _load(PENDULUM, {"masss": 1.0})
+    from mbs.parameters import parse_overrides
+
+    assert parse_overrides(["k=300", "flag=true", "v=[0, 1]", "s=abc"]) == {"k": 300, "flag": True, "v": [0, 1], "s": "abc"}
+    with pytest.raises(UsageError):
+        parse_overrides(["novalue"])
+
+
+def test_missing_sid_file_named():
+    text = """
+[system]
+[[bodies]]
+name = "beam"
+type = "flexible"
+sid = "nowhere.sid.h5"
+"""
+    from mbs.system_file import build_system
+
+    p = write_system(text, "nosid")
+    with pytest.raises(InputError, match=r"bodies\[0\].sid SID file not found"):
+        build_system(_load(p))
+
+
+def test_run_command_writes_json_csv_png(capsys):
+    from flexsid.cli import main
+
+    out = tmp_dir() / "cli"
+    out.mkdir(exist_ok=True)
+    rc = main(["run", str(PENDULUM), "--param", "angle0_deg=-80", "--json", str(out / "p.json"),
+               "--plot", str(out / "p.png"), "--no-progress"])
+    assert rc == 0
+    d = json.loads((out / "p.json").read_text())
+    assert d["parameters"]["angle0_deg"] == -80
+    hang = d["analyses"]["hanging"]["final"]
+    assert hang["outputs"]["tip"][1] == pytest.approx(-1.0, abs=1e-12)
+    swing = d["analyses"]["swing"]
+    assert len(swing["time_series"]["t"]) == 501
+    csv = (out / "p_swing.csv").read_text().splitlines()
+    assert csv[0].startswith("t,tip.x,tip.y") and len(csv) == 502
+    assert (out / "p.png").stat().st_size > 1000 and (out / "p_history.png").stat().st_size > 1000
+    assert "hanging (static" in capsys.readouterr().out
+
+
+def test_run_command_bad_input_exit_code(capsys):
+    from flexsid.cli import main
+
+    rc = main(["run", str(PENDULUM), "--param", "nosuch=1"])
+    assert rc == 1
+    assert "nosuch is not a parameter" in capsys.readouterr().err
+
+
+def test_redundant_planar_loop_rows_detected():
+    """A planar four-bar of spatial revolute joints has redundant out-of-plane rows: they are
+    found and switched off, and the static equilibrium is still found."""
+    text = """
+[system]
+gravity = [0.0, -9.81, 0.0]
+[[bodies]]
+name = "crank"
+type = "rigid"
+mass = 1.0
+com = [0.5, 0.0, 0.0]
+inertia = [1e-3, 0.08, 0.08]
+angle_deg = 90.0
+points = { tip = [1.0, 0.0, 0.0] }
+[[bodies]]
+name = "coupler"
+type = "rigid"
+mass = 1.0
+com = [1.0, 0.0, 0.0]
+inertia = [1e-3, 0.3, 0.3]
+position = [0.0, 1.0, 0.0]
+points = { tip = [2.0, 0.0, 0.0] }
+[[bodies]]
+name = "rocker"
+type = "rigid"
+mass = 1.0
+com = [0.5, 0.0, 0.0]
+inertia = [1e-3, 0.08, 0.08]
+position = [2.0, 0.0, 0.0]
+angle_deg = 90.0
+points = { tip = [1.0, 0.0, 0.0] }
+[ground]
+markers = { A = { position = [0.0, 0.0, 0.0] }, D = { position = [2.0, 0.0, 0.0] } }
+[[joints]]
+name = "A"
+type = "revolute"
+markers = ["ground.A", "crank.origin"]
+[[joints]]
+name = "B"
+type = "revolute"
+markers = ["crank.tip", "coupler.origin"]
+[[joints]]
+name = "C"
+type = "revolute"
+markers = ["coupler.tip", "rocker.tip"]
+[[joints]]
+name = "D"
+type = "revolute"
+markers = ["ground.D", "rocker.origin"]
+[[forces]]
+name = "k"
+type = "rotational_spring_damper"
+joint = "A"
+stiffness = 50.0
+angle0 = 1.5707963267948966
+[[analyses]]
+name = "eq"
+type = "static"
+"""
+    from test_mbs_helpers import run_file
+
+    p = write_system(text, "fourbar")
+    res = run_file(p)["eq"]
+    assert len(res["redundant_constraints"]) == 3
+    rx = res["final"]["reactions"]
+    Fy = rx["A"]["i"]["F_inertial"][1] + rx["D"]["i"]["F_inertial"][1]
+    assert Fy == pytest.approx(-3.0 * 9.81, rel=1e-10)
