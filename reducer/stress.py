@@ -38,9 +38,13 @@ def stations(model: FEModel) -> np.ndarray:
 
 
 def element_end_forces(model: FEModel, Se: np.ndarray) -> dict[str, np.ndarray]:
-    """Section forces (stations, nq) on both sides of every element end: x, N/Q/M_left/right."""
+    """Section forces (stations, nq) on both sides of every element end: x, N/Q/M_left/right, and
+    the section stiffnesses EA, EI (stations,) where the model has a section."""
     x = stations(model)
     out = {"x": x}
+    if model.section is not None:  # section stiffnesses per station [N, N m^2], for F_n = EA (w1' + w2'^2/2)
+        out["EA"] = np.full(x.size, model.material.youngs_modulus * model.section.area)
+        out["EI"] = np.full(x.size, model.material.youngs_modulus * model.section.izz)
     for side in ("left", "right"):
         sf = model.section_forces(Se, xq=x, side=side)
         for k in ("N", "Q", "M"):
