@@ -28,6 +28,30 @@ from flexsid.errors import InputError, NumericalError
 INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45")
 
 
+class IntegrationFailed(NumericalError):
+    """A dynamic run that stopped (step-size floor, non-finite state); ``partial`` holds what was computed."""
+
+    def __init__(self, message: str, partial: "DynamicResult"):
+        super().__init__(message)
+        self.partial = partial
+
+
+def _largest_state(system, x, u, n: int = 3) -> str:
+    """The largest entries of the state, named, for an error message."""
+    try:
+        labels = list(system.dof_labels())
+    except Exception:  # labels are a courtesy of the message
+        labels = []
+    vals = np.concatenate([np.asarray(u, dtype=float)])
+    if len(labels) != vals.size:
+        labels = [f"v[{i}]" for i in range(vals.size)]
+    mag = np.where(np.isfinite(vals), np.abs(vals), np.inf)
+    idx = np.argsort(-mag)[:n]
+    xs = np.asarray(x, dtype=float)
+    bad = "" if np.all(np.isfinite(xs)) else f", {int(np.sum(~np.isfinite(xs)))} coordinates not finite"
+    return "largest velocities " + ", ".join(f"{labels[i]} = {vals[i]:.3g}" for i in idx) + bad
+
+
 @dataclass
 class DynamicResult:
     t: np.ndarray  # (nt,)
@@ -111,14 +135,27 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
         k += 1
     t_prev = t0
     stopped = False
+    def partial():
+        return DynamicResult(np.array(T), np.array(X), np.array(U), np.array(L).reshape(len(T), -1),
+                             integ.stats(), time.perf_counter() - wall0, np.array(V))
+
     while integ.t < t_end - 1e-14 * max(1.0, abs(t_end)) and not stopped:
-        msg = integ.step()
+        try:
+            msg = integ.step()
+        except NumericalError as exc:  # e.g. a singular mass/constraint matrix in a right-hand side
+            msg = exc.message
+        if msg is None:
+            xr, ur = integ.state()
+            if not (np.all(np.isfinite(xr)) and np.all(np.isfinite(ur))):
+                msg = "the state is no longer finite"
         if msg is not None:
             if bar:
                 bar.close()
             x, u = integ.state()
-            raise NumericalError(f"system {system.name}: integration failed at t = {integ.t:.6g} s ({msg}); "
-                                 f"try a smaller rtol/atol or max_step, or another integrator")
+            raise IntegrationFailed(
+                f"system {system.name}: integration failed at t = {integ.t:.6g} s ({msg}); state there: "
+                f"{_largest_state(system, x, u)}; the {len(T)} samples up to t = {T[-1] if T else t0:.6g} s are kept; "
+                "try a smaller rtol/atol or max_step, or another integrator", partial())
         t_now = integ.t
         if k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
             dense = integ.dense()

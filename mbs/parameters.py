@@ -26,8 +26,17 @@ _FUNCS = {name: getattr(math, name) for name in ("sin", "cos", "tan", "asin", "a
                                                  "log", "radians", "degrees")}
 _FUNCS["abs"] = abs
 _CONSTS = {"pi": math.pi}
+def _pow(a, b):
+    """a ** b in floating point: an integer power like 9**9**9 would run for ever; a float one
+    overflows at once (OverflowError, reported as an input error)."""
+    r = float(a) ** float(b)
+    if isinstance(r, complex):
+        raise ValueError("negative base to a fractional power")
+    return r
+
+
 _BIN = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
-        ast.Pow: operator.pow, ast.Mod: operator.mod}
+        ast.Pow: _pow, ast.Mod: operator.mod}
 
 
 def evaluate_expression(text: str, params: dict, *, file: str, field: str):

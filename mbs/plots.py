@@ -43,6 +43,8 @@ def plot_configurations(results: dict, path, title: str = "") -> None:
     fig, ax = plt.subplots(figsize=(7, 5.5))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for n, (name, res) in enumerate(results.items()):
+        if "_state" not in res:  # a failed run has no final configuration
+            continue
         built = res["_built"]
         sysm = built.system
         x = res["_state"]["x"]

@@ -17,7 +17,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 
-from .dynamics import simulate
+from .dynamics import IntegrationFailed, simulate
 from .outputs import evaluate_outputs, flatten
 from .statics import StaticSolver, assemble
 from .system_file import SystemDoc, build_system
@@ -85,24 +85,28 @@ def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | No
                 def stop(t, xx, uu, thr=thr, sysm=sysm):
                     return t > 0.0 and sysm.energy(t, xx, uu)["kinetic"] < thr
 
-            dr = simulate(sysm, t0 + a["t_end"], t0=t0, x0=x, u0=u, output_step=a["output_step"], method=a["method"],
-                          rtol=a["rtol"], atol=a["atol"], max_step=a["max_step"], project=a["project"],
-                          progress=progress, stop=stop)
+            try:
+                dr = simulate(sysm, t0 + a["t_end"], t0=t0, x0=x, u0=u, output_step=a["output_step"],
+                              method=a["method"], rtol=a["rtol"], atol=a["atol"], max_step=a["max_step"],
+                              project=a["project"], progress=progress, stop=stop)
+            except IntegrationFailed as exc:
+                # keep what was computed: the samples so far become this analysis's (failed) result
+                dr = exc.partial
+                res["status"] = "failed"
+                res["error"] = str(exc)
+                if len(dr.t) and time_series:
+                    res["time_series"] = _series(built, doc, sysm, dr)
+                res["integrator"] = dr.stats
+                res["_built"] = built
+                results[a["name"]] = res
+                exc.results = results
+                raise
             x, u, lam = dr.x[-1], dr.u[-1], dr.lam[-1]
             t_end = float(dr.t[-1])
             res["integrator"] = dr.stats
             res["constraint_violation_max"] = float(np.max(dr.constraint_violation)) if len(dr.t) else 0.0
             if time_series:
-                cols: dict[str, list] = {}
-                for kk in range(len(dr.t)):
-                    vals = evaluate_outputs(built, float(dr.t[kk]), dr.x[kk], dr.u[kk], dr.lam[kk], doc.outputs, full=False)
-                    if not doc.outputs:
-                        vals = {"energy": sysm.energy(float(dr.t[kk]), dr.x[kk], dr.u[kk])}
-                    flat = flatten(vals)
-                    for c, v in flat.items():
-                        cols.setdefault(c, []).append(v)
-                res["time_series"] = {"t": dr.t.tolist(), "columns": cols,
-                                      "constraint_violation": dr.constraint_violation.tolist()}
+                res["time_series"] = _series(built, doc, sysm, dr)
             if a["final_static"]:
                 solver = StaticSolver(sysm, t_end)
                 sr = solver.solve(x, lam, label=f"analysis {a['name']!r} (final static)")
@@ -118,6 +122,18 @@ def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | No
     return results
 
 
+def _series(built, doc, sysm, dr) -> dict:
+    """Time series of the named outputs (or the energy) at the samples of a dynamic result."""
+    cols: dict[str, list] = {}
+    for kk in range(len(dr.t)):
+        vals = evaluate_outputs(built, float(dr.t[kk]), dr.x[kk], dr.u[kk], dr.lam[kk], doc.outputs, full=False)
+        if not doc.outputs:
+            vals = {"energy": sysm.energy(float(dr.t[kk]), dr.x[kk], dr.u[kk])}
+        for c, v in flatten(vals).items():
+            cols.setdefault(c, []).append(v)
+    return {"t": dr.t.tolist(), "columns": cols, "constraint_violation": dr.constraint_violation.tolist()}
+
+
 def doc_type(doc, name):
     return next(a["type"] for a in doc.analyses if a["name"] == name)
 
@@ -127,8 +143,9 @@ def public(results: dict) -> dict:
     out = {}
     for name, r in results.items():
         d = {k: v for k, v in r.items() if not k.startswith("_")}
-        st = r["_state"]
-        d["state"] = {"x": np.asarray(st["x"]).tolist(), "u": np.asarray(st["u"]).tolist(),
-                      "multipliers": np.asarray(st["lam"]).tolist()}
+        st = r.get("_state")
+        if st is not None:  # a failed dynamic run has its samples only
+            d["state"] = {"x": np.asarray(st["x"]).tolist(), "u": np.asarray(st["u"]).tolist(),
+                          "multipliers": np.asarray(st["lam"]).tolist()}
         out[name] = d
     return out

@@ -50,9 +50,21 @@ def run(args) -> int:
     doc = load_system_file(path, parse_overrides(args.param),
                            stiffening=False if args.no_geometric_stiffening else None)
     progress = None if not args.no_progress else False
-    results = run_analyses(doc, args.analysis, progress=progress)
+    from flexsid.errors import NumericalError
+
+    failure = None
+    try:
+        results = run_analyses(doc, args.analysis, progress=progress)
+    except NumericalError as exc:
+        if not hasattr(exc, "results"):
+            raise
+        failure, results = exc, exc.results  # a dynamic run that blew up: keep and write what it computed
     print(f"{doc.name}: {len(results)} analysis(es), geometric stiffening {'on' if doc.stiffening else 'off'}")
     for name, r in results.items():
+        if r.get("status") == "failed":
+            n = len(r.get("time_series", {}).get("t", []))
+            print(f"  {name} ({r['type']}): FAILED, {n} samples kept")
+            continue
         fin = r["final"]
         line = f"  {name} ({r['type']}"
         if r["type"] == "static":
@@ -84,6 +96,8 @@ def run(args) -> int:
         plot_configurations(results, args.plot, title=doc.name)
         p = Path(args.plot)
         plot_histories(results, p.with_name(p.stem + "_history" + (p.suffix or ".png")))
+    if failure is not None:
+        raise failure
     return 0
 
 
