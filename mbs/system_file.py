@@ -287,6 +287,8 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         bodies.append(BodyInSystem(bd, x0, u0))
     gt = Table(data.get("ground", {}), file, "ground")
     gmk = gt.raw("markers", {})
+    if not isinstance(gmk, dict):
+        raise gt.error("markers", f"must be a table of named markers, got {gmk!r}")
     gt.finish()
     markers: list[Marker] = []
     marker_index: dict = {}

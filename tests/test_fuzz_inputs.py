@@ -84,3 +84,16 @@ def test_pipeline_files(tmp_path, ops):
         run(p, dry_run=True, progress=False)
     except FlexsidError as exc:
         check(exc, "fuzz_pl.toml")
+
+
+@settings(**SETTINGS)
+@given(OPS)
+def test_system_files(tmp_path, ops):
+    from mbs.system_file import build_system, load_system_file
+
+    p = tmp_path / "fuzz_sys.toml"
+    p.write_text(mutate((ROOT / "data/systems/pendulum_rigid.toml").read_text(), ops))
+    try:
+        build_system(load_system_file(p, {}))
+    except FlexsidError as exc:
+        check(exc, "fuzz_sys.toml")
