@@ -1,8 +1,8 @@
 """Eigenmodes of a supported model: K x = omega^2 M x, mass-normalised, rigid modes removed.
 
-Method: shift-invert Lanczos (ARPACK through scipy's eigsh) on the constrained matrices with
-one factorisation of K - sigma M, reused for every iteration (and available to the caller for
-static load cases). Rigid modes left by the support (3 for free, 1 for pinned) are never taken
+Method: block shift-invert Lanczos with thick restarts (preprocess/block_eigen.py; ARPACK's eigsh
+on request) on the constrained matrices with one factorisation of K - sigma M, reused for every
+iteration and shared with the static load cases under the same support. Rigid modes left by the support (3 for free, 1 for pinned) are never taken
 from the sort order: the operator is deflated with the M-orthogonal projector onto the
 complement of the rigid fields, so every returned mode is M-orthogonal to them to round-off.
 Small models (n <= ``DENSE_LIMIT``) use a dense solve on the same complement.
@@ -18,6 +18,7 @@ import scipy.sparse.linalg as spla
 
 from flexsid.errors import InputError, NumericalError
 
+from .block_eigen import block_shift_invert
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
 from .supports import ConstrainedSystem, Support, constrain, make_support
 
@@ -98,12 +99,14 @@ def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
 
 def solve_modes(model: FEModel, support: Support | str, count: int | None = None, fmax: float | None = None,
                 sigma: float | None = None, backend: str = "auto", system: ConstrainedSystem | None = None,
-                subspace: str | None = None) -> Modes:
+                subspace: str | None = None, method: str = "block") -> Modes:
     """The lowest ``count`` elastic modes, or all below ``fmax`` [Hz] (at least one of them).
 
     ``subspace`` = "axial" or "bending" restricts the search to that kind of motion where the
     model splits (``preprocess.symmetry``: frame elements, mirror-symmetric 2D meshes, with a
     support that keeps the symmetry); elsewhere it is ignored (``info["subspace"]`` says which).
+    ``method``: "block" (block shift-invert Lanczos, preprocess/block_eigen.py, the default) or
+    "arpack" (scipy's eigsh on the same factorisation); docs/solvers.md compares them.
     """
     if isinstance(support, str):
         support = make_support(model, support)
@@ -136,8 +139,9 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
         else:
             lam, Y = lam[:count], Y[:, :count]
     else:
-        lam, Y, fac = _lanczos_modes(sys, Rr, count, fmax, sigma, backend, Pr)
-        info.update(method="shift-invert Lanczos", backend=fac.backend, solves=fac.nsolves - fac.solves0)
+        lam, Y, fac = _lanczos_modes(sys, Rr, count, fmax, sigma, backend, Pr, method)
+        info.update(method=("block " if method == "block" else "") + "shift-invert Lanczos", backend=fac.backend,
+                    solves=fac.nsolves - fac.solves0)
     X = sys.reduction.expand(Y)
     X = _normalise(model, X)
     lam = np.einsum("ij,ij->j", X, model.K @ X)  # Rayleigh quotients (mass-normalised)
@@ -197,7 +201,7 @@ def _dense_modes(sys: ConstrainedSystem, Rr, nsub: int | None = None, Pr=None):
     return lam, Y
 
 
-def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend, Pr=None):
+def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend, Pr=None, method="block"):
     Kr, Mr = sys.K, sys.M
     n = Kr.shape[0]
     nr = Rr.shape[1]
@@ -221,12 +225,16 @@ def _lanczos_modes(sys: ConstrainedSystem, Rr, count, fmax, sigma, backend, Pr=N
     k = count if count is not None else 12
     while True:
         k = int(min(k, kmax))
-        try:
-            vals, vecs = spla.eigsh(Kr, k=k, M=Mr, sigma=sigma, which="LM", OPinv=OP, mode="normal")
-        except spla.ArpackNoConvergence as exc:
-            raise NumericalError(f"Lanczos did not converge for {k} modes: {exc}") from None
-        order = np.argsort(vals)
-        vals, vecs = vals[order], vecs[:, order]
+        if method == "block":
+            vals, vecs = block_shift_invert(Kr, Mr, k, sigma, factorization=fac, deflate=Rr if nr else None,
+                                            projector=Pr)
+        else:
+            try:
+                vals, vecs = spla.eigsh(Kr, k=k, M=Mr, sigma=sigma, which="LM", OPinv=OP, mode="normal")
+            except spla.ArpackNoConvergence as exc:
+                raise NumericalError(f"Lanczos did not converge for {k} modes: {exc}") from None
+            order = np.argsort(vals)
+            vals, vecs = vals[order], vecs[:, order]
         if fmax is None:
             break
         lim = (2 * np.pi * fmax) ** 2

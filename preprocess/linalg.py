@@ -3,6 +3,10 @@
 Backends: ``superlu`` (scipy, always installed: SuperLU with MMD on A^T + A, symmetric mode,
 diagonal pivoting) and ``cholmod`` (scikit-sparse, optional, faster and about half the memory).
 ``auto`` takes CHOLMOD where it is installed, else SuperLU. docs/solvers.md says why.
+
+Solve blocks, not columns, where you can: ``solve(B)`` with B of shape (n, p) runs one sweep
+through the factor for all p columns; with SuperLU at 1e5-1e6 DOFs a column then costs 0.35-0.4x
+(p = 8-16) of a one-column solve (docs/solvers.md). ``nsolves`` counts columns either way.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ class Factorization:
         self.backend = backend
         self.n = A.shape[0]
         self.nsolves = 0
+        self.nnz = None  # stored factor entries (SuperLU: L and U with supernodal padding)
         A = sp.csc_matrix(A)
         if backend == "cholmod":
             from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
@@ -52,8 +57,10 @@ class Factorization:
             except RuntimeError as exc:
                 raise NumericalError(f"the {what} is singular: {exc}") from None
             self._solve = self._f.solve
+            self.nnz = int(self._f.nnz)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
+        """A^-1 b for b of shape (n,) or (n, k) (all k columns in one sweep)."""
         b = np.asarray(b, dtype=float)
         self.nsolves += 1 if b.ndim == 1 else b.shape[1]
         x = self._solve(b)

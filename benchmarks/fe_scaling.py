@@ -1,0 +1,348 @@
+"""FE scaling: 2D plane-stress cantilever strips of about 1e4, 1e5 and 1e6 DOFs.
+
+Strip L = 2 m, h = 0.05 m, 9-node quads (square elements, nx = 40 ny), E = 7e10 Pa, nu = 0.3,
+rho = 8400 kg/m^3, thickness 0.2 m; the face x = 0 is clamped by condensation (the free DOFs
+are kept). Per size, in its own process (so that its peak memory is its own):
+
+- assembly of K and M (preprocess.plane2d.assemble_plane_stress; a built-in vectorised quad9
+  assembly if that module is missing or fails), condensation;
+- the reference: one sparse factorisation of K + 80 single-vector solves (what shift-invert
+  Lanczos needs for 30 modes, about 78 solves);
+- 6 static load cases with that one factorisation (one block solve);
+- optionally scipy eigsh (ARPACK) with that factorisation, for comparison;
+- the 30 lowest modes with preprocess.block_eigen.block_shift_invert, including its own fresh
+  factorisation, and modes_ratio = modes_s / (factor_s + solves80_s) (target <= 1.5);
+- accuracy: largest relative residual ||K x - lam M x|| / ||K x|| and its round-off floor
+  eps || |K| |x| || / ||K x||, agreement with eigsh when run;
+- peak memory: the child's ru_maxrss (os.wait4) and VmHWM per phase (reset through
+  /proc/self/clear_refs where the kernel allows it).
+
+One JSON line (one json.dumps) per size on stdout; progress goes to stderr.
+
+Usage: python benchmarks/fe_scaling.py [--sizes 1e4,1e5,1e6] [--k 30] [--eigsh auto|yes|no]
+       [--backend auto|superlu|cholmod] [--block-size P] [--max-basis M] [--assembly auto|plane2d|builtin]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"  # before numpy: 2 BLAS threads hurt on these 2-core machines (docs/solvers.md)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+L, H, E, NU, RHO, T = 2.0, 0.05, 7.0e10, 0.3, 8400.0, 0.2
+ASPECT = 40  # nx = ASPECT * ny: square elements on the L/h = 40 strip
+
+
+def log(*a):
+    print(*a, file=sys.stderr, flush=True)
+
+
+def mesh_for(target: float) -> tuple[int, int, int]:
+    """(nx, ny, free DOFs) of the quad9 strip with even ny whose free DOF count is nearest target."""
+    best = None
+    for ny in range(2, 400, 2):
+        nx = ASPECT * ny
+        nfree = 2 * (2 * nx) * (2 * ny + 1)  # node columns 1..2nx, 2 ny + 1 nodes each, 2 DOFs
+        if best is None or abs(nfree - target) < abs(best[2] - target):
+            best = (nx, ny, nfree)
+    return best
+
+
+# -- built-in assembly (fallback): 9-node Lagrange quads, 3 x 3 Gauss, written-out plane stress ---
+
+def strip_quad9(length, height, nx, ny):
+    """Nodes (nn, 2) of the (2 nx + 1) x (2 ny + 1) grid (id = i (2 ny + 1) + j) and (nel, 9) cells."""
+    nyn = 2 * ny + 1
+    X, Y = np.meshgrid(np.linspace(0, length, 2 * nx + 1), np.linspace(-height / 2, height / 2, nyn), indexing="ij")
+    nodes = np.column_stack([X.ravel(), Y.ravel()])
+    ex, ey = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    a, b = np.repeat(np.arange(3), 3), np.tile(np.arange(3), 3)  # local node (a, b): tensor order
+    conn = (2 * ex.ravel()[:, None] + a) * nyn + (2 * ey.ravel()[:, None] + b)
+    return nodes, conn.astype(np.int64)
+
+
+def _quad9_chunk(nodes, conn, lam, mu, rho, t, out):
+    g = np.sqrt(0.6)
+    p, w = np.array([-g, 0.0, g]), np.array([5, 8, 5]) / 9.0
+    v = np.array([0.5 * p * (p - 1), 1 - p * p, 0.5 * p * (p + 1)])  # (node, point)
+    d = np.array([p - 0.5, -2 * p, p + 0.5])
+    a, b = np.repeat(np.arange(3), 3), np.tile(np.arange(3), 3)
+    N, dNx, dNy = v[a][:, a] * v[b][:, b], d[a][:, a] * v[b][:, b], v[a][:, a] * d[b][:, b]  # (9 nodes, 9 pts)
+    xe, ye = np.ascontiguousarray(nodes[conn, 0]), np.ascontiguousarray(nodes[conn, 1])
+    J00, J01, J10, J11 = xe @ dNx, xe @ dNy, ye @ dNx, ye @ dNy
+    det = J00 * J11 - J01 * J10
+    gx = dNx.T[None] * (J11 / det)[:, :, None] - dNy.T[None] * (J10 / det)[:, :, None]  # (nel, pt, node)
+    gy = -dNx.T[None] * (J01 / det)[:, :, None] + dNy.T[None] * (J00 / det)[:, :, None]
+    wd = det * (w[a] * w[b])[None]
+    gxw = np.ascontiguousarray((gx * wd[:, :, None]).transpose(0, 2, 1))
+    gyw = np.ascontiguousarray((gy * wd[:, :, None]).transpose(0, 2, 1))
+    Sxx, Syy, Sxy = gxw @ gx, gyw @ gy, gxw @ gy
+    out[..., 0] = t * ((lam + 2 * mu) * Sxx + mu * Syy)
+    out[..., 3] = t * ((lam + 2 * mu) * Syy + mu * Sxx)
+    out[..., 1] = t * (lam * Sxy + mu * Sxy.transpose(0, 2, 1))
+    out[..., 2] = out[..., 1].transpose(0, 2, 1)
+    out[..., 4] = (rho * t) * (wd @ (N[:, None, :] * N[None, :, :]).reshape(81, 9).T).reshape(-1, 9, 9)
+
+
+def assemble_builtin(nodes, conn, E, nu, rho, t):
+    """K, M (2 nn x 2 nn CSR, DOF 2 node + c) by one sort of the node-pair keys shared by K and M."""
+    lam, mu = E * nu / (1 - nu * nu), E / (2 * (1 + nu))
+    nn = nodes.shape[0]
+    Ea = np.empty((conn.shape[0], 9, 9, 5))  # per node pair: Kxx, Kxy, Kyx, Kyy, M
+    for s in range(0, conn.shape[0], 4096):
+        _quad9_chunk(nodes, conn[s:s + 4096], lam, mu, rho, t, Ea[s:s + 4096])
+    key = (conn[:, :, None] * nn + conn[:, None, :]).ravel()
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    first = np.empty(ks.size, bool)
+    first[0] = True
+    np.not_equal(ks[1:], ks[:-1], out=first[1:])
+    start = np.flatnonzero(first)
+    uk = ks[start]
+    del key, ks, first
+    R = np.add.reduceat(Ea.reshape(-1, 5)[order], start, axis=0)
+    del Ea, order
+    rows = uk // nn
+    cols = uk - rows * nn
+    indptr = np.zeros(nn + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=nn), out=indptr[1:])
+    K = sp.bsr_matrix((np.ascontiguousarray(R[:, :4]).reshape(-1, 2, 2), cols.astype(np.int32), indptr),
+                      shape=(2 * nn, 2 * nn)).tocsr()
+    ln = np.repeat(np.diff(indptr), 2)
+    mptr = np.zeros(2 * nn + 1, np.int64)
+    np.cumsum(ln, out=mptr[1:])
+    gather = np.repeat(np.repeat(indptr[:-1], 2) - mptr[:-1], ln) + np.arange(mptr[-1])
+    mind = (2 * cols[gather]).astype(np.int32) + np.repeat(np.tile(np.array([0, 1], np.int32), nn), ln)
+    M = sp.csr_matrix((R[gather, 4], mind, mptr.astype(np.int32)), shape=(2 * nn, 2 * nn))
+    return K, M
+
+
+def build_matrices(nx, ny, assembly):
+    """(K, M, doflocs (2, ndof), which assembly) of the whole strip, and the assembly time."""
+    if assembly in ("auto", "plane2d"):
+        try:
+            from preprocess.plane2d import assemble_plane_stress, beam_mesh
+
+            mesh = beam_mesh(L, H, nx, ny, element="quad9")
+            t0 = time.perf_counter()
+            K, M, basis = assemble_plane_stress(mesh, "quad9", E, NU, RHO, T)
+            return sp.csr_matrix(K), sp.csr_matrix(M), np.asarray(basis.doflocs), "plane2d", time.perf_counter() - t0
+        except Exception as exc:  # noqa: BLE001 - fall back, and say so
+            if assembly == "plane2d":
+                raise
+            log(f"preprocess.plane2d unusable ({type(exc).__name__}: {exc}); built-in assembly")
+    nodes, conn = strip_quad9(L, H, nx, ny)
+    t0 = time.perf_counter()
+    K, M = assemble_builtin(nodes, conn, E, NU, RHO, T)
+    dt = time.perf_counter() - t0
+    doflocs = np.repeat(nodes.T, 2, axis=1)
+    return K, M, doflocs, "builtin", dt
+
+
+# -- memory --------------------------------------------------------------------------------------
+
+def _status_kb(field):
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    return -1
+
+
+def reset_peak() -> bool:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+class Phase:
+    """Wall time and peak RSS [MB] of a block of work (peak since the reset when resettable)."""
+
+    def __init__(self, peaks: dict, name: str):
+        self.peaks, self.name = peaks, name
+
+    def __enter__(self):
+        self.resettable = reset_peak()
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        self.dt = time.perf_counter() - self.t0
+        self.peaks[self.name] = round(_status_kb("VmHWM") / 1024, 1) if self.resettable else None
+        log(f"  {self.name}: {self.dt:.2f} s")
+        return False
+
+
+# -- one size --------------------------------------------------------------------------------------
+
+def load_cases(doflocs, free, M):
+    """Six load cases on the free DOFs (n, 6): tip force x, tip force y, tip moment (linear x
+    traction over the tip face), gravity x, gravity y, linearly growing lateral body load."""
+    x, y = doflocs[0], doflocs[1]
+    comp = np.arange(x.size) % 2
+    ndof = x.size
+    F = np.zeros((ndof, 6))
+    tip = np.isclose(x, L)
+    F[tip & (comp == 0), 0] = 1.0 / max(np.sum(tip & (comp == 0)), 1)
+    F[tip & (comp == 1), 1] = 1.0 / max(np.sum(tip & (comp == 1)), 1)
+    F[tip & (comp == 0), 2] = -y[tip & (comp == 0)]
+    ex = (comp == 0).astype(float)
+    ey = (comp == 1).astype(float)
+    Mfull = M
+    F[:, 3] = -9.81 * (Mfull @ ex)
+    F[:, 4] = -9.81 * (Mfull @ ey)
+    F[:, 5] = Mfull @ (ey * x / L)
+    return F[free]
+
+
+def run_size(target, args) -> dict:
+    from preprocess.block_eigen import block_shift_invert, default_block_size
+    from preprocess.linalg import Factorization
+
+    nx, ny, _ = mesh_for(target)
+    peaks: dict = {}
+    out = {"target": target, "nx": nx, "ny": ny, "element": "quad9", "k": args.k}
+    log(f"size {target:g}: {nx} x {ny} quad9")
+    with Phase(peaks, "assembly") as ph:
+        Kf, Mf, doflocs, which, t_asm = build_matrices(nx, ny, args.assembly)
+    out.update(assembly=which, assembly_s=round(t_asm, 3), ndof_total=int(Kf.shape[0]), nnz_K=int(Kf.nnz),
+               nnz_M=int(Mf.nnz))
+    with Phase(peaks, "condense") as ph:
+        clamped = np.isclose(doflocs[0], 0.0)
+        free = np.flatnonzero(~clamped)
+        if free.size and np.array_equal(free, np.arange(free[0], free[0] + free.size)):
+            s = slice(int(free[0]), int(free[0]) + free.size)
+            K, M = Kf[s, s].tocsr(), Mf[s, s].tocsr()
+        else:
+            K, M = Kf[free][:, free].tocsr(), Mf[free][:, free].tocsr()
+        F = load_cases(doflocs, free, Mf)
+        del Kf
+    out.update(condense_s=round(ph.dt, 3), dofs=int(K.shape[0]))
+    n = K.shape[0]
+    rng = np.random.default_rng(1)
+
+    # reference: one factorisation + 80 single-vector solves; static cases on the same factor
+    with Phase(peaks, "factor") as ph:
+        fac = Factorization(K, backend=args.backend, what="stiffness")
+    t_factor = ph.dt
+    b = rng.standard_normal((n, 80))
+    with Phase(peaks, "solves80") as ph:
+        for j in range(80):
+            fac.solve(b[:, j])
+    t_80 = ph.dt
+    del b
+    with Phase(peaks, "static6") as ph:
+        U = fac.solve(np.asfortranarray(F))
+    static_res = float(np.max(np.linalg.norm(K @ U - F, axis=0) / np.linalg.norm(F, axis=0)))
+    out.update(backend=fac.backend, factor_nnz=fac.nnz, factor_s=round(t_factor, 3), solve1_s=round(t_80 / 80, 4),
+               solves80_s=round(t_80, 3), ref_s=round(t_factor + t_80, 3),
+               static6_s=round(t_factor + ph.dt, 3), static6_solve_s=round(ph.dt, 3),
+               static_rel_residual=static_res, tip_deflection_m_per_N=float(np.max(np.abs(U[:, 1]))))
+    del U
+
+    lam_ref = None
+    run_eigsh = args.eigsh == "yes" or (args.eigsh == "auto" and n <= 3e5)
+    if run_eigsh:
+        import scipy.sparse.linalg as spla
+
+        fac.nsolves = 0
+        with Phase(peaks, "eigsh") as ph:
+            lam_ref = spla.eigsh(K, k=args.k, M=M, sigma=0.0, which="LM", OPinv=fac.operator(), mode="normal",
+                                 return_eigenvectors=False)
+        lam_ref = np.sort(lam_ref)
+        out.update(eigsh_s=round(t_factor + ph.dt, 3), eigsh_solves=int(fac.nsolves),
+                   eigsh_ratio=round((t_factor + ph.dt) / (t_factor + t_80), 3))
+    del fac
+
+    # the 30 modes: fresh factorisation + block shift-invert
+    info: dict = {}
+    p = args.block_size or default_block_size(args.k)
+    with Phase(peaks, "modes") as ph:
+        fac2 = Factorization(K, backend=args.backend, what="shifted stiffness")
+        lam, X = block_shift_invert(K, M, args.k, 0.0, factorization=fac2, tol=args.tol, block_size=p,
+                                    max_basis=args.max_basis, info=info)
+    t_modes = ph.dt
+    del fac2
+    out.update(modes_s=round(t_modes, 3), modes_ratio=round(t_modes / (t_factor + t_80), 3),
+               modes_factor_s=round(t_modes - info["time_s"], 3) if "time_s" in info else None,
+               modes_solve_s=round(info.get("solve_s", 0.0), 3), modes_orth_s=round(info.get("orth_s", 0.0), 3),
+               modes_solves=info.get("solves"), block_size=info.get("block_size"), basis=info.get("basis"),
+               restarts=info.get("restarts"), tol=args.tol)
+
+    KX = np.asarray(K @ X)
+    MX = np.asarray(M @ X)
+    res = np.linalg.norm(KX - MX * lam, axis=0) / np.linalg.norm(KX, axis=0)
+    floor = np.finfo(float).eps * np.linalg.norm(abs(K) @ np.abs(X), axis=0) / np.linalg.norm(KX, axis=0)
+    orth = float(np.abs(X.T @ MX - np.eye(args.k)).max())
+    out.update(f1_hz=float(np.sqrt(lam[0]) / (2 * np.pi)), f30_hz=float(np.sqrt(lam[-1]) / (2 * np.pi)),
+               max_rel_residual=float(res.max()), max_residual_over_floor=float(np.max(res / floor)),
+               residual_floor_max=float(floor.max()), m_orthonormality=orth)
+    if lam_ref is not None:
+        out["max_rel_diff_vs_eigsh"] = float(np.max(np.abs(lam / lam_ref - 1)))
+    out["phase_peak_mb"] = peaks
+    out["vmhwm_mb"] = round(_status_kb("VmHWM") / 1024, 1)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", default="1e4,1e5,1e6", help="comma-separated target DOF counts")
+    ap.add_argument("--k", type=int, default=30)
+    ap.add_argument("--tol", type=float, default=1e-10)
+    ap.add_argument("--block-size", type=int, default=None)
+    ap.add_argument("--max-basis", type=int, default=None)
+    ap.add_argument("--backend", default="auto", choices=("auto", "superlu", "cholmod"))
+    ap.add_argument("--eigsh", default="auto", choices=("auto", "yes", "no"),
+                    help="run scipy eigsh for comparison (auto: up to 3e5 DOFs)")
+    ap.add_argument("--assembly", default="auto", choices=("auto", "plane2d", "builtin"))
+    ap.add_argument("--child", type=float, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+
+    if args.child is not None:
+        print(json.dumps(run_size(args.child, args)), flush=True)
+        return
+
+    passthrough = ["--k", str(args.k), "--tol", repr(args.tol), "--backend", args.backend, "--eigsh", args.eigsh,
+                   "--assembly", args.assembly]
+    if args.block_size:
+        passthrough += ["--block-size", str(args.block_size)]
+    if args.max_basis:
+        passthrough += ["--max-basis", str(args.max_basis)]
+    status = 0
+    for s in args.sizes.split(","):
+        target = float(s)
+        proc = subprocess.Popen([sys.executable, __file__, "--child", repr(target)] + passthrough,
+                                stdout=subprocess.PIPE, text=True)
+        text = proc.stdout.read()
+        _, rc, ru = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(rc)
+        lines = [ln for ln in text.splitlines() if ln.startswith("{")]
+        if proc.returncode != 0 or not lines:
+            print(json.dumps({"target": target, "error": f"child exit {proc.returncode}"}), flush=True)
+            status = 1
+            continue
+        row = json.loads(lines[-1])
+        row["peak_rss_mb"] = round(ru.ru_maxrss / 1024, 1)  # Linux: KiB
+        print(json.dumps(row), flush=True)
+    sys.exit(status)
+
+
+if __name__ == "__main__":
+    main()
