@@ -23,7 +23,11 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--nx", type=int, default=2500)
     ap.add_argument("--ny", type=int, default=4)
+    ap.add_argument("--method", choices=("block", "arpack"), default="block", help="eigen method")
     a = ap.parse_args()
+    import preprocess.eigen
+
+    preprocess.eigen.DEFAULT_METHOD = a.method
     from preprocess.model_file import load_model
     from reducer.compare import compare
     from reducer.loadcase import read_loadcase
@@ -35,7 +39,7 @@ def main():
     comp = compare(model, SETS, read_loadcase("paper_config2"))
     t_cmp = time.perf_counter() - t1
     c7 = next(s for s in comp.sets if s.name == "C7").static
-    print(json.dumps({"bench": "compare_speed", "ndof": int(model.ndof), "sets": len(SETS),
+    print(json.dumps({"bench": "compare_speed", "method": a.method, "ndof": int(model.ndof), "sets": len(SETS),
                       "model_s": round(t_model, 2), "compare_s": round(t_cmp, 2), "goal_s": 30.0,
                       "C7_Lb_l": round(float(c7["Lb"][-1]), 4), "C7_Fn_0": round(float(c7["Fn"][0]), 3)}), flush=True)
 

@@ -23,6 +23,7 @@ from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
 from .supports import ConstrainedSystem, Support, constrain, make_support
 
 DENSE_LIMIT = 800
+DEFAULT_METHOD = "block"  # or "arpack"; benchmarks switch it to compare the two
 
 
 @dataclass
@@ -99,7 +100,7 @@ def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
 
 def solve_modes(model: FEModel, support: Support | str, count: int | None = None, fmax: float | None = None,
                 sigma: float | None = None, backend: str = "auto", system: ConstrainedSystem | None = None,
-                subspace: str | None = None, method: str = "block") -> Modes:
+                subspace: str | None = None, method: str | None = None) -> Modes:
     """The lowest ``count`` elastic modes, or all below ``fmax`` [Hz] (at least one of them).
 
     ``subspace`` = "axial" or "bending" restricts the search to that kind of motion where the
@@ -124,6 +125,7 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
     if sigma is None:
         sigma = -0.05 * estimate_first_omega2(model) if nr else 0.0
 
+    method = method or DEFAULT_METHOD
     info = {"n_reduced": int(n), "n_rigid": int(nr), "sigma": float(sigma)}
     Pr = _reduced_projector(model, sys, subspace) if subspace is not None else None
     info["subspace"] = subspace if Pr is not None else None
