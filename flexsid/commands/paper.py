@@ -1,0 +1,113 @@
+"""Reproduce the paper's examples: ``flexsid paper example1 --model M --config I|II`` or ``--all``.
+
+``flexsid paper example1 --model C7 --config II [--param NAME=VALUE ...] [--no-geometric-stiffening]
+[--route dynamic|static] [--json OUT] [--plot PNG]``: reduce data/models/paper_beam.toml with the mode
+set of the model (``--param youngs_modulus=...`` reaches the reduction; SID files cached outside the data
+folder), run the system of data/paper/example1/ and print the quantities of the paper's Table 1 and
+eqs. (8)-(11) in SI units (m, rad, N, N m). Configuration I: statics on the spring; configuration II:
+the damped motion after the spring is cut, polished by statics (``--route static``: statics from I).
+``flexsid paper example1 --all``: every entry of Table 1 and eqs. (8)-(11) against
+shared/reference/paper_values.json, printed and written to docs/example1.md (with the figures, when
+``--figures DIR`` is given, default docs/figures).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from flexsid.errors import UsageError
+
+
+def add_arguments(p):
+    p.add_argument("example", choices=("example1",), help="which example of the paper")
+    p.add_argument("--model", help="C1..C7, T2, T7, B2, B7, B8 or ref")
+    p.add_argument("--config", choices=("I", "II"), help="configuration I (on the spring) or II (spring cut)")
+    p.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
+                   help="spring_stiffness, body2_mass, body2_inertia, youngs_modulus, t_release (repeatable)")
+    p.add_argument("--no-geometric-stiffening", action="store_true", help="switch off the first-order terms")
+    p.add_argument("--route", choices=("dynamic", "static", "hanging"),
+                   help="configuration II: damped motion + static polish (default), statics from I (default of ref) "
+                        "or statics from the hanging beam (default of T2, T7)")
+    p.add_argument("--json", metavar="OUT", help="write the quantities (SI) to this JSON file")
+    p.add_argument("--plot", metavar="PNG", help="plot the configuration and F_n(x), L_b(x)")
+    p.add_argument("--all", action="store_true", help="the whole Table 1 and eqs. (8)-(11) against the paper")
+    p.add_argument("--doc", metavar="MD", default=None,
+                   help="with --all: where to write the comparison (default docs/example1.md of the source tree)")
+    p.add_argument("--figures", metavar="DIR", default=None,
+                   help="with --all: write the figures (PNG) here (default docs/figures of the source tree)")
+    p.add_argument("--no-figures", action="store_true", help="with --all: no figures")
+
+
+def _params(items) -> dict:
+    from mbs.parameters import parse_overrides
+
+    from flexsid.paper.example1 import PARAMETERS
+
+    out = parse_overrides(items)
+    allowed = PARAMETERS + ("t_release", "beta_damping", "damping", "spring_length")
+    for k in out:
+        if k not in allowed:
+            raise UsageError(f"--param {k!r} is not a parameter of example 1 (parameters: {', '.join(allowed)})")
+    return out
+
+
+def run(args) -> int:
+    from flexsid.atomic import write_json
+    from flexsid.paper import example1 as ex
+
+    params = _params(args.param)
+    if args.all:
+        return _run_all(args, params)
+    if not args.model or not args.config:
+        raise UsageError("give --model and --config (or --all)")
+    case = ex.run_case(args.model, args.config, params, stiffening=not args.no_geometric_stiffening,
+                       route=args.route, history=bool(args.plot) and args.config == "II")
+    how = {"static": "statics" + (" from I" if case.config == "II" else ""),
+           "hanging": "statics from the hanging beam",
+           "dynamic": f"damped motion {case.extra.get('t_release', 0):g} s + static polish"}[case.route]
+    print(f"example 1, model {case.model}, configuration {case.config} ({how}), geometric stiffening "
+          f"{'on' if case.stiffening else 'off'}, {case.wall_s:.1f} s")
+    for k, v in case.values.items():
+        unit = "m" if k.startswith("rho") else "rad" if k.startswith("alpha") else "N" if k.startswith("F") else "N m"
+        print(f"  {k:13s} {v: .6g} {unit}")
+    print(f"  (F_n with the w2'^2/2 term: {case.extra['Fn_quadratic_0']:.4g} / {case.extra['Fn_quadratic_half']:.4g} / "
+          f"{case.extra['Fn_quadratic_l']:.4g} N at 0 / l/2 / l)")
+    if args.json:
+        write_json(args.json, case.values)
+    if args.plot:
+        from flexsid.paper.example1_plots import plot_case
+
+        plot_case(case, args.plot)
+    return 0
+
+
+def _run_all(args, params) -> int:
+    import time
+
+    from flexsid.atomic import write_text
+    from flexsid.paper import example1 as ex
+    from flexsid.paper.example1_doc import document
+
+    t0 = time.perf_counter()
+    print("example 1: running every model of Table 1 and eqs. (8)-(11)")
+    cases = ex.run_all(params)
+    pv = ex.paper_values()
+    rows = ex.comparison_rows(pv, cases)
+    print(ex.format_table(rows))
+    root = Path(__file__).resolve().parents[2]
+    doc = Path(args.doc) if args.doc else root / "docs" / "example1.md"
+    figs = None
+    if not args.no_figures:
+        from flexsid.paper.example1_plots import all_figures
+
+        figdir = Path(args.figures) if args.figures else root / "docs" / "figures"
+        figs = all_figures(cases, figdir)
+        for f in figs.values():
+            print(f"  figure {f}")
+        try:
+            figs = {k: str(Path(v).relative_to(doc.parent)) for k, v in figs.items()}
+        except ValueError:
+            figs = {k: str(v) for k, v in figs.items()}
+    write_text(doc, document(pv, cases, rows, figs, time.perf_counter() - t0))
+    print(f"wrote {doc} ({time.perf_counter() - t0:.0f} s)")
+    return 0

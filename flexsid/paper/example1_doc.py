@@ -1,0 +1,218 @@
+"""docs/example1.md: the paper's example 1 against paper_values.json, written by ``flexsid paper example1 --all``."""
+
+from __future__ import annotations
+
+import datetime as _dt
+
+from .example1 import BEAM_MODELS, KEYS, UNIT, paper_units
+
+# the issue's tolerances (positions mm, angles mrad, forces N, torques N m)
+TOL = {("Table 1, II", "pos"): 2.0, ("Table 1, II", "ang"): 5.0, ("Table 1, I", "pos"): 8.0,
+       ("Table 1, I", "ang"): 15.0, ("load", "F"): 1.0, ("load", "L"): 0.2}
+
+
+def tolerance(row) -> float:
+    if row["source"].startswith("Table 1"):
+        return TOL[(row["source"], "pos" if row["unit"] == "mm" else "ang")]
+    return TOL[("load", "F" if row["unit"] == "N" else "L")]
+
+
+def _fmt(k, v):
+    v = paper_units(k, v)
+    return f"{v:.1f}" if k in UNIT else f"{v:.2f}"
+
+
+def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: float) -> str:
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    for r in rows:
+        r["tol"] = tolerance(r)
+    out_of_tol = [r for r in rows if abs(r["deviation"]) > r["tol"]]
+    L = []
+    a = L.append
+    a("# The paper's first example, end to end\n")
+    a("Schwertassek, v. Dombrowski, Wallrapp (1999), section 2.1: the rotating beam supported by a spring. "
+      f"Written by `flexsid paper example1 --all` ({now}, {wall:.0f} s on this machine); every number below "
+      "is computed by that command, the paper's values are shared/reference/paper_values.json.\n")
+    a("## How it runs\n")
+    a("- System files: `data/paper/example1/beam.toml` (one flexible body: the model variants C1..C7, T2, T7, "
+      "B2, B7, B8 are the SID file given as `sid_file`) and `data/paper/example1/ref.toml` (the nodal model: "
+      "10 bodies of one 0.2 m element, tangent frames, static modes of the clamped element "
+      "`data/paper/example1/modesets/element.toml`, joined by fixed joints). Parameters: `spring_stiffness`, "
+      "`body2_mass`, `body2_inertia`, `youngs_modulus` (the last reaches `data/models/paper_beam.toml` through "
+      "the reduction, override `material.youngs_modulus`), plus `t_release`, `beta_damping`, `damping`, "
+      "`spring_length`.")
+    a("- `flexsid paper example1 --model C7 --config II [--param youngs_modulus=7e10] [--no-geometric-stiffening] "
+      "[--route dynamic|static|hanging] [--json OUT] [--plot PNG]`: reduces the beam (SID cached in `~/.cache/flexsid/"
+      "paper_example1` or `$FLEXSID_CACHE_DIR`, never in the data folder), runs the system, prints / writes "
+      "the quantities in SI units (m, rad, N, N m).")
+    a("- Configuration I: static Newton on the spring (one load step). Configuration II, **route `dynamic`** (the "
+      "default of the one-body models, the paper's route): the spring is cut at configuration I, the motion "
+      "damped by the 40 N m s/rad damper is integrated for `t_release` = 6 s (Radau, rtol 1e-5, beam with "
+      "De = 1e-3 s Ke), then the state is polished by a static Newton solve. **Route `static`** (the default "
+      "of `ref`): Newton from configuration I with the spring removed and 8 load steps. Both routes end on "
+      "the same equilibrium (C7: see the table of routes below). 6 s of motion do not settle the structure "
+      "(the pendulum mode, damping ratio about 0.2, still swings by 0.2 rad; Figure 7 shows 15 s); they bring "
+      "it into the basin of configuration II, and the Newton polish does the rest. `ref` uses statics because its motion "
+      "(10 flexible bodies, the 4 kHz axial element modes) is too slow for this command: the Radau run of "
+      "`ref.toml`'s `configuration_II` took 3.4 min of wall time for 0.71 s of motion and then failed "
+      "(step size underflow). **Route `hanging`** (the default of T2, T7): Newton from the straight beam "
+      "hanging down (`beam_angle_deg = -90`), the spring removed, 4 load steps. The tangent-frame models' "
+      "configuration I lies far outside their linear range (T2: node 3 2.30 m from A, the linear field "
+      "stretches the beam by 15 %); from there the motion stalls (Radau, overflow in its Jacobian) and "
+      "statics converge to a spurious branch with the beam pointing up (rho2_node3 = +2.6 m). The paper "
+      "gives no configuration I for the T-models.")
+    a("- Loads on the beam (eqs. (8)-(10)): the reactions of joint A and of the bracket at B on body 1, in the "
+      "beam's body frame e^1 (for `ref`: in the frame of its first body, the tangent frame at A). Internal "
+      "forces F_n, L_b (eqs. (3)-(6)) from the SID's modal section forces at the current q, with the "
+      "**linearised** strain (the paper, after eq. (6): \"The forces F_n and moments L_b are obtained using "
+      "the linearized strain-displacement relations (6)\"); see the note on the w2'^2/2 term below.\n")
+    # --- the comparison
+    a("## Table 1 and eqs. (8)-(11): computed against the paper\n")
+    a("Deviation = computed - paper. Tolerances of the issue: configuration II positions 2 mm, angles 5 mrad; "
+      "configuration I 8 mm, 15 mrad; node loads and internal forces 1 N, 0.2 N m. Entries outside are "
+      "marked **x** and discussed below.\n")
+    a("| source | model | quantity | unit | paper | computed | deviation | within |\n|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        f = ".1f" if r["unit"] in ("mm", "mrad") else ".2f"
+        ok = "yes" if abs(r["deviation"]) <= r["tol"] else "**x**"
+        a(f"| {r['source']} | {r['model']} | {r['key']} | {r['unit']} | {r['paper']:g} | {r['computed']:{f}} | "
+          f"{r['deviation']:+{f}} | {ok} |")
+    a("")
+    a(f"{len(rows) - len(out_of_tol)} of {len(rows)} entries within the tolerances. Outside: "
+      + (", ".join(f"{r['model']} {r['config']} {r['key']} ({r['deviation']:+.1f} {r['unit']})" for r in out_of_tol)
+         or "none") + ".\n")
+    # --- all models, all quantities
+    a("## Every model, every quantity (SI: mm, mrad, N, N m)\n")
+    head = "| model | config | route | " + " | ".join(KEYS) + " |"
+    a(head)
+    a("|" + "---|" * (len(KEYS) + 3))
+    for key, c in cases.items():
+        tag = key[2] if len(key) > 2 else ""
+        a(f"| {c.model}{' (' + tag + ')' if tag else ''} | {c.config} | {c.route} | "
+          + " | ".join(_fmt(k, c.values[k]) for k in KEYS) + " |")
+    a("")
+    # --- stiffening, rigid, routes
+    c2 = cases.get(("C7", "II"))
+    ns = cases.get(("C7", "II", "no-stiffening"))
+    rg = cases.get(("C7", "II", "rigid"))
+    st = cases.get(("C7", "II", "static"))
+    if c2 and ns:
+        a("## Geometric stiffening, rigid beam, the three routes (C7, configuration II)\n")
+        a("| case | alpha3_node1 [mrad] | alpha3_node3 [mrad] | node 3 [mm] |\n|---|---|---|---|")
+        for lab, c in (("paper C7", None), ("with geometric stiffening (route dynamic)", c2), ("without geometric stiffening", ns),
+                       ("rigid beam (E x 1e6)", rg), ("route static (statics from I)", st),
+                       ("route hanging (statics from the hanging beam)", cases.get(("C7", "II", "hanging")))):
+            if lab == "paper C7":
+                p = pv["table1"]["configuration_II"]["C7"]
+                a(f"| {lab} | {p['alpha3_node1']:g} | {p['alpha3_node3']:g} | ({p['rho1_node3']:g}, {p['rho2_node3']:g}) |")
+                continue
+            if c is None:
+                continue
+            v = c.values
+            a(f"| {lab} | {1e3 * v['alpha3_node1']:.1f} | {1e3 * v['alpha3_node3']:.1f} | "
+              f"({1e3 * v['rho1_node3']:.1f}, {1e3 * v['rho2_node3']:.1f}) |")
+        a("")
+        a("Without the first-order (geometric stiffening) terms the tension of the hanging beam (60 to 157 N) "
+          "no longer stiffens its bending, and the moment of body 2 (lever 0.2 m) bends it far more: "
+          f"alpha3_node1 = {1e3 * ns.values['alpha3_node1']:.1f} mrad instead of "
+          f"{1e3 * c2.values['alpha3_node1']:.1f} mrad, configuration II is visibly wrong, as the paper states "
+          "for its Figure 6. The rigid beam (Young's modulus x 1e6 through the parameter `youngs_modulus`, "
+          "statics from I) has no bending at all (alpha3_node3 = alpha3_node1 + pi/2).\n")
+    # --- C1-C3 boundary values
+    a("## Dynamical boundary conditions (configuration II)\n")
+    a("F_n(0), F_n(l), L_b(0), L_b(l) of every model against the node loads -F1_node1, F1_node3, -L3_node1, "
+      "L3_node3 (eq. (7)). The eigenfunctions of C1-C3 give F_n(l) = 0 and L_b(l) = 0 while the bracket "
+      "load is not zero.\n")
+    a("| model | F_n(0) | -F1_node1 | F_n(l/2) | F_n(l) | F1_node3 | L_b(l/2) | L_b(l) | L3_node3 | F_n(0) with w2'^2/2 |")
+    a("|---|---|---|---|---|---|---|---|---|---|")
+    for m in BEAM_MODELS + ("ref",):
+        c = cases.get((m, "II"))
+        if c is None:
+            continue
+        v = c.values
+        a(f"| {m} | {v['Fn_0']:.2f} | {-v['F1_node1']:.2f} | {v['Fn_half']:.2f} | {v['Fn_l']:.2f} | "
+          f"{v['F1_node3']:.2f} | {v['Lb_half']:.3f} | {v['Lb_l']:.3f} | {v['L3_node3']:.3f} | "
+          f"{c.extra['Fn_quadratic_0']:.4g} |")
+    a("")
+    a(NOTES)
+    if figs:
+        a("## Figures\n")
+        for k, cap in CAPTIONS.items():
+            if k in figs:
+                a(f"![{cap}]({figs[k]})\n\n*{cap}*\n")
+    a("## Tests\n\n`tests/test_paper_example1.py`: C1 and C7 in both configurations in the default suite "
+      "(`-m 'not slow'`), every other model `@pytest.mark.slow`, with the tolerances above; entries the "
+      "notes explain (paper slips, the paper's own model limits) are tested against the value the "
+      "explanation predicts, not against the printed number.\n")
+    return "\n".join(L) + "\n"
+
+
+CAPTIONS = {
+    "fig6": "Figure 6. Equilibrium configurations I and II of the beam structure. (Here: C7 with and without "
+            "geometric stiffening, the rigid beam, and ref in configuration II; body 2 drawn thick.)",
+    "fig7": "Figure 7. Motion of the beam structure from equilibrium configuration I to equilibrium configuration "
+            "II. (Here: C7, the nodes' paths with the chord A-2-3 at selected times, and the angles alpha_3 of "
+            "nodes 1,1 and 3,1.)",
+    "fig9": "Figure 9. Normal force F_n^1(x) and bending moment L_b^1(x) in body 1 as obtained with the "
+            "chord-frame-models for the equilibrium configuration II. (Dots: the node loads of ref.)",
+    "fig10": "Figure 10. Normal force F_n^1(x) and bending moment L_b^1(x) in body 1 as obtained with the "
+             "tangent-frame-models. For comparison, the results determined with the corresponding C-models are "
+             "presented, too.",
+    "fig11": "Figure 11. Normal force F_n^1(x) and bending moment L_b^1(x) in body 1 as obtained with the Buckens- "
+             "or mean-axes-frame-models together with the results provided by the corresponding C-models.",
+}
+
+NOTES = """## Notes on the deviations
+
+- **Configuration I is the linearised state, and so is the paper's.** The chord-frame models put node 2
+  about 1015 mm from A in configuration I (C1: |rho node 2| = 1016 mm) and node 3 at the chord length,
+  2000 mm: the lateral deflection of the linear shape functions is not accompanied by the axial
+  foreshortening of the bent beam (its w2'^2/2 enters the equations only as the stiffening terms, not as a
+  displacement). The paper's C1 / C7 numbers of configuration I carry exactly this (shared/reference/README.md:
+  an exact large-deformation model differs there, the paper's models do not); an implementation that
+  reproduces the paper reproduces it.
+- **rho2 of node 3 in configuration II.** Chord models: node 3 stays on the chord axis, 2000 mm from A,
+  so rho2 = -sqrt(2^2 - 0.136^2) = -1995 mm, as the paper. Tangent models: node 3 sits at origin(q) of the
+  linear field (no foreshortening), paper -1999 mm. `ref`: each element's tip is the linear origin(q), but the
+  chain of 10 tangent frames follows the curved beam, so its chord A-B is shorter than the arc: -1991.7 mm here,
+  which is the paper's `anc` value (-1991) and not its `ref` value (-1999); paper_values.json already flags
+  the -1999 / -1991 entries as suspect. The ref rho2_node3 deviation (about +7 mm) is reported, not tuned.
+- **F_n with or without w2'^2/2.** The solver's internal-force output has F_n = EA (w1' + w2'^2/2). In these
+  floating-frame models w1' from the modal coordinates does not contain the foreshortening -w2'^2/2 (see the
+  first note), so the quadratic term alone gives EA w2'^2/2 = 4.2e7 N x (0.05 rad)^2 / 2, tens of kN (last
+  column above): not a stress. The paper's values (eq. (8): 44.3 N, eq. (9): 145.7 N, eq. (11): 152.8 N) are
+  those of the linearised relation, F_n = EA w1', as its text says after eq. (6); that is what is reported.
+- **Eq. (9), C1, F_n(0) = 145.7 N.** C1 has one axial eigenfunction sin(pi x / 2l); its Ritz solution is
+  N(0) = (4/pi) (int p sin + F1_node3) = (4/pi)(62.96 + 58.7) = 154.9 N for the axial weight p = 49.45 N/m,
+  and this is what is computed (about 154.7 N). The printed 145.7 is most likely the digits 4 and 5
+  transposed (an OCR or print slip); it is reported as a deviation of about +9 N, not tuned.
+- **C7 and B7, alpha3_node3 of configuration II: -232.0 mrad against -237.8 (5.8 mrad, outside 5 mrad).**
+  Both models give the same number to 0.1 mrad (their bases span nearly the same space: eigenmodes plus the
+  static force-x and torque modes at node 3), the positions agree within 0.8 mm and alpha3_node1 within 1 mrad;
+  `ref` gives -237.4 mrad, the paper's ref -236.9 and anc -238.3. So the implementation's C7/B7 put the
+  tip rotation of the chord-frame beam 5.8 mrad short of the converged value, the paper's C7/B7 do not. The
+  node angle is alpha of the body frame + psi(q) at node 3 with the linear psi0 q; the relative end rotation
+  is about -0.164 rad here, large enough that a second-order difference in the node-frame rotation (the
+  first-order psi1 q terms of the bracket torque, or the paper using the rotation of the node frame from
+  the nonlinear relations of its [1, eq. (43)]) is of this size. Not tuned; the lead should decide whether
+  to look at psi1 / the node-frame rotation of the SID (reducer/sid_objects.py, mbs/markers.py).
+- **T7: rho1_node2 -2.3 mm, alpha3_node1 -6.9 mrad, alpha3_node3 +12.1 mrad; B2: alpha3_node1 -9.9 mrad.**
+  T2 (3 + 3 cantilever eigenmodes) is within the tolerances; T7 adds the static force-x and torque modes at
+  node 3 and moves away from the paper, towards a smaller tip rotation (-225.0 mrad). Likely cause (not
+  verified): the tangent frame is clamped at A, so the whole rotation of the beam relative to its frame
+  (about 0.23 rad at B) is carried by the linear field; the static torque mode lets that field take it, and
+  second-order kinematics that the linear origin(q) and psi(q) omit become visible. Reached by the `hanging`
+  route (statics); the paper does not say how its T-models reached configuration II. B2: the positions agree
+  within 0.5 mm and alpha3_node3 within 2 mrad, but alpha3_node1 is -1576.9 against -1567 (9.9 mrad),
+  close to the C2 value (-1576.4). The difference sits in the node frame at A, i.e. in the body frame angle
+  plus psi(q) at node 1, which is what a Buckens reference condition realised differently from the paper's
+  linearised conditions ([1, eq. (36)]) would shift; the cause is not established. Not tuned.
+- **F_n at the ends.** The FE model behind the SID interpolates the axial displacement linearly per element,
+  so its modal N is constant per element; for the one-body models the values at x = 0 and x = l are the
+  linear extrapolation of the two outermost element values (C1-C3: F_n(l) = 0 to round-off), at l/2 the mean
+  of both sides. For `ref` the values are those of its elements, as the paper's eq. (11) (152.8 N = 157.7 N
+  minus half an element's weight; F_n(l/2) the mean of the elements 5 and 6; F_n(l) the last element, 63.8 N).
+  The computed F_n(l) of `ref`, 62.84 N, is 0.96 N below 63.8 = 58.86 + 9.89 / 2 (body 2's weight plus half an
+  element's weight, both taken along the vertical): most likely because the last element's axis is tilted by
+  about 0.2 rad against the vertical in configuration II, so only cos(0.2) of those loads is normal force.
+"""
