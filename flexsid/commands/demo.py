@@ -1,4 +1,6 @@
-"""Run the main job: the paper beam's eigenfrequencies for three supports against the closed form."""
+"""Run the main job: the paper beam's frequencies against the closed form, then the paper's
+example 1 (FE model -> mode sets -> SID files -> multibody equilibria and internal forces) for
+the models C7 and ref against the paper's Table 1 and eqs. (10)-(11)."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ import numpy as np
 def add_arguments(p):
     p.add_argument("--model", default="paper_beam", help="model file or shipped model name (default: paper_beam)")
     p.add_argument("--count", type=int, default=4, help="bending modes per support (default 4)")
+    p.add_argument("--no-example", action="store_true", help="skip the example-1 chain (frequencies only)")
 
 
 def run(args) -> int:
@@ -36,7 +39,31 @@ def run(args) -> int:
         err = fa_fe / fa - 1
         print(f"{'':>17}   axial 1 {fa_fe:11.4f}   {fa:16.4f}   {err:+.2e}\n")
     print(f"largest bending deviation from Euler-Bernoulli: {worst:.2e}")
+    if not args.no_example:
+        _example1()
     return 0
+
+
+def _example1():
+    """The paper's example 1 for C7 (configurations I and II) and the nodal ref (II)."""
+    import time
+
+    from flexsid.paper.example1 import comparison_rows, paper_values, run_case
+
+    print("\nexample 1 (Schwertassek, v. Dombrowski, Wallrapp 1999): beam + bracketed body + spring;")
+    print("configuration I on the spring, II after the spring is cut. SID files are made and cached.")
+    cases = {}
+    for model, cfg in (("C7", "I"), ("C7", "II"), ("ref", "II")):
+        t0 = time.perf_counter()
+        cases[(model, cfg)] = run_case(model, cfg)
+        print(f"  {model:>3} configuration {cfg:<2} ({cases[(model, cfg)].route} route): {time.perf_counter() - t0:5.1f} s")
+    rows = comparison_rows(paper_values(), cases)
+    print(f"\n{'source':<14} {'model':>5} {'quantity':<13} {'unit':<5} {'paper':>9} {'flexsid':>9} {'dev':>7}")
+    for r in rows:
+        fmt = "{:9.1f}" if r["unit"] in ("mm", "mrad") else "{:9.2f}"
+        print(f"{r['source']:<14} {r['model']:>5} {r['key']:<13} {r['unit']:<5} {r['paper']:>9g} "
+              f"{fmt.format(r['computed'])} {r['deviation']:+7.2f}")
+    print("\nflexsid paper example1 --all gives every model; docs/example1.md explains the deviations.")
 
 
 def _first_axial(model, bc, f_closed):
