@@ -55,6 +55,12 @@ def main():
     ap.add_argument("--tasks", type=int, default=100)
     ap.add_argument("--modeset", default="C7")
     a = ap.parse_args()
+    # warm up this process (imports, first reduction) so that 1 worker in-process and the pool's
+    # workers (preloaded by their forkserver) start alike; the workers' own start stays in their time
+    with tempfile.TemporaryDirectory() as d:
+        from reducer.batch import run
+
+        run(make_pipeline(Path(d), 1, a.modeset), progress=False)
     results = {}
     for label, kw in [("pool_1", dict(workers=1, engine="pool")), ("pool_2", dict(workers=2, engine="pool")),
                       ("dask_2", dict(workers=2, engine="dask"))]:

@@ -129,7 +129,8 @@ def _run_pool(payloads, workers, finished):
     # forkserver: workers fork from a clean server that imported the solver stack once, so they
     # start in milliseconds without inheriting this process's threads, BLAS or HDF5 state
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["reducer.batch_task", "preprocess.model_file", "reducer.reduce"])
+    ctx.set_forkserver_preload(["reducer.batch_task", "preprocess.model_file", "reducer.reduce", "flexsid.sid",
+                                "h5py", "scipy.sparse.linalg", "skfem"])
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
         futs = {ex.submit(run_task, p): p for p in payloads}
         try:
