@@ -172,7 +172,7 @@ def _paper():
 
     ref = Path(__file__).resolve().parents[2] / "shared" / "reference" / "paper_values.json"
     if not ref.is_file():
-        ref = Path("/work/shared/reference/paper_values.json")
+        ref = Path(__file__).resolve().parents[1] / "data" / "paper" / "paper_values.json"
     return json.loads(ref.read_text())["example1_rotating_beam"]
 
 

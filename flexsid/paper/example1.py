@@ -276,10 +276,14 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
 
 
 def paper_values() -> dict:
-    """paper_values.json, example 1 (shared/reference beside the repository, or $FLEXSID_PAPER_VALUES)."""
+    """paper_values.json, example 1: $FLEXSID_PAPER_VALUES, else the copy shipped in
+    data/paper/ (from shared/reference, transcribed and checked), else shared/reference beside
+    the repository."""
     import json
 
-    cands = [os.environ.get("FLEXSID_PAPER_VALUES", "")]
+    from flexsid.paths import data_dir
+
+    cands = [os.environ.get("FLEXSID_PAPER_VALUES", ""), str(data_dir() / "paper" / "paper_values.json")]
     here = Path(__file__).resolve()
     for up in here.parents:
         cands.append(str(up / "shared" / "reference" / "paper_values.json"))
