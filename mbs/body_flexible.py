@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .rotations import cross, quat_to_matrix
+from .rotations import cross, quat_to_matrix, skew as _skew
 
 OMEGA_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))  # Oe columns xx yy zz xy yz zx
 
@@ -263,17 +263,6 @@ class BodyGroup:
 
 def _mv(A, v):
     return (A @ v[..., None])[..., 0]
-
-
-def _skew(v):
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1] = -v[..., 2]
-    out[..., 0, 2] = v[..., 1]
-    out[..., 1, 0] = v[..., 2]
-    out[..., 1, 2] = -v[..., 0]
-    out[..., 2, 0] = -v[..., 1]
-    out[..., 2, 1] = v[..., 0]
-    return out
 
 
 def _omega_products(w: np.ndarray) -> np.ndarray:
