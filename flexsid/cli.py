@@ -18,7 +18,7 @@ from .errors import FlexsidError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("flexsid.commands.demo", "run the main job: the paper beam's frequencies against the closed form"),
+    "demo": ("flexsid.commands.demo", "run the main job: FE frequencies vs closed form, the paper's example 1 vs its tables"),
     "modes": ("flexsid.commands.modes", "eigenmodes of a model under a support (JSON, plot, VTU)"),
     "reduce": ("flexsid.commands.reduce", "reduce a model with a mode set to a SID HDF5 file"),
     "info": ("flexsid.commands.info", "readable summary of a SID file"),
