@@ -19,8 +19,8 @@ from flexsid.errors import UsageError
 
 
 def add_arguments(p):
-    p.add_argument("example", choices=("example1",), help="which example of the paper")
-    p.add_argument("--model", help="C1..C7, T2, T7, B2, B7, B8 or ref")
+    p.add_argument("example", choices=("example1", "example2"), help="which example of the paper")
+    p.add_argument("--model", help="example1: C1..C7, T2, T7, B2, B7, B8 or ref; example2: A, B, C, D or ref")
     p.add_argument("--config", choices=("I", "II"), help="configuration I (on the spring) or II (spring cut)")
     p.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
                    help="spring_stiffness, body2_mass, body2_inertia, youngs_modulus, t_release (repeatable)")
@@ -55,6 +55,8 @@ def run(args) -> int:
     from flexsid.atomic import write_json
     from flexsid.paper import example1 as ex
 
+    if args.example == "example2":
+        return _run_example2(args)
     params = _params(args.param)
     if args.all:
         return _run_all(args, params)
@@ -110,4 +112,55 @@ def _run_all(args, params) -> int:
             figs = {k: str(v) for k, v in figs.items()}
     write_text(doc, document(pv, cases, rows, figs, time.perf_counter() - t0))
     print(f"wrote {doc} ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------------------------
+# example 2: the slider crank (flexsid/paper/example2.py)
+
+
+def _params2(items) -> dict:
+    from mbs.parameters import parse_overrides
+
+    from flexsid.paper.example2 import PARAMETERS
+
+    out = parse_overrides(items)
+    for k in out:
+        if k not in PARAMETERS:
+            raise UsageError(f"--param {k!r} is not a parameter of example 2 (parameters: {', '.join(PARAMETERS)})")
+    return out
+
+
+def _run_example2(args) -> int:
+    """``flexsid paper example2 --model A..D --config I|II [--param ...] [--json OUT]``; ``--all``: Table 3."""
+    from flexsid.atomic import write_json
+    from flexsid.paper import example2 as ex
+
+    params = _params2(args.param)
+    stiff = not args.no_geometric_stiffening
+    if args.all:
+        pv = ex.paper_values()
+        out = {}
+        for model in ex.MODELS:
+            case = ex.run_case(model, "I", params, stiffening=stiff)
+            out[model] = case.values
+            print(f"example 2, model {model}, configuration I (crank angle {case.params['crank_angle']:g} rad), "
+                  f"{case.wall_s:.1f} s")
+            for r in ex.comparison(case, pv):
+                print(f"  {r['key']:15s} paper {r['paper']: 9.4g}  computed {r['computed']: 9.4f}  "
+                      f"deviation {r['deviation']:+.4f} {r['unit']}")
+        if args.json:
+            write_json(args.json, out)
+        return 0
+    if not args.model or not args.config:
+        raise UsageError("give --model and --config (or --all)")
+    if args.model not in ex.MODELS:
+        raise UsageError(f"--model must be one of {', '.join(ex.MODELS)} for example2, got {args.model!r}")
+    case = ex.run_case(args.model, args.config, params, stiffening=stiff)
+    print(f"example 2, model {case.model}, configuration {case.config} (statics at crank angle "
+          f"{case.params['crank_angle']:g} rad), geometric stiffening {'on' if stiff else 'off'}, {case.wall_s:.1f} s")
+    for k, v in case.values.items():
+        print(f"  {k:15s} {v: .6g} {ex.unit(k)}")
+    if args.json:
+        write_json(args.json, case.values)
     return 0

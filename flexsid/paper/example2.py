@@ -1,0 +1,220 @@
+"""The paper's second example: the slider crank's static equilibria (Table 3).
+
+Schwertassek, v. Dombrowski, Wallrapp (1999), section 3: the crank AB (0.6 m, body 1), the coupler BD
+(2 m, body 2), the rigid slider (body 3, 8.4 kg, 0.028 kg m^2, mass centre at O3 = D), revolute joints
+at A (crank angle beta prescribed by a drive), B and D, the slider on a horizontal prismatic joint through
+E = (2.6, 0); gravity -9.81 m/s^2 in y; friction zero for the equilibria (geometry reconstruction:
+shared/reference/README.md). Configuration I: the static equilibrium at beta = crank_angle (default 0),
+configuration II: at beta = 1 rad.
+
+Models of Table 2 (system files data/paper/example2/<model>.toml; bending modes only, longitudinal
+deformation neglected):
+
+- ``A``: crank one body, tangent frame, 1 cantilever bending mode; coupler one body, chord frame,
+  1 simply-supported bending mode.
+- ``B``: crank as A; coupler two bodies of 1 m joined by a bracket, chord frame, 1 SS mode each.
+- ``C``: crank as A; coupler two bodies, tangent frames, 1 cantilever mode each.
+- ``D``: crank one body, chord frame, 1 SS mode; coupler as B.
+- ``ref``: crank two bodies of 0.3 m, coupler three bodies of 2/3 m, brackets between them; every
+  sub-body chord frame, 1 SS mode + 2 static modes under unit end torques (the paper's crank sub-bodies:
+  a force F2 and a torque L3 at the end; a lateral end force is taken by the chord support).
+
+The SID files (beam models data/paper/example2/{crank,coupler,half}.toml, mode sets
+data/paper/example2/modesets/) are made here and cached outside the data folder, as in example 1.
+
+Quantities (SI; keys of Table 3): rho2_node2_1, rho2_node4_2, rho1_node6_3 (inertial positions);
+alpha3_* (orientation of the node frame w.r.t. the inertial frame, the paper's linearised reading: the
+body frame's angle plus the rotational deformation theta3 of the node; the solver's ``angle`` output, the
+angle of the node frame R (I + skew(theta)), is atan(theta3) + body angle and is reported in ``extra``);
+theta3_* (rotational deformation psi0 q at the node relative to its body frame); Lb_node1_1 = -mu3 (mu3
+the driving torque at A, the paper's definition in Table 3); Lb_node4_2 the modal bending moment at
+node 4,2 (model A: the mean of both sides of the section at the node; B, C, D, where node 4,2 is the
+bracket between the coupler's halves: the value at the root of the second half, the first half's tip value
+in ``extra``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flexsid.errors import InputError
+from flexsid.paths import data_dir
+
+MODELS = ("A", "B", "C", "D", "ref")
+PARAMETERS = ("crank_angle", "slider_mass", "slider_inertia", "youngs_modulus")
+KEYS = ("rho2_node2_1", "rho2_node4_2", "rho1_node6_3", "alpha3_node2_1", "alpha3_node3_2", "alpha3_node4_2",
+        "alpha3_node5_2", "theta3_node2_1", "theta3_node3_2", "theta3_node5_2", "Lb_node1_1", "Lb_node4_2")
+YOUNGS = 7.0e10
+CONFIG_ANGLE = {"I": 0.0, "II": 1.0}
+
+# per model: system-file parameter -> (beam model file, mode set), both in data/paper/example2/
+SIDS = {
+    "A": {"crank_sid": ("crank", "tangent_bending1"), "coupler_sid": ("coupler", "chord_bending1")},
+    "B": {"crank_sid": ("crank", "tangent_bending1"), "half_sid": ("half", "chord_bending1")},
+    "C": {"crank_sid": ("crank", "tangent_bending1"), "half_sid": ("half", "tangent_bending1")},
+    "D": {"crank_sid": ("crank", "chord_bending1"), "half_sid": ("half", "chord_bending1")},
+    "ref": {"crank_sid": ("crank_half", "ref_chord"), "coupler_sid": ("coupler_third", "ref_chord")},
+}
+# where the paper's nodes are in each model: (body, node label)
+NODES = {
+    "A": {"2,1": ("crank", "2"), "3,2": ("coupler", "3"), "4,2": ("coupler", "4"), "5,2": ("coupler", "5")},
+    "B": {"2,1": ("crank", "2"), "3,2": ("coupler1", "1"), "4,2": ("coupler1", "2"), "5,2": ("coupler2", "2")},
+}
+NODES["C"] = NODES["B"]
+NODES["D"] = NODES["B"]
+NODES["ref"] = {"2,1": ("crank2", "2"), "3,2": ("coupler1", "1"), "4,2": ("coupler2", "3"), "5,2": ("coupler3", "2")}
+
+
+def example_dir() -> Path:
+    return data_dir() / "paper" / "example2"
+
+
+def system_path(model: str) -> Path:
+    return example_dir() / f"{model}.toml"
+
+
+def cache_dir() -> Path:
+    from flexsid.paper.example1 import cache_dir as c1
+
+    d = c1().parent / "paper_example2"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def _check_model(model: str) -> None:
+    if model not in MODELS:
+        raise InputError(f"--model must be one of {', '.join(MODELS)}, got {model!r}")
+
+
+def sid_file(beam: str, modeset: str, youngs_modulus: float = YOUNGS) -> Path:
+    """The SID of data/paper/example2/<beam>.toml with modesets/<modeset>.toml, made once and cached."""
+    from flexsid import __version__
+    from preprocess.model_file import load_model
+    from reducer.reduce import reduce_to_file
+
+    mfile = example_dir() / f"{beam}.toml"
+    msfile = example_dir() / "modesets" / f"{modeset}.toml"
+    overrides = {"material.youngs_modulus": float(youngs_modulus)}
+    h = hashlib.sha256()
+    for part in (__version__, mfile.read_text(), msfile.read_text(), repr(sorted(overrides.items()))):
+        h.update(part.encode())
+    out = cache_dir() / f"{beam}_{modeset}_{h.hexdigest()[:16]}.sid.h5"
+    if not out.exists():
+        reduce_to_file(load_model(mfile, overrides), msfile, out)
+    return out
+
+
+@dataclass
+class Case:
+    model: str
+    config: str
+    params: dict
+    values: dict
+    extra: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+
+def _station(bf: dict, key: str, x: float) -> float:
+    xs = np.asarray(bf["x"], float)
+    i = np.flatnonzero(np.isclose(xs, x))
+    if not i.size:
+        raise InputError(f"no section station at x = {x} m")
+    return float(0.5 * (np.asarray(bf[key + "_left"], float)[i[0]] + np.asarray(bf[key + "_right"], float)[i[-1]]))
+
+
+def run_case(model: str, config: str, params: dict | None = None, *, stiffening: bool = True) -> Case:
+    """Configuration ``I`` (crank_angle, default 0) or ``II`` (crank_angle 1 rad) of ``model``."""
+    from mbs.runner import run_analyses
+    from mbs.system_file import load_system_file
+
+    _check_model(model)
+    if config not in CONFIG_ANGLE:
+        raise InputError(f"--config must be I or II, got {config!r}")
+    params = dict(params or {})
+    for k in params:
+        if k not in PARAMETERS:
+            raise InputError(f"{k!r} is not a parameter of example 2 (parameters: {', '.join(PARAMETERS)})")
+    if config == "II":
+        if "crank_angle" in params and float(params["crank_angle"]) != CONFIG_ANGLE["II"]:
+            raise InputError("configuration II is the equilibrium at crank_angle = 1 rad; give another "
+                             "crank_angle with configuration I")
+        params["crank_angle"] = CONFIG_ANGLE["II"]
+    params.setdefault("crank_angle", CONFIG_ANGLE["I"])
+    t0 = time.perf_counter()
+    E = float(params.pop("youngs_modulus", YOUNGS))
+    overrides = dict(params)
+    for name, (beam, ms) in SIDS[model].items():
+        overrides[name] = str(sid_file(beam, ms, E))
+    doc = load_system_file(system_path(model), overrides, stiffening=None if stiffening else False)
+    res = run_analyses(doc, "equilibrium", progress=False)["equilibrium"]
+    fin = res["final"]
+    out, bodies = fin["outputs"], fin["bodies"]
+    nodes = NODES[model]
+    v: dict = {}
+    pos = out["nodes"]
+    v["rho2_node2_1"] = float(pos[".".join(nodes["2,1"])][1])
+    v["rho2_node4_2"] = float(pos[".".join(nodes["4,2"])][1])
+    v["rho1_node6_3"] = float(pos["slider.origin"][0])
+    extra: dict = {}
+    for k in ("2,1", "3,2", "4,2", "5,2"):
+        tag = "node" + k.replace(",", "_")
+        body = nodes[k][0]
+        th = float(out[f"theta_{tag}"]["theta"][2])
+        v[f"alpha3_{tag}"] = float(bodies[body]["alpha3"]) + th
+        extra[f"alpha3_{tag}_node_frame"] = float(out[f"alpha_{tag}"]["alpha3"])
+        extra[f"theta3_{tag}"] = th
+    for k in ("2,1", "3,2", "5,2"):
+        tag = "node" + k.replace(",", "_")
+        v[f"theta3_{tag}"] = extra.pop(f"theta3_{tag}")
+    extra.pop("theta3_node4_2", None)
+    ra = out["reaction_A"]
+    v["Lb_node1_1"] = -float(ra["drive_torque"])
+    extra["Lb_node1_1_modal"] = _station(out["crank_forces"], "L_b", 0.0)
+    if model == "A":
+        v["Lb_node4_2"] = _station(out["coupler_forces"], "L_b", 1.0)
+    elif model == "ref":
+        v["Lb_node4_2"] = _station(out["coupler_forces"], "L_b", 1.0 / 3.0)
+    else:
+        # node 4,2 is the bracket: the tip of coupler1 and the root of coupler2; reported: the root of
+        # coupler2 (a cantilever mode's moment vanishes at its tip, so coupler1's value is 0 in model C,
+        # where the paper has 34.6 N m; in B and D both are 0, simply-supported modes)
+        l1 = float(np.asarray(out["coupler1_forces"]["L_b_left"], float)[-1])
+        r2 = float(np.asarray(out["coupler2_forces"]["L_b_right"], float)[0])
+        v["Lb_node4_2"] = r2
+        extra["Lb_node4_2_coupler1_end"], extra["Lb_node4_2_coupler2_root"] = l1, r2
+    extra["newton_iterations"] = res["newton"]["iterations"]
+    extra["body_alpha3"] = {b: float(bodies[b]["alpha3"]) for b in bodies}
+    v = {k: v[k] for k in KEYS}
+    return Case(model, config, {**params, "youngs_modulus": E}, v, extra, time.perf_counter() - t0)
+
+
+def paper_values() -> dict:
+    """paper_values.json, example 2 (shared/reference beside the repository, or $FLEXSID_PAPER_VALUES)."""
+    import json
+    import os
+
+    cands = [os.environ.get("FLEXSID_PAPER_VALUES", "")]
+    for up in Path(__file__).resolve().parents:
+        cands.append(str(up / "shared" / "reference" / "paper_values.json"))
+        cands.append(str(up.parent / "shared" / "reference" / "paper_values.json"))
+    for c in cands:
+        if c and Path(c).is_file():
+            return json.loads(Path(c).read_text())["example2_slider_crank"]
+    raise InputError("paper_values.json not found (set FLEXSID_PAPER_VALUES)")
+
+
+def unit(key: str) -> str:
+    return "m" if key.startswith("rho") else "rad" if key[:5] in ("alpha", "theta") else "N m"
+
+
+def comparison(case: Case, pv: dict | None = None) -> list[dict]:
+    """Table 3 (configuration I) against ``case``: rows of key, paper, computed, deviation."""
+    pv = pv or paper_values()
+    tab = pv["table3_configuration_I"][case.model]
+    return [{"key": k, "unit": unit(k), "paper": tab[k], "computed": case.values[k],
+             "deviation": case.values[k] - tab[k]} for k in KEYS]
