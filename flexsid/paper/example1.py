@@ -275,12 +275,9 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
 # the paper's numbers and the comparison
 
 
-def paper_values() -> dict:
-    """paper_values.json, example 1: $FLEXSID_PAPER_VALUES, else the copy shipped in
-    data/paper/ (from shared/reference, transcribed and checked), else shared/reference beside
-    the repository."""
-    import json
-
+def paper_values_path() -> Path:
+    """Where paper_values.json is: $FLEXSID_PAPER_VALUES, else the copy shipped in data/paper/
+    (from shared/reference, transcribed and checked), else shared/reference beside the repository."""
     from flexsid.paths import data_dir
 
     cands = [os.environ.get("FLEXSID_PAPER_VALUES", ""), str(data_dir() / "paper" / "paper_values.json")]
@@ -290,8 +287,15 @@ def paper_values() -> dict:
         cands.append(str(up.parent / "shared" / "reference" / "paper_values.json"))
     for c in cands:
         if c and Path(c).is_file():
-            return json.loads(Path(c).read_text())["example1_rotating_beam"]
+            return Path(c)
     raise InputError("paper_values.json not found (set FLEXSID_PAPER_VALUES)")
+
+
+def paper_values() -> dict:
+    """paper_values.json, example 1."""
+    import json
+
+    return json.loads(paper_values_path().read_text())["example1_rotating_beam"]
 
 
 POS = ("rho1_node2", "rho2_node2", "rho1_node3", "rho2_node3")

@@ -194,18 +194,13 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
 
 
 def paper_values() -> dict:
-    """paper_values.json, example 2 (shared/reference beside the repository, or $FLEXSID_PAPER_VALUES)."""
+    """paper_values.json, example 2 (the same lookup as example 1: $FLEXSID_PAPER_VALUES, the copy
+    shipped in data/paper/, or shared/reference beside the repository)."""
     import json
-    import os
 
-    cands = [os.environ.get("FLEXSID_PAPER_VALUES", "")]
-    for up in Path(__file__).resolve().parents:
-        cands.append(str(up / "shared" / "reference" / "paper_values.json"))
-        cands.append(str(up.parent / "shared" / "reference" / "paper_values.json"))
-    for c in cands:
-        if c and Path(c).is_file():
-            return json.loads(Path(c).read_text())["example2_slider_crank"]
-    raise InputError("paper_values.json not found (set FLEXSID_PAPER_VALUES)")
+    from .example1 import paper_values_path
+
+    return json.loads(paper_values_path().read_text())["example2_slider_crank"]
 
 
 def unit(key: str) -> str:
