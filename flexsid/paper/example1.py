@@ -29,7 +29,6 @@ foreshortening it is not a stress (tens of kN here), see docs/example1.md.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -97,9 +96,7 @@ def _check_model(model: str) -> None:
 
 def sid_file(model: str, youngs_modulus: float = YOUNGS) -> Path:
     """The beam's SID for ``model`` (for ``ref``: one element), made once and cached."""
-    from flexsid import __version__
-    from preprocess.model_file import load_model
-    from reducer.reduce import reduce_to_file
+    from .sid_cache import cached_sid
 
     _check_model(model)
     mfile = data_dir() / "models" / "paper_beam.toml"
@@ -110,14 +107,8 @@ def sid_file(model: str, youngs_modulus: float = YOUNGS) -> Path:
         msfile = data_dir() / "modesets" / f"{model}.toml"
         overrides = {}
     overrides["material.youngs_modulus"] = float(youngs_modulus)
-    h = hashlib.sha256()
-    for part in (__version__, mfile.read_text(), msfile.read_text(), repr(sorted(overrides.items(), key=str))):
-        h.update(part.encode())
     name = "element" if model == "ref" else model
-    out = cache_dir() / f"paper_beam_{name}_{h.hexdigest()[:16]}.sid.h5"
-    if not out.exists():
-        reduce_to_file(load_model(mfile, overrides), msfile, out)
-    return out
+    return cached_sid(mfile, msfile, overrides, cache_dir(), f"paper_beam_{name}")
 
 
 @dataclass

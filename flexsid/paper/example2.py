@@ -35,7 +35,6 @@ in ``extra``).
 
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,20 +92,10 @@ def _check_model(model: str) -> None:
 
 def sid_file(beam: str, modeset: str, youngs_modulus: float = YOUNGS) -> Path:
     """The SID of data/paper/example2/<beam>.toml with modesets/<modeset>.toml, made once and cached."""
-    from flexsid import __version__
-    from preprocess.model_file import load_model
-    from reducer.reduce import reduce_to_file
+    from .sid_cache import cached_sid
 
-    mfile = example_dir() / f"{beam}.toml"
-    msfile = example_dir() / "modesets" / f"{modeset}.toml"
-    overrides = {"material.youngs_modulus": float(youngs_modulus)}
-    h = hashlib.sha256()
-    for part in (__version__, mfile.read_text(), msfile.read_text(), repr(sorted(overrides.items()))):
-        h.update(part.encode())
-    out = cache_dir() / f"{beam}_{modeset}_{h.hexdigest()[:16]}.sid.h5"
-    if not out.exists():
-        reduce_to_file(load_model(mfile, overrides), msfile, out)
-    return out
+    return cached_sid(example_dir() / f"{beam}.toml", example_dir() / "modesets" / f"{modeset}.toml",
+                      {"material.youngs_modulus": float(youngs_modulus)}, cache_dir(), f"{beam}_{modeset}")
 
 
 @dataclass
