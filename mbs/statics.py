@@ -155,13 +155,11 @@ class StaticSolver:
         steps = []
         total_it = 0
         history = []
-        last_err = None
         while s_done < 1.0 - 1e-12:
             s_try = min(1.0, s_done + ds)
             try:
                 x_new, lam_new, it, res, hist = self._newton(x, lam, s_try)
             except NumericalError as exc:
-                last_err = exc
                 ds *= 0.5
                 if ds < min_step:
                     raise NumericalError(f"{label}: no equilibrium found: {exc.message}; load stepping stopped at "

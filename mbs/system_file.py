@@ -28,7 +28,7 @@ from .forces import ForceElement
 from .joints import Drive, Joint
 from .markers import Marker
 from .parameters import resolve_parameters, substitute
-from .rotations import matrix_from_rotvec, quat_from_rotvec
+from .rotations import matrix_from_rotvec
 
 BODY_TYPES = ("rigid", "flexible")
 JOINT_TYPES = ("revolute", "prismatic", "spherical", "fixed")

@@ -16,7 +16,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 
-from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
+from .fe_model import DOF_U, DOF_V, FEModel
 
 DIRECTIONS = {"x": 0, "y": 1}
 

@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from flexsid.cli import main
 from preprocess.closed_form import bending_frequencies

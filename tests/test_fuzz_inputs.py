@@ -4,7 +4,6 @@ value swaps of the shipped files. Every failure must be a flexsid error naming t
 import re
 from pathlib import Path
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

@@ -3,7 +3,6 @@ of a cantilever beam. With the terms the tip deflection stays bounded; without t
 spun faster than its first bending frequency, diverges (centrifugal softening only)."""
 
 import numpy as np
-import pytest
 
 from test_mbs_helpers import KANE_MODEL, run_file, sid_file, write_system
 

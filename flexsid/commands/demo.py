@@ -4,7 +4,6 @@ the models C7 and ref against the paper's Table 1 and eqs. (10)-(11)."""
 
 from __future__ import annotations
 
-import numpy as np
 
 
 def add_arguments(p):
