@@ -336,6 +336,13 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         markers.append(Marker(ref, body, node, rot))
         return marker_index[ref]
 
+    def marker_pair(t: Table, what: str) -> tuple[int, int]:
+        """The two markers named by ``t``'s ``markers`` entry."""
+        mlist = t.raw("markers")
+        if not (isinstance(mlist, list) and len(mlist) == 2):
+            raise t.error("markers", f"must be {what}, got {mlist!r}")
+        return marker(mlist[0], t.field("markers") + "[0]"), marker(mlist[1], t.field("markers") + "[1]")
+
     joints, joint_index = [], {}
     for k, j in enumerate(data.get("joints", [])):
         t = Table(j, file, f"joints[{k}]")
@@ -343,11 +350,7 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         typ = t.string("type", choices=JOINT_TYPES)
         if name in remove:
             continue
-        mlist = t.raw("markers")
-        if not (isinstance(mlist, list) and len(mlist) == 2):
-            raise t.error("markers", f"must be [base, follower] marker names, got {mlist!r}")
-        i = marker(mlist[0], t.field("markers") + "[0]")
-        jj = marker(mlist[1], t.field("markers") + "[1]")
+        i, jj = marker_pair(t, "[base, follower] marker names")
         if markers[i].body == markers[jj].body:
             raise t.error("markers", "joins a body to itself")
         axis = np.array(t.vector("axis", 3, [1.0, 0.0, 0.0] if typ == "prismatic" else [0.0, 0.0, 1.0]))
@@ -382,11 +385,7 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
             continue
         fe = ForceElement(name, typ)
         if typ == "spring_damper":
-            mlist = t.raw("markers")
-            if not (isinstance(mlist, list) and len(mlist) == 2):
-                raise t.error("markers", f"must be two marker names, got {mlist!r}")
-            fe.i = marker(mlist[0], t.field("markers") + "[0]")
-            fe.j = marker(mlist[1], t.field("markers") + "[1]")
+            fe.i, fe.j = marker_pair(t, "two marker names")
             fe.stiffness = t.number("stiffness", 0.0, nonnegative=True)
             fe.damping = t.number("damping", 0.0, nonnegative=True)
             fe.length = t.number("length", 0.0, nonnegative=True)
