@@ -340,10 +340,7 @@ def _uniform_runs(x: np.ndarray, h: np.ndarray) -> np.ndarray:
     matrices keep the round-off consistent (equivalent to a slightly different EI), which
     keeps tip deflections of a 40-element cantilever exact to ~2e-11 instead of ~1e-10.
     """
-    out = h.copy()
-    start = 0
-    for i in range(1, h.size + 1):
-        if i == h.size or abs(h[i] - h[start]) > 1e-9 * h[start]:
-            out[start:i] = (x[i] - x[start]) / (i - start)
-            start = i
-    return out
+    # a run ends where the length jumps by more than 1e-9 relative (vectorised over elements)
+    starts = np.concatenate([[0], np.flatnonzero(np.abs(np.diff(h)) > 1e-9 * h[1:]) + 1])
+    ends = np.concatenate([starts[1:], [h.size]])
+    return np.repeat((x[ends] - x[starts]) / (ends - starts), ends - starts)
