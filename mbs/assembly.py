@@ -51,7 +51,7 @@ class System:
     """A multibody system in descriptor form (see the module docstring)."""
 
     def __init__(self, name: str, bodies: list[BodyInSystem], markers: list[Marker], joints: list[Joint],
-                 forces: list[ForceElement], gravity=(0.0, 0.0, 0.0)):
+                 forces: list[ForceElement], gravity=(0.0, 0.0, 0.0), node_rotation: str = "exponential"):
         self.name = name
         self.bodies = bodies
         self.body_names = [b.data.name for b in bodies]
@@ -82,7 +82,9 @@ class System:
             self.g_iv.append(np.array([self.iv[k] for k in members]))
             self.g_bodies.append(np.array(members))
         self.marker_list = markers
-        self.markers = MarkerSet(markers, self.body_group, self.body_slot, self.groups, self.iv, self.nv)
+        self.node_rotation = node_rotation
+        self.markers = MarkerSet(markers, self.body_group, self.body_slot, self.groups, self.iv, self.nv,
+                                 node_rotation)
         self.joint_list = joints
         self.joints = JointSet(joints)
         self.force_list = forces

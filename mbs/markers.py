@@ -2,10 +2,21 @@
 elements attach.
 
 A marker on a flexible body sits at a SID node: position origin(q) = o0 + o1 q and axes
-A_b(q) = AP(q) R_m = (AP0 + AP1 q) R_m in body coordinates (columns = marker axes), R_m a fixed
-rotation of the marker relative to the node frame (e.g. the paper's Gamma^{3,1}). A bracket at a
-deformed node therefore carries the node's rotation. In the inertial frame p = r + R o and
-A = R A_b.
+A_b(q) R_m in body coordinates (columns = marker axes), R_m a fixed rotation of the marker relative
+to the node frame (e.g. the paper's Gamma^{3,1}). A bracket at a deformed node therefore carries the
+node's rotation. In the inertial frame p = r + R o and A = R A_b.
+
+The node frame A_b(q) (``node_rotation``):
+
+- ``"exponential"`` (default): the rotation exp(theta~) AP0 of the SID's linearised rotation vector
+  theta = Psi q, Psi from AP.M1 = skew(Psi) AP0 (= psi.M0 for SIDs that follow the standard). The
+  node frame stays orthonormal, its angle about a plane's normal is the body angle + theta exactly
+  (the paper's linearised alpha_3 = alpha_body + psi q), and a torque L transmitted by a joint does
+  the work L . psi0 dq on the elastic coordinates, as the linear theory's psi^T L;
+- ``"linear"``: the Taylor expansion AP0 + AP1 q itself. Its axes are not unit vectors (in a plane
+  (1, theta) for the x axis): the frame's angle is the body angle + atan(theta) and a torque held
+  by a joint acts on theta with 1/(1 + theta^2) of its value, so at a node that turns by 0.17 rad a
+  bracket's torque loads the beam 3 % less (docs/mbs.md, "Node frames").
 
 For every marker the evaluation gives (leading axis: marker):
 
@@ -17,9 +28,10 @@ For every marker the evaluation gives (leading axis: marker):
 - the force Jacobian MJf: as MJ with phi(q) = phi0 + phi1 q in place of o1 and a rotation
   psi1 q added for the axes: joint reactions enter the body equations through MJf^T, so that
   phi(q)^T F (and psi(q)^T L) carry the stiffening by node forces;
-- the wrench map W (6, nv_body) = [[I, -R o~, R phi(q)], [0, R, R psi(q)]]: generalized force of
+- the wrench map W (6, nv_body) = [[I, -R o~, R phi(q)], [0, R, R psi(q)]] (``exponential``: with
+  J(theta) Psi + psi.M1 q for psi(q), J the left Jacobian of exp): generalized force of
   a force F and a torque L (inertial) applied at the marker is W^T [F; L];
-- the inertial angular velocity of the marker, R (omega + psi0 q_dot).
+- the inertial angular velocity of the marker, R (omega + psi0 q_dot) (``exponential``: J(theta) Psi q_dot).
 
 Columns are padded to the largest nv of all bodies; ``cols`` maps them to global velocity
 columns (padding and ground markers map to a dummy column, dropped by the assembly).
@@ -32,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body_flexible import NodeData
-from .rotations import cross, skew
+from .rotations import cross, exp_map, left_jacobian_rate, skew
 
 
 @dataclass
@@ -60,6 +72,24 @@ class MarkerState:
     cols: np.ndarray  # (nM, nvmax) global velocity column, dummy = nv_total
 
 
+NODE_ROTATIONS = ("exponential", "linear")
+
+
+def _rotation_rates(A0: np.ndarray, A1: np.ndarray, markers: list) -> np.ndarray:
+    """Psi (m, 3, nq) with A1[..., k] = skew(Psi[:, k]) A0; the AP.M1 of a SID node must be of that form."""
+    W = np.einsum("mijk,mlj->mkil", A1, A0)  # (m, nq, 3, 3): A1_k A0^T
+    sym = 0.5 * (W + W.transpose(0, 1, 3, 2))
+    scale = np.maximum(np.abs(W).max(axis=(1, 2, 3), initial=0.0), 1.0)
+    bad = np.flatnonzero(np.abs(sym).max(axis=(1, 2, 3), initial=0.0) > 1e-8 * scale)
+    if bad.size:
+        from flexsid.errors import InputError
+
+        mk = markers[int(bad[0])]
+        raise InputError(f"marker {mk.name!r}: AP.M1 of node {mk.node.label!r} is not skew(psi) AP0, so it is "
+                         "no linearised rotation; use node_rotation = \"linear\" in [system]", field="node_rotation")
+    return np.stack([W[..., 2, 1], W[..., 0, 2], W[..., 1, 0]], axis=-1).transpose(0, 2, 1)
+
+
 def _mv(A, v):
     """Stacked matrix-vector products A (..., i, j) v (..., j)."""
     return (A @ v[..., None])[..., 0]
@@ -69,7 +99,10 @@ class MarkerSet:
     """All markers of a system, grouped by body group for stacked evaluation."""
 
     def __init__(self, markers: list[Marker], body_group: np.ndarray, body_slot: np.ndarray, groups,
-                 body_iv: list[np.ndarray], nv_total: int):
+                 body_iv: list[np.ndarray], nv_total: int, node_rotation: str = "exponential"):
+        if node_rotation not in NODE_ROTATIONS:
+            raise ValueError(f"node_rotation must be one of {NODE_ROTATIONS}, got {node_rotation!r}")
+        self.node_rotation = node_rotation
         self.markers = markers
         self.nM = len(markers)
         self.nvmax = max([g.nv for g in groups] + [6])
@@ -100,6 +133,8 @@ class MarkerSet:
                 "A0": np.einsum("mij,mjk->mik", np.array([n.AP0 for n in nodes]), Rm),
                 "A1": np.einsum("mijq,mjk->mikq", np.array([n.AP1 for n in nodes]).reshape(len(ids), 3, 3, g.nq), Rm),
             }
+            if node_rotation == "exponential":
+                d["Psi"] = _rotation_rates(d["A0"], d["A1"], [markers[i] for i in ids])
             d["has_phi1"] = bool(np.any(d["phi1"]))
             d["has_psi1"] = bool(np.any(d["psi1"]))
             for k, i in enumerate(ids):
@@ -131,12 +166,24 @@ class MarkerSet:
             nq = g.nq
             R = Rb[s]
             w = U[s, 3:6]
+            expo = nq and self.node_rotation == "exponential"
             if nq:
                 q, qd = X[s, 7:], U[s, 6:]
                 o = d["o0"] + _mv(d["o1"], q)
-                Ab = d["A0"] + (d["A1"] @ q[:, None, :, None])[..., 0]
                 oq = _mv(d["o1"], qd)  # o_dot in body coordinates
-                aq = (d["A1"] @ qd[:, None, :, None])[..., 0]  # A_b_dot (elastic part)
+                if expo:
+                    th, thd = _mv(d["Psi"], q), _mv(d["Psi"], qd)
+                    E, Jl = exp_map(th)
+                    Ab = E @ d["A0"]
+                    Om = _mv(Jl, thd)  # angular velocity of the node relative to the body (body coords)
+                    aq = skew(Om) @ Ab  # A_b_dot (elastic part)
+                    # velocity part of A_b_ddot: (Om_dot_v x) A_b + Om x (Om x A_b)
+                    Omd = left_jacobian_rate(th, thd)
+                    bdd = (skew(Omd) + skew(Om) @ skew(Om)) @ Ab
+                else:
+                    Ab = d["A0"] + (d["A1"] @ q[:, None, :, None])[..., 0]
+                    aq = (d["A1"] @ qd[:, None, :, None])[..., 0]  # A_b_dot (elastic part)
+                    Om = _mv(d["psi0"], qd)
             else:
                 o = d["o0"]
                 Ab = d["A0"]
@@ -154,7 +201,9 @@ class MarkerSet:
                 Ad[ids] = R @ (wA + aqT).transpose(0, 2, 1)
                 pdd[ids] = _mv(R, cross(w, wo) + 2.0 * cross(w, oq))
                 Add[ids] = R @ (wwA + 2.0 * cross(w[:, None, :], aqT)).transpose(0, 2, 1)
-                om[ids] = _mv(R, w + _mv(d["psi0"], qd))
+                if expo:
+                    Add[ids] += R @ bdd
+                om[ids] = _mv(R, w + Om)
             else:
                 pd[ids] = U[s, :3] + _mv(R, wo)
                 Ad[ids] = R @ wA.transpose(0, 2, 1)
@@ -174,13 +223,17 @@ class MarkerSet:
             Wm[:, 3:6, 3:6] = R
             if nq:
                 J[:, 0:3, 6:] = R @ d["o1"]
-                RA1 = (R[:, None] @ d["A1"].transpose(0, 2, 1, 3))  # (nm, c, 3, nq)
-                J[:, 3:12, 6:] = RA1.reshape(nm, 9, nq)
+                if expo:
+                    rot = Jl @ d["Psi"]  # d(node rotation)/dq in body coordinates (3, nq)
+                    J[:, 3:12, 6:] = -(sk[:, 1:] @ (R @ rot)[:, None]).reshape(nm, 9, nq)
+                else:
+                    RA1 = (R[:, None] @ d["A1"].transpose(0, 2, 1, 3))  # (nm, c, 3, nq)
+                    J[:, 3:12, 6:] = RA1.reshape(nm, 9, nq)
                 Jf[:, 3:12, 6:] = J[:, 3:12, 6:]
                 phi = d["phi0"] + (d["phi1"] @ q[:, None, :, None])[..., 0] if d["has_phi1"] else d["phi0"]
                 Rphi = R @ phi
                 Jf[:, 0:3, 6:] = Rphi
-                psi = d["psi0"]
+                psi = rot if expo else d["psi0"]
                 if d["has_psi1"]:
                     dpsi = (d["psi1"] @ q[:, None, :, None])[..., 0]
                     Rdpsi = R @ dpsi

@@ -144,3 +144,50 @@ def planar_angle(A: np.ndarray) -> np.ndarray:
     This is the paper's alpha_3 of a node frame for a planar system.
     """
     return np.arctan2(A[..., 1, 0], A[..., 0, 0])
+
+
+def _exp_coefficients(t: np.ndarray):
+    """sin t / t, (1 - cos t)/t^2, (t - sin t)/t^3 and the derivatives of the last two divided by t,
+    with their series below t = 1e-3 (no cancellation)."""
+    t = np.asarray(t, dtype=float)
+    small = t < 1e-3
+    ts = np.where(small, 1.0, t)
+    t2 = t * t
+    s, c = np.sin(ts), np.cos(ts)
+    f0 = np.where(small, 1.0 - t2 / 6.0, s / ts)
+    a = np.where(small, 0.5 - t2 / 24.0, (1.0 - c) / ts**2)
+    b = np.where(small, 1.0 / 6.0 - t2 / 120.0, (ts - s) / ts**3)
+    da = np.where(small, -1.0 / 12.0 + t2 / 180.0, (ts * s - 2.0 * (1.0 - c)) / ts**4)  # a'(t) / t
+    db = np.where(small, -1.0 / 60.0 + t2 / 1260.0, (3.0 * s - 2.0 * ts - ts * c) / ts**5)  # b'(t) / t
+    return f0, a, b, da, db
+
+
+def exp_map(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """exp(theta~) and the left Jacobian J(theta) for rotation vectors theta (..., 3).
+
+    J maps rates to angular velocity: d/dt exp(theta~) = (J theta_dot)~ exp(theta~);
+    J = I + (1 - cos t)/t^2 theta~ + (t - sin t)/t^3 theta~^2, t = |theta|.
+    """
+    theta = np.asarray(theta, dtype=float)
+    t = np.linalg.norm(theta, axis=-1)
+    f0, a, b, _, _ = _exp_coefficients(t)
+    K = skew(theta)
+    K2 = K @ K
+    eye = np.eye(3)
+    E = eye + f0[..., None, None] * K + a[..., None, None] * K2
+    J = eye + a[..., None, None] * K + b[..., None, None] * K2
+    return E, J
+
+
+def left_jacobian_rate(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(dJ(theta)[v]) v (..., 3): the velocity part of the angular acceleration of exp(theta~) for
+    theta_dot = v (zero when theta and v are parallel, e.g. in a plane)."""
+    theta = np.asarray(theta, dtype=float)
+    v = np.asarray(v, dtype=float)
+    t = np.linalg.norm(theta, axis=-1)
+    _, a, b, da, db = _exp_coefficients(t)
+    tv = np.sum(theta * v, axis=-1)
+    Kv = cross(theta, v)
+    KKv = cross(theta, Kv)
+    # d(a K + b K^2)[v] v = a' dt K v + a (v x v) + b' dt K^2 v + b (v x (K v) + K (v x v))
+    return ((da * tv)[..., None] * Kv + (db * tv)[..., None] * KKv + b[..., None] * cross(v, Kv))

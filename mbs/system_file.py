@@ -26,7 +26,7 @@ from .bodies_rigid import inertia_matrix, rigid_body_data
 from .body_flexible import NodeData
 from .forces import ForceElement
 from .joints import Drive, Joint
-from .markers import Marker
+from .markers import NODE_ROTATIONS, Marker
 from .parameters import resolve_parameters, substitute
 from .rotations import matrix_from_rotvec
 
@@ -51,6 +51,7 @@ class SystemDoc:
     description: str
     gravity: np.ndarray
     stiffening: bool
+    node_rotation: str = "exponential"
     analyses: list[dict] = field(default_factory=list)
     outputs: list[dict] = field(default_factory=list)
 
@@ -70,8 +71,12 @@ class BuiltSystem:
     removed: list = field(default_factory=list)
 
 
-def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | None = None) -> SystemDoc:
-    """Read, substitute parameters and validate a system file (everything but the SID files)."""
+def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | None = None,
+                     node_rotation: str | None = None) -> SystemDoc:
+    """Read, substitute parameters and validate a system file (everything but the SID files).
+
+    ``stiffening=False`` switches the first-order stiffening terms off; ``node_rotation`` overrides the
+    file's [system] node_rotation ("exponential" | "linear", see ``mbs.markers``)."""
     p = Path(path)
     raw = load_toml(p, "system file")
     file = str(p)
@@ -85,10 +90,17 @@ def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | 
     description = st.string("description", "")
     gravity = np.array(st.vector("gravity", 3, [0.0, 0.0, 0.0]))
     stiff = st.boolean("geometric_stiffening", True)
+    node_rotation_file = st.string("node_rotation", "exponential", choices=NODE_ROTATIONS)
     st.finish()
     if stiffening is not None:
         stiff = stiff and stiffening
-    doc = SystemDoc(p, data, params, name, description, gravity, stiff)
+    if node_rotation is not None:
+        if node_rotation not in NODE_ROTATIONS:
+            raise InputError(f"node_rotation must be one of {', '.join(NODE_ROTATIONS)}, got {node_rotation!r}")
+        node_rotation_ = node_rotation
+    else:
+        node_rotation_ = node_rotation_file
+    doc = SystemDoc(p, data, params, name, description, gravity, stiff, node_rotation_)
     # validate all parts once by building the tables (SID files are opened by build_system)
     _check_structure(root, doc)
     root.finish()
@@ -422,7 +434,8 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
                 marker(o[key], f"outputs[{k}].{key}")
         for ref in o.get("markers", None) or []:
             marker(ref, f"outputs[{k}].markers")
-    system = System(doc.name, bodies, markers, joints, forces, gravity=doc.gravity)
+    system = System(doc.name, bodies, markers, joints, forces, gravity=doc.gravity,
+                    node_rotation=doc.node_rotation)
     # rows of the prismatic joints' normal reactions for friction
     for fe in forces:
         if fe.type == "friction":

@@ -218,3 +218,88 @@ def test_paper_example1_configuration_I_C1_and_reaction_balance():
     Msum = LB + np.cross(C - pB, spring_on_body) + np.cross(com2 - pB, W2)
     assert np.abs(Fsum).max() < 1e-9 * 6.0 * G
     assert np.abs(Msum).max() < 1e-9 * 6.0 * G * 0.4
+
+
+TIP_TORQUE = """
+name = "T_tip_torque"
+description = "tangent frame: the static mode of a tip torque (exact for a pure end moment)"
+frame = "tangent"
+[[static]]
+name = "torque at 3"
+support = "cantilever"
+load = "node_torque"
+node = "3"
+"""
+
+BRACKET_TORQUE = """
+[system]
+gravity = [0.0, 0.0, 0.0]
+[parameters]
+sid = "x.sid.h5"
+moment = 4.0
+[[bodies]]
+name = "beam"
+type = "flexible"
+sid = "$sid"
+[[bodies]]
+name = "lever"
+type = "rigid"
+mass = 1.0
+com = [0.0, 0.0, 0.0]
+inertia = [0.01, 0.01, 0.01]
+position = [2.0, 0.0, 0.0]
+[ground]
+markers = { O = { position = [0.0, 0.0, 0.0] } }
+[[joints]]
+name = "clamp"
+type = "fixed"
+markers = ["ground.O", "beam.1"]
+[[joints]]
+name = "bracket"
+type = "fixed"
+markers = ["beam.3", "lever.origin"]
+[[forces]]
+name = "moment"
+type = "node_load"
+marker = "lever.origin"
+torque = [0.0, 0.0, "$moment"]
+[[outputs]]
+name = "tip"
+type = "deformation"
+body = "beam"
+node = "3"
+[[outputs]]
+name = "lever"
+type = "angle"
+marker = "lever.origin"
+[[analyses]]
+name = "loaded"
+type = "static"
+load_steps = 4
+"""
+
+
+@pytest.mark.parametrize("node_rotation", ["exponential", "linear"])
+def test_torque_through_a_bracket_at_a_deformed_node(node_rotation):
+    """A cantilever (tip-torque static mode: exact for an end moment) bent by a moment M applied to a
+    rigid lever bracketed at its tip: theta(l) = M l / EI by hand statics, here 0.25 rad.
+
+    The exponential node frame passes the lever's torque to theta with psi0^T L exactly, and the lever
+    turns by theta. The linear Taylor frame (I + theta~, axes of length sqrt(1 + theta^2)) passes
+    M / (1 + theta^2), so theta (1 + theta^2) = M l / EI and the lever turns by atan(theta)."""
+    from mbs.system_file import load_system_file
+    from mbs.runner import run_analyses
+
+    sid = sid_file(TIP_TORQUE)
+    EI = 7.0e10 * 4.5e-10
+    M = 0.25 * EI / 2.0
+    doc = load_system_file(write_system(BRACKET_TORQUE, "bracket_torque"), {"sid": str(sid), "moment": M},
+                           node_rotation=node_rotation)
+    out = run_analyses(doc, progress=False)["loaded"]["final"]["outputs"]
+    th = out["tip"]["theta"][2]
+    if node_rotation == "exponential":
+        assert th == pytest.approx(0.25, rel=1e-9)
+        assert out["lever"]["alpha3"] == pytest.approx(th, rel=1e-12)
+    else:
+        assert th * (1.0 + th**2) == pytest.approx(0.25, rel=1e-9)
+        assert out["lever"]["alpha3"] == pytest.approx(np.arctan(th), rel=1e-12)

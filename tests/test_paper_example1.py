@@ -3,9 +3,12 @@
 Default suite: C1 and C7 in both configurations (configuration II by the damped motion + static polish,
 the command's default). Everything else is @pytest.mark.slow. Tolerances of the issue: configuration II
 positions 2 mm / angles 5 mrad, configuration I 8 mm / 15 mrad, node loads 1 N / 0.2 N m, internal forces
-1 N. Entries that cannot be reproduced are tested against what docs/example1.md explains (not tuned):
+1 N. Every entry is also checked against a tighter bound, 1 mm / 1.5 mrad (measured: within 0.6 mm and
+1.0 mrad), so that a regression shows long before the issue's tolerance would. Entries that cannot be
+reproduced are tested against what docs/example1.md explains (not tuned):
 - eq. (9) C1 F_n(0) printed 145.7 N: the Ritz value of C1's single axial mode is 154.9 N (digits swapped);
-- KNOWN below: C7 / B7 alpha3_node3 (5.8 mrad), T7 (2.3 mm, 6.9 and 12.1 mrad), B2 alpha3_node1 (9.9 mrad);
+- B2 alpha3_node1 printed -1567 mrad: computed -1576.4, the paper's C2 value (-1576) with two digits
+  swapped, consistent with B2's positions, which match C2's within 0.5 mm (PREDICTED);
 - ref rho2_node3 of configuration II: -1991.7 mm computed (= the paper's anc, -1991), -1999 printed.
 """
 
@@ -22,11 +25,9 @@ PV = ex.paper_values()
 T1 = PV["table1"]
 NL = PV["node_loads"]
 
-# entries outside the issue's tolerance, reported in docs/example1.md (not tuned): the bound is the measured
-# deviation rounded up, so that a regression still fails
-KNOWN = {("C7", "II", "alpha3_node3"): 7.0, ("B7", "II", "alpha3_node3"): 7.0,
-         ("T7", "II", "rho1_node2"): 3.0, ("T7", "II", "alpha3_node1"): 8.0, ("T7", "II", "alpha3_node3"): 13.0,
-         ("B2", "II", "alpha3_node1"): 11.0}
+# printed entries that the explanation in docs/example1.md replaces: (model, config, key) -> predicted value
+PREDICTED = {("B2", "II", "alpha3_node1"): -1576.0}
+TIGHT = {"rho": 1.0, "alpha3": 1.5}  # mm, mrad: measured deviations are at most 0.6 / 1.0
 
 _cache: dict = {}
 
@@ -44,8 +45,9 @@ def check_table1(c, paper, pos_tol_mm, ang_tol_mrad, skip=()):
         if k in skip:
             continue
         got = ex.paper_units(k, c.values[k])
+        pval = PREDICTED.get((c.model, c.config, k), pval)
         tol = pos_tol_mm if k.startswith("rho") else ang_tol_mrad
-        tol = KNOWN.get((c.model, c.config, k), tol)
+        tol = min(tol, TIGHT["rho" if k.startswith("rho") else "alpha3"])
         if abs(got - pval) > tol:
             bad.append(f"{k}: {got:.1f} vs paper {pval} (tol {tol})")
     assert not bad, f"{c.model} configuration {c.config}: " + "; ".join(bad)
@@ -79,7 +81,6 @@ def test_eq8_C1_configuration_I():
 def test_configuration_II_C7():
     c = case("C7", "II")
     assert c.route == "dynamic"
-    # alpha3_node3: -232.0 mrad against -237.8 (KNOWN: reported, not tuned; docs/example1.md)
     check_table1(c, T1["configuration_II"]["C7"], 2.0, 5.0)
 
 
@@ -149,6 +150,13 @@ def test_ref_configuration_II():
                 continue
             tol = 1.0 if k.startswith("F") else 0.2
             assert abs(v[k] - p) < tol, (src, k, v[k], p)
+
+
+def test_linear_node_frames_put_C7_off():
+    # the Taylor node frame AP0 + AP1 q (node_rotation = "linear": a bracket passes M / (1 + theta^2) to
+    # the beam, the angle is atan(theta)) puts C7's tip 5.8 mrad short of the paper: the old deviation
+    lin = case("C7", "II", route="static", node_rotation="linear").values["alpha3_node3"]
+    assert 1e3 * lin - T1["configuration_II"]["C7"]["alpha3_node3"] > 5.0
 
 
 @pytest.mark.slow

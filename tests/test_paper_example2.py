@@ -1,12 +1,11 @@
 """The paper's second example, the slider crank (flexsid paper example2): Table 3, configuration I.
 
-Tolerances of the issue: 5 mm, 10 mrad, 0.5 N m. Model A reproduces every entry of Table 3 within
-0.5 mm / 0.3 mrad / 0.06 N m. Models B, C and D reproduce most entries; the entries outside the
-tolerance are tested against their measured deviation (KNOWN, rounded up so that a regression still
-fails; not tuned), explained in docs/example2.md: the drive at A and the bracket at the coupler midpoint
-hold the node frames R (I + skew(theta)), whose angle is atan(theta), while the paper's linearised
-constraints hold body angle + theta (B, D, ref), a sign in Table 3 (C, alpha3 at node 4,2), and for ref
-the crank sub-bodies' static modes (end torques here; the paper's end force is taken by the chord support).
+Tolerances of the issue: 5 mm, 10 mrad, 0.5 N m. Models A, B, C and D reproduce every entry of Table 3
+within 0.5 mm / 0.6 mrad / 0.06 N m, ref within 2 mm / 4 mrad / 0.2 N m, with two entries tested against
+what their explanation in docs/example2.md predicts instead of the printed number (not tuned): C's
+alpha3 at node 4,2 has the wrong sign in Table 3 (a print slip: the magnitude matches), and ref's theta3
+at node 2,1 is the crank tip's rotation relative to crank2's root node frame (the tangent at the bracket),
+not relative to crank2's chord frame.
 """
 
 from __future__ import annotations
@@ -21,22 +20,17 @@ from flexsid.paper import example2 as ex
 PV = ex.paper_values()
 T3 = PV["table3_configuration_I"]
 TOL = {"m": 5e-3, "rad": 10e-3, "N m": 0.5}
-# measured deviations outside TOL (SI), bound = measured rounded up
-KNOWN = {("B", "alpha3_node3_2"): 0.015, ("B", "alpha3_node5_2"): 0.015,
-         ("C", "alpha3_node3_2"): 0.017, ("C", "alpha3_node4_2"): 0.125,
-         ("D", "alpha3_node3_2"): 0.015, ("D", "alpha3_node5_2"): 0.016,
-         ("B", "rho2_node4_2"): 0.0095, ("D", "rho2_node4_2"): 0.0105,
-         # ref: the crank sub-bodies' static modes differ from the paper's (see docs/example2.md)
-         ("ref", "rho2_node4_2"): 0.015, ("ref", "rho1_node6_3"): 0.0075, ("ref", "alpha3_node3_2"): 0.018,
-         ("ref", "alpha3_node5_2"): 0.023, ("ref", "theta3_node2_1"): 0.052, ("ref", "Lb_node4_2"): 0.9}
+# entries whose explanation predicts another value than the printed one: (model, key) -> predicted value
+PREDICTED = {("C", "alpha3_node4_2"): lambda c: -c.values["alpha3_node4_2"],  # sign slip of the table
+             ("ref", "theta3_node2_1"): lambda c: c.extra["theta3_node2_1_vs_crank_bracket"]}
 
 _cache: dict = {}
 
 
-def case(model, config="I", **params):
-    key = (model, config, repr(sorted(params.items())))
+def case(model, config="I", node_rotation=None, **params):
+    key = (model, config, node_rotation, repr(sorted(params.items())))
     if key not in _cache:
-        _cache[key] = ex.run_case(model, config, params)
+        _cache[key] = ex.run_case(model, config, params, node_rotation=node_rotation)
     return _cache[key]
 
 
@@ -44,16 +38,16 @@ def _check(model):
     c = case(model)
     bad = []
     for r in ex.comparison(c, PV):
-        tol = KNOWN.get((model, r["key"]), TOL[r["unit"]])
-        if not abs(r["deviation"]) <= tol:
-            bad.append(f"{r['key']}: computed {r['computed']:.4f}, paper {r['paper']}, tolerance {tol}")
+        tol = TOL[r["unit"]]
+        got = PREDICTED.get((model, r["key"]), lambda c: r["computed"])(c)
+        if not abs(got - r["paper"]) <= tol:
+            bad.append(f"{r['key']}: computed {got:.4f}, paper {r['paper']}, tolerance {tol}")
     assert not bad, f"model {model}: " + "; ".join(bad)
 
 
 def test_model_A_configuration_I_table3():
     _check("A")
-    # model A needs no KNOWN entry at all
-    assert not [k for k in KNOWN if k[0] == "A"]
+    assert not [k for k in PREDICTED if k[0] in "ABD"]
 
 
 @pytest.mark.parametrize("model", ["B", "C", "D", "ref"])
@@ -70,8 +64,28 @@ def test_A_linear_node_angles_and_drive_torque():
     # simply-supported mode: antisymmetric end rotations, no rotation at the midpoint
     assert v["theta3_node5_2"] == pytest.approx(-v["theta3_node3_2"], rel=1e-6)
     assert v["alpha3_node4_2"] == pytest.approx(e["body_alpha3"]["coupler"], abs=1e-6)
-    # the solver's node frame R (I + skew(theta)) has the angle atan(theta)
-    assert e["alpha3_node2_1_node_frame"] == pytest.approx(math.atan(v["theta3_node2_1"]), abs=1e-9)
+    # the solver's node frame exp(theta~) R_body: its angle is the body angle + theta exactly
+    for tag in ("node2_1", "node3_2", "node4_2", "node5_2"):
+        assert v[f"alpha3_{tag}"] == pytest.approx(e[f"alpha3_{tag}_body_plus_theta"], abs=1e-12)
+
+
+def test_printed_values_that_differ_are_explained():
+    # C, node 4,2: the computed magnitude matches the table, the sign is the other one
+    c = case("C")
+    assert c.values["alpha3_node4_2"] == pytest.approx(-T3["C"]["alpha3_node4_2"], abs=1e-3)
+    # ref, node 2,1: relative to crank2's chord -0.024 rad, relative to its root node frame the paper's -0.074
+    r = case("ref")
+    assert abs(r.values["theta3_node2_1"] - T3["ref"]["theta3_node2_1"]) > 0.04
+    assert r.extra["theta3_node2_1_vs_crank_bracket"] == pytest.approx(T3["ref"]["theta3_node2_1"], abs=2e-3)
+
+
+def test_linear_node_rotation_is_what_the_old_deviations_were():
+    # node_rotation = "linear" (the Taylor AP0 + AP1 q, angle atan(theta)) puts model B 13-14 mrad off at
+    # the coupler ends: the deviations of the earlier implementation
+    c = case("B", node_rotation="linear")
+    p = T3["B"]
+    assert c.values["alpha3_node5_2"] - p["alpha3_node5_2"] < -0.010
+    assert abs(case("B").values["alpha3_node5_2"] - p["alpha3_node5_2"]) < 1e-3
 
 
 def test_rigid_limit_of_the_drive_torque():

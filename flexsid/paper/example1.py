@@ -162,7 +162,7 @@ def _beam_shape(sid_path: Path, body: dict, npts: int | None = None) -> np.ndarr
 
 
 def run_case(model: str, config: str, params: dict | None = None, *, stiffening: bool = True,
-             route: str | None = None, history: bool = False) -> Case:
+             node_rotation: str | None = None, route: str | None = None, history: bool = False) -> Case:
     """Configuration ``I`` or ``II`` of ``model``; ``params`` overrides PARAMETERS (and t_release)."""
     import time
 
@@ -183,7 +183,8 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
     overrides = {**params, "sid_file": str(sp)}
     if config == "II" and route == "hanging":
         overrides["beam_angle_deg"] = -90.0
-    doc = load_system_file(system_path(model), overrides, stiffening=None if stiffening else False)
+    doc = load_system_file(system_path(model), overrides, stiffening=None if stiffening else False,
+                           node_rotation=node_rotation)
     analysis = "configuration_I" if config == "I" else {"dynamic": "configuration_II", "static":
                                                         "configuration_II_static",
                                                         "hanging": "configuration_II_hanging"}[route]
@@ -354,6 +355,11 @@ def run_all(params: dict | None = None, *, log=print) -> dict:
     c = run_case("C7", "II", {**(params or {}), "youngs_modulus": YOUNGS * 1e6}, route="static")
     log(f"  C7   configuration II, rigid beam (E x 1e6, statics from I): {c.wall_s:6.1f} s")
     cases[("C7", "II", "rigid")] = c
+    c = run_case("C7", "II", params, route="static", node_rotation="linear")
+    log(f"  C7   configuration II with linear (Taylor) node frames, statics from I: {c.wall_s:6.1f} s")
+    cases[("C7", "II", "linear-node-frames")] = c
+    c = run_case("C7", "I", params, node_rotation="linear")
+    cases[("C7", "I", "linear-node-frames")] = c
     c = run_case("C7", "I", {**(params or {}), "youngs_modulus": YOUNGS * 1e6})
     cases[("C7", "I", "rigid")] = c
     c = run_case("C7", "I", params, stiffening=False)

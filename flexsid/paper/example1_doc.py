@@ -101,7 +101,9 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
         a("| case | alpha3_node1 [mrad] | alpha3_node3 [mrad] | node 3 [mm] |\n|---|---|---|---|")
         for lab, c in (("paper C7", None), ("with geometric stiffening (route dynamic)", c2), ("without geometric stiffening", ns),
                        ("rigid beam (E x 1e6)", rg), ("route static (statics from I)", st),
-                       ("route hanging (statics from the hanging beam)", cases.get(("C7", "II", "hanging")))):
+                       ("route hanging (statics from the hanging beam)", cases.get(("C7", "II", "hanging"))),
+                       ("linear (Taylor) node frames AP0 + AP1 q, route static",
+                        cases.get(("C7", "II", "linear-node-frames")))):
             if lab == "paper C7":
                 p = pv["table1"]["configuration_II"]["C7"]
                 a(f"| {lab} | {p['alpha3_node1']:g} | {p['alpha3_node3']:g} | ({p['rho1_node3']:g}, {p['rho2_node3']:g}) |")
@@ -186,27 +188,24 @@ NOTES = """## Notes on the deviations
   N(0) = (4/pi) (int p sin + F1_node3) = (4/pi)(62.96 + 58.7) = 154.9 N for the axial weight p = 49.45 N/m,
   and this is what is computed (about 154.7 N). The printed 145.7 is most likely the digits 4 and 5
   transposed (an OCR or print slip); it is reported as a deviation of about +9 N, not tuned.
-- **C7 and B7, alpha3_node3 of configuration II: -232.0 mrad against -237.8 (5.8 mrad, outside 5 mrad).**
-  Both models give the same number to 0.1 mrad (their bases span nearly the same space: eigenmodes plus the
-  static force-x and torque modes at node 3), the positions agree within 0.8 mm and alpha3_node1 within 1 mrad;
-  `ref` gives -237.4 mrad, the paper's ref -236.9 and anc -238.3. So the implementation's C7/B7 put the
-  tip rotation of the chord-frame beam 5.8 mrad short of the converged value, the paper's C7/B7 do not. The
-  node angle is alpha of the body frame + psi(q) at node 3 with the linear psi0 q; the relative end rotation
-  is about -0.164 rad here, large enough that a second-order difference in the node-frame rotation (the
-  first-order psi1 q terms of the bracket torque, or the paper using the rotation of the node frame from
-  the nonlinear relations of its [1, eq. (43)]) is of this size. Not tuned; the lead should decide whether
-  to look at psi1 / the node-frame rotation of the SID (reducer/sid_objects.py, mbs/markers.py).
-- **T7: rho1_node2 -2.3 mm, alpha3_node1 -6.9 mrad, alpha3_node3 +12.1 mrad; B2: alpha3_node1 -9.9 mrad.**
-  T2 (3 + 3 cantilever eigenmodes) is within the tolerances; T7 adds the static force-x and torque modes at
-  node 3 and moves away from the paper, towards a smaller tip rotation (-225.0 mrad). Likely cause (not
-  verified): the tangent frame is clamped at A, so the whole rotation of the beam relative to its frame
-  (about 0.23 rad at B) is carried by the linear field; the static torque mode lets that field take it, and
-  second-order kinematics that the linear origin(q) and psi(q) omit become visible. Reached by the `hanging`
-  route (statics); the paper does not say how its T-models reached configuration II. B2: the positions agree
-  within 0.5 mm and alpha3_node3 within 2 mrad, but alpha3_node1 is -1576.9 against -1567 (9.9 mrad),
-  close to the C2 value (-1576.4). The difference sits in the node frame at A, i.e. in the body frame angle
-  plus psi(q) at node 1, which is what a Buckens reference condition realised differently from the paper's
-  linearised conditions ([1, eq. (36)]) would shift; the cause is not established. Not tuned.
+- **Node frames: the rotation exp(theta~), not the Taylor matrix I + theta~.** The SID gives the node
+  frame as AP(q) = AP0 + AP1 q with AP1 = skew(psi0) AP0. Used as it stands, its axes are not unit vectors
+  (in the plane (1, theta) for the x axis): the node frame's angle is the body angle + atan(theta) and a
+  bracket that holds it passes a torque L to the beam as L / (1 + theta^2). mbs builds the node frame as the
+  rotation exp((psi0 q)~) AP0 instead (docs/mbs.md, "Node frames"): the angle is the body angle + theta,
+  the paper's linearised alpha_3, and the bracket torque acts with psi0^T L, as in the linear theory. At
+  node 3 of configuration II theta is about -0.17 rad, so the difference is 1/(1 + 0.17^2) = 2.7 % of
+  body 2's torque: with the Taylor frame C7 and B7 came out 5.8 mrad short at alpha3_node3 (table of C7
+  cases above, "linear"), T7 12 mrad, C1 in configuration I 3.4 mm; with the rotation every one of them is
+  within 0.6 mm and 0.4 mrad of the paper. The switch was found by a check, not by fitting: a linear Ritz
+  solution of C7 with K + K_G under the loads that mbs had found gave theta(l) = -0.16982 rad (the full
+  FE model -0.16983), mbs -0.16571; the missing 2.4 % was the 1/(1 + theta^2) of the bracket torque.
+- **B2, alpha3_node1 of configuration II: -1576.4 mrad against -1567 (-9.4 mrad).** Everything else of B2
+  is within 0.5 mm and 0.1 mrad (alpha3_node3 -178.3 as printed). The printed value is very likely the C2
+  value (-1576) with two digits swapped: B2's positions differ from C2's by at most 0.5 mm, its chord to
+  node 2 has the angle -1591.7 mrad (C2: -1591.3), and its tip rotates less than C2's (-178.3 against
+  -197.5), so its tangent at A cannot sit 24.7 mrad above that chord where C2's sits 15.3 above it; the
+  computed B2 sits 15.3 above it. Reported as a deviation, tested against -1576 (not tuned).
 - **F_n at the ends.** The FE model behind the SID interpolates the axial displacement linearly per element,
   so its modal N is constant per element; for the one-body models the values at x = 0 and x = l are the
   linear extrapolation of the two outermost element values (C1-C3: F_n(l) = 0 to round-off), at l/2 the mean

@@ -17,15 +17,16 @@ deformation neglected):
 - ``D``: crank one body, chord frame, 1 SS mode; coupler as B.
 - ``ref``: crank two bodies of 0.3 m, coupler three bodies of 2/3 m, brackets between them; every
   sub-body chord frame, 1 SS mode + 2 static modes under unit end torques (the paper's crank sub-bodies:
-  a force F2 and a torque L3 at the end; a lateral end force is taken by the chord support).
+  a force F2 and a torque L3 at the end; a lateral end force is taken by the chord support, and a
+  chord-corrected cantilever force and torque mode span the same space as the two end-torque modes).
 
 The SID files (beam models data/paper/example2/{crank,coupler,half}.toml, mode sets
 data/paper/example2/modesets/) are made here and cached outside the data folder, as in example 1.
 
 Quantities (SI; keys of Table 3): rho2_node2_1, rho2_node4_2, rho1_node6_3 (inertial positions);
-alpha3_* (orientation of the node frame w.r.t. the inertial frame, the paper's linearised reading: the
-body frame's angle plus the rotational deformation theta3 of the node; the solver's ``angle`` output, the
-angle of the node frame R (I + skew(theta)), is atan(theta3) + body angle and is reported in ``extra``);
+alpha3_* (orientation of the node frame w.r.t. the inertial frame: the solver's ``angle`` output; with
+the default ``node_rotation = "exponential"`` of mbs it is the body frame's angle plus the rotational
+deformation theta3 of the node, the paper's linearised node frame, and ``extra`` has that sum as a check);
 theta3_* (rotational deformation psi0 q at the node relative to its body frame); Lb_node1_1 = -mu3 (mu3
 the driving torque at A, the paper's definition in Table 3); Lb_node4_2 the modal bending moment at
 node 4,2 (model A: the mean of both sides of the section at the node; B, C, D, where node 4,2 is the
@@ -116,7 +117,8 @@ def _station(bf: dict, key: str, x: float) -> float:
     return float(0.5 * (np.asarray(bf[key + "_left"], float)[i[0]] + np.asarray(bf[key + "_right"], float)[i[-1]]))
 
 
-def run_case(model: str, config: str, params: dict | None = None, *, stiffening: bool = True) -> Case:
+def run_case(model: str, config: str, params: dict | None = None, *, stiffening: bool = True,
+             node_rotation: str | None = None) -> Case:
     """Configuration ``I`` (crank_angle, default 0) or ``II`` (crank_angle 1 rad) of ``model``."""
     from mbs.runner import run_analyses
     from mbs.system_file import load_system_file
@@ -139,7 +141,8 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
     overrides = dict(params)
     for name, (beam, ms) in SIDS[model].items():
         overrides[name] = str(sid_file(beam, ms, E))
-    doc = load_system_file(system_path(model), overrides, stiffening=None if stiffening else False)
+    doc = load_system_file(system_path(model), overrides, stiffening=None if stiffening else False,
+                           node_rotation=node_rotation)
     res = run_analyses(doc, "equilibrium", progress=False)["equilibrium"]
     fin = res["final"]
     out, bodies = fin["outputs"], fin["bodies"]
@@ -154,13 +157,17 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
         tag = "node" + k.replace(",", "_")
         body = nodes[k][0]
         th = float(out[f"theta_{tag}"]["theta"][2])
-        v[f"alpha3_{tag}"] = float(bodies[body]["alpha3"]) + th
-        extra[f"alpha3_{tag}_node_frame"] = float(out[f"alpha_{tag}"]["alpha3"])
+        v[f"alpha3_{tag}"] = float(out[f"alpha_{tag}"]["alpha3"])
+        extra[f"alpha3_{tag}_body_plus_theta"] = float(bodies[body]["alpha3"]) + th
         extra[f"theta3_{tag}"] = th
     for k in ("2,1", "3,2", "5,2"):
         tag = "node" + k.replace(",", "_")
         v[f"theta3_{tag}"] = extra.pop(f"theta3_{tag}")
     extra.pop("theta3_node4_2", None)
+    if model == "ref":
+        # the crank tip's rotation relative to crank2's root node frame (the tangent at the bracket C12):
+        # what the paper's theta3 at node 2,1 of ref measures (docs/example2.md)
+        extra["theta3_node2_1_vs_crank_bracket"] = v["alpha3_node2_1"] - float(out["alpha_crank_bracket"]["alpha3"])
     ra = out["reaction_A"]
     v["Lb_node1_1"] = -float(ra["drive_torque"])
     extra["Lb_node1_1_modal"] = _station(out["crank_forces"], "L_b", 0.0)
