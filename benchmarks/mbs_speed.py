@@ -4,7 +4,7 @@ end and released horizontally, 8 modes of the beam clamped at the pivot; and a c
 links of 0.2 m, 8 modes each. Prints one JSON line per case (time per simulated second, real-time
 factor, steps, evaluations).
 
-    python benchmarks/mbs_speed.py [--t-end 1.0] [--chain-t-end 0.1] [--method Radau] [--rtol 1e-5]
+    python benchmarks/mbs_speed.py [--t-end 1.0] [--chain-t-end 0.2] [--method M] [--step H] [--rtol 1e-5]
 """
 
 from __future__ import annotations
@@ -55,7 +55,8 @@ count = 7
 """
 
 
-def chain_system(n: int, L: float, sid: str, method: str, rtol: float, t_end: float, beta: float) -> str:
+def chain_system(n: int, L: float, sid: str, method: str, rtol: float, t_end: float, beta: float,
+                 step: float | None = None, rho: float | None = None) -> str:
     parts = ["[system]", 'name = "chain"', "gravity = [0.0, -9.81, 0.0]", "[ground]",
              'markers = { O = { position = [0.0, 0.0, 0.0] } }']
     for k in range(n):
@@ -66,6 +67,10 @@ def chain_system(n: int, L: float, sid: str, method: str, rtol: float, t_end: fl
         parts += ["[[joints]]", f'name = "j{k}"', 'type = "revolute"', f'markers = ["link{k - 1}.tip", "link{k}.root"]']
     parts += ["[[analyses]]", 'name = "fall"', 'type = "dynamic"', f"t_end = {t_end}", f"output_step = {t_end / 10}",
               f'method = "{method}"', f"rtol = {rtol}", f"atol = {rtol * 1e-2}"]
+    if step is not None:
+        parts.append(f"step = {step}")
+    if rho is not None:
+        parts.append(f"spectral_radius = {rho}")
     return "\n".join(parts) + "\n"
 
 
@@ -82,7 +87,7 @@ def run_case(name, n, L, t_end, args, tmp: Path):
     sid = tmp / f"{name}.sid.h5"
     reduce_to_file(load_model(str(mfile)), sfile, sid, fields=False)
     sysf = tmp / f"{name}.toml"
-    sysf.write_text(chain_system(n, L, str(sid), args.method, args.rtol, t_end, args.beta))
+    sysf.write_text(chain_system(n, L, str(sid), args.method, args.rtol, t_end, args.beta, args.step, args.rho))
     doc = load_system_file(sysf)
     t0 = time.process_time()
     w0 = time.perf_counter()
@@ -92,6 +97,7 @@ def run_case(name, n, L, t_end, args, tmp: Path):
     st = res["integrator"]
     sim = st["simulated_s"]
     return {"case": name, "bodies": n, "modes_per_body": 8, "method": args.method, "rtol": args.rtol,
+            "step": args.step, "spectral_radius": args.rho,
             "rayleigh_beta": args.beta, "simulated_s": sim, "cpu_s": cpu, "wall_s": wall,
             "cpu_per_simulated_s": cpu / sim, "real_time_factor": sim / wall, "steps": st["steps"],
             "rhs_evaluations": st["rhs_evaluations"], "jacobians": st["jacobians"],
@@ -101,17 +107,28 @@ def run_case(name, n, L, t_end, args, tmp: Path):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--t-end", type=float, default=1.0, help="simulated time of the pendulum [s]")
-    p.add_argument("--chain-t-end", type=float, default=0.1, help="simulated time of the chain [s]")
-    p.add_argument("--method", default="Radau")
+    p.add_argument("--chain-t-end", type=float, default=0.2, help="simulated time of the chain [s]")
+    p.add_argument("--method", default=None, help="one integrator only (default: generalized-alpha at h = 1 ms "
+                   "and 5 ms as Exudyn's anchors, with step control, and Radau rtol 1e-5 for comparison)")
     p.add_argument("--rtol", type=float, default=1e-5)
     p.add_argument("--beta", type=float, default=1e-4, help="stiffness-proportional modal damping [s]")
     p.add_argument("--skip-chain", action="store_true")
+    p.add_argument("--step", type=float, default=None, help="generalized-alpha: fixed step [s] (as Exudyn's runs)")
+    p.add_argument("--rho", type=float, default=None, help="generalized-alpha: spectral radius at infinity")
     args = p.parse_args(argv)
+    if args.method is not None:
+        runs = [(args.method, args.step, 1.0)]
+    else:
+        # Radau on the chain is slow (finite-difference Jacobians of the whole index-1 ODE): a shorter run
+        runs = [("generalized-alpha", 1e-3, 1.0), ("generalized-alpha", 5e-3, 1.0), ("generalized-alpha", None, 1.0),
+                ("Radau", None, 0.1)]
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        print(json.dumps(run_case("flexible_pendulum", 1, 2.0, args.t_end, args, tmp)), flush=True)
-        if not args.skip_chain:
-            print(json.dumps(run_case("chain_10", 10, 0.2, args.chain_t_end, args, tmp)), flush=True)
+        for method, step, frac in runs:
+            a = argparse.Namespace(**{**vars(args), "method": method, "step": step})
+            print(json.dumps(run_case("flexible_pendulum", 1, 2.0, args.t_end * max(frac, 0.3), a, tmp)), flush=True)
+            if not args.skip_chain:
+                print(json.dumps(run_case("chain_10", 10, 0.2, args.chain_t_end * frac, a, tmp)), flush=True)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,8 @@ series. Integrators (``INTEGRATORS``):
 - ``BDF`` (default), ``Radau``, ``LSODA``, ``DOP853``, ``RK45``: scipy's methods on the index-1
   form with coordinate projection (``mbs.integrator_scipy``). BDF and Radau are the stiff ones
   (axial and high bending modes of flexible bodies); DOP853 suits rigid systems.
-
-(IDA from scikit-sundae on a stabilised index-2 form is a planned optional path; it is not built.)
+- ``generalized-alpha``: the index-3 descriptor form on the Lie group of the body frames, with step
+  control or a fixed ``step``, numerical damping ``spectral_radius`` (``mbs.integrator_galpha``).
 
 docs/mbs.md compares them (measured) and says why BDF is the default.
 """
@@ -25,7 +25,7 @@ import numpy as np
 
 from flexsid.errors import InputError, NumericalError
 
-INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45")
+INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45", "generalized-alpha")
 
 
 class IntegrationFailed(NumericalError):
@@ -63,9 +63,16 @@ class DynamicResult:
     constraint_violation: np.ndarray | None = None  # (nt,) max |g| of the raw integrator state
 
 
-def make_integrator(system, method: str, t0, x0, u0, t_end, **kw):
+def make_integrator(system, method: str, t0, x0, u0, t_end, *, step=None, spectral_radius=None, **kw):
     if method not in INTEGRATORS:
         raise InputError(f"unknown integrator {method!r}; one of {', '.join(INTEGRATORS)}")
+    if method == "generalized-alpha":
+        from .integrator_galpha import GeneralizedAlpha
+
+        extra = {} if spectral_radius is None else {"spectral_radius": spectral_radius}
+        return GeneralizedAlpha(system, t0, x0, u0, t_end, step=step, **extra, **kw)
+    if step is not None or spectral_radius is not None:
+        raise InputError(f"step and spectral_radius belong to the generalized-alpha integrator, not {method}")
     from .integrator_scipy import ScipyIntegrator
 
     return ScipyIntegrator(system, t0, x0, u0, t_end, method=method, **kw)
@@ -74,7 +81,8 @@ def make_integrator(system, method: str, t0, x0, u0, t_end, **kw):
 def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_step: float | None = None,
              output_times=None, method: str = "BDF", rtol: float = 1e-6, atol: float = 1e-8,
              max_step: float = np.inf, project: bool = True, progress: bool | None = None,
-             multipliers: bool = True, stop=None) -> DynamicResult:
+             multipliers: bool = True, stop=None, step: float | None = None,
+             spectral_radius: float | None = None) -> DynamicResult:
     """Integrate from (t0, x0, u0) to t_end; samples at ``output_times`` or every ``output_step``.
 
     ``stop(t, x, u) -> bool`` ends the run early (e.g. at rest). ``progress``: a tqdm bar
@@ -83,14 +91,14 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
     x0 = system.x0() if x0 is None else np.asarray(x0, dtype=float)
     u0 = system.u0() if u0 is None else np.asarray(u0, dtype=float)
     if output_times is None:
-        step = output_step if output_step else (t_end - t0) / 200.0
-        n = int(np.floor((t_end - t0) / step + 1e-9))
-        output_times = t0 + step * np.arange(n + 1)
+        dt_out = output_step if output_step else (t_end - t0) / 200.0
+        n = int(np.floor((t_end - t0) / dt_out + 1e-9))
+        output_times = t0 + dt_out * np.arange(n + 1)
         if output_times[-1] < t_end - 1e-12 * max(1.0, abs(t_end)):
             output_times = np.append(output_times, t_end)
     ts_out = np.asarray(output_times, dtype=float)
     integ = make_integrator(system, method, t0, x0, u0, t_end, rtol=rtol, atol=atol, max_step=max_step,
-                            project=project)
+                            project=project, step=step, spectral_radius=spectral_radius)
     if progress is None:
         progress = sys.stderr.isatty()
     bar = None

@@ -261,6 +261,15 @@ class JointSet:
             out["gddot"] = gdd
         return out
 
+    def g_t(self, t: float) -> np.ndarray:
+        """The explicit time derivative of the rows (m,): -theta_d'(t) on drive rows, 0 elsewhere (ground
+        markers are fixed), so that gdot = G u + g_t without the jets pass."""
+        out = np.zeros(self.m)
+        for k, jt in enumerate(self.joints):
+            if jt.drive is not None:
+                out[self.row0[k] + jt.nrows - 1] = -jt.drive(t)[1]
+        return out
+
     def reactions(self, ms, grads, lam: np.ndarray):
         """Force and torque (inertial) that each joint exerts at its markers i and j.
 

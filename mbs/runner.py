@@ -88,6 +88,7 @@ def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | No
             try:
                 dr = simulate(sysm, t0 + a["t_end"], t0=t0, x0=x, u0=u, output_step=a["output_step"],
                               method=a["method"], rtol=a["rtol"], atol=a["atol"], max_step=a["max_step"],
+                              step=a.get("step"), spectral_radius=a.get("spectral_radius"),
                               project=a["project"], progress=progress, stop=stop)
             except IntegrationFailed as exc:
                 # keep what was computed: the samples so far become this analysis's (failed) result

@@ -37,7 +37,7 @@ FORCE_TYPES = ("spring_damper", "rotational_spring_damper", "friction", "node_lo
 OUTPUT_TYPES = ("position", "angle", "deformation", "reaction", "internal_forces", "energy", "coordinates",
                 "force_element")
 ANALYSIS_TYPES = ("static", "dynamic")
-INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45")
+INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45", "generalized-alpha")
 
 
 @dataclass
@@ -168,6 +168,13 @@ def _check_structure(root: Table, doc: SystemDoc):
             out["rtol"] = t.number("rtol", 1e-6, positive=True)
             out["atol"] = t.number("atol", 1e-8, positive=True)
             out["max_step"] = t.number("max_step", None, positive=True) or float("inf")
+            out["step"] = t.number("step", None, positive=True)
+            out["spectral_radius"] = t.number("spectral_radius", None)
+            if out["method"] != "generalized-alpha" and (out["step"] is not None or out["spectral_radius"] is not None):
+                raise t.error("step" if out["step"] is not None else "spectral_radius",
+                              "belongs to method = \"generalized-alpha\" (fixed step [s], spectral radius in [0, 1])")
+            if out["spectral_radius"] is not None and not 0.0 <= out["spectral_radius"] <= 1.0:
+                raise t.error("spectral_radius", f"must lie in [0, 1], got {out['spectral_radius']}")
             out["until_rest"] = t.number("until_rest", None, positive=True)
             out["final_static"] = t.boolean("final_static", False)
             out["project"] = t.boolean("project", True)
