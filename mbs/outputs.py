@@ -16,7 +16,7 @@ type                      values
                           L_b(x) = M(x) from the SID's modal section forces (group
                           ``section_forces``, else the node sigma), Q(x)
 ``energy``                kinetic, elastic, gravity, springs, total [J]
-``coordinates``           elastic coordinates q of a body, as q1 ... qn
+``coordinates``           q1 ... qn of a body, its frame position and planar angle alpha3
 ``force_element``         a force element's force/torque, length/angle and rates
 ========================  ===================================================================
 
@@ -174,7 +174,9 @@ def evaluate_outputs(built, t: float, x: np.ndarray, u: np.ndarray, lam: np.ndar
             res[name] = sysm.energy(t, x, u)
         elif typ == "coordinates":
             b = _body(built, o, where)
+            R = _body_R(ev, sysm, b)
             res[name] = {f"q{i + 1}": float(v) for i, v in enumerate(_body_q(sysm, x, b))}
+            res[name].update({"position": x[sysm.ix[b][:3]].tolist(), "alpha3": float(planar_angle(R))})
         elif typ == "force_element":
             fn = o.get("force")
             if fn not in built.force_index:

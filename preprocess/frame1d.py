@@ -104,7 +104,13 @@ def assemble_frame1d(x, *, E, rho, A, I, rotary_inertia=False, named=None, name=
     h = _uniform_runs(x, h)
     mesh = MeshLine(x)
     ab = Basis(mesh, ElementLineP1(), intorder=INTORDER)
-    hb = Basis(mesh, ElementLineHermite(), intorder=INTORDER)
+    try:
+        hb = Basis(mesh, ElementLineHermite(), intorder=INTORDER)
+    except np.linalg.LinAlgError:
+        # scikit-fem inverts a Hermite Vandermonde matrix per element: singular for elements of a tiny length
+        raise InputError(f"elements too short for the Hermite bending basis (shortest {float(np.min(h)):.3g} m of a "
+                         f"{float(x[-1] - x[0]):.3g} m beam): use fewer elements", file=source,
+                         field="discretisation.elements") from None
     nn = x.size
     # K and M from the closed-form element matrices: scikit-fem's Hermite element is an
     # ElementGlobal (a per-element inversion) whose round-off costs two digits on thin beams;

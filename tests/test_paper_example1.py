@@ -182,3 +182,26 @@ def test_routes_agree():
     s = case("C7", "II", route="static").values
     for k in ex.KEYS[:6]:
         assert abs(d[k] - s[k]) < 1e-6, k
+
+
+@pytest.mark.slow
+def test_section_2_4_findings():
+    """The paper's qualitative findings of section 2.4 on the configuration-II solutions (docs/example1.md)."""
+    models = ("C1", "C2", "C3", "C6", "C7", "T2", "T7", "B7", "B8", "ref")
+    f = ex.findings({(m, "II"): case(m, "II") for m in models})
+    for m in ("C1", "C2", "C3"):  # eigenfunctions only: zero section loads at B, a nonzero bracket load
+        assert abs(f[m]["Fn_l"]) < 0.5 and abs(f[m]["Lb_l"]) < 0.05
+        assert f[m]["F1_node3"] > 50.0 and f[m]["L3_node3"] < -10.0
+    # C3 oscillates (Gibbs-like), growing towards x = l; C7 and ref do not
+    assert f["C3"]["Lb_extrema"] >= 6 and f["C7"]["Lb_extrema"] <= 1 and f["ref"]["Lb_extrema"] <= 2
+    assert f["C3"]["Lb_dev_near_l"] > 3.0 * f["C3"]["Lb_dev_near_0"]
+    # C6, C7, B8 match ref (F_n within ref's element steps plus a little, L_b within 1 N m); C3 does not
+    for m in ("C6", "C7", "B8"):
+        assert f[m]["Fn_max_dev_vs_ref"] < 15.0 and f[m]["Lb_max_dev_vs_ref"] < 1.0, m
+    assert f["C3"]["Fn_max_dev_vs_ref"] > 40.0 and f["C3"]["Lb_max_dev_vs_ref"] > 10.0
+    # B7: equal F_n at both ends (ref differs by about 90 N between them), B8 not
+    assert abs(f["B7"]["Fn_0_minus_Fn_l"]) < 1.0 and f["B8"]["Fn_0_minus_Fn_l"] > 80.0
+    # T-models: L_b(0) = 0 violated, larger errors than the corresponding C-models
+    for t, c in (("T2", "C2"), ("T7", "C7")):
+        assert f[t]["Lb_0_abs"] > 0.2 and f[c]["Lb_0_abs"] < 0.05
+        assert f[t]["Lb_max_dev_vs_ref"] > f[c]["Lb_max_dev_vs_ref"]

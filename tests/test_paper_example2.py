@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from flexsid.paper import example2 as ex
@@ -128,3 +129,78 @@ def test_cli_errors(capsys):
     assert main(["paper", "example2", "--model", "A", "--config", "I", "--param", "spring_stiffness=1"]) == 2
     assert main(["paper", "example2", "--model", "C7", "--config", "I"]) == 2
     assert "example2" in capsys.readouterr().err
+
+
+def test_coupler_length_reaches_the_sids_and_the_guide():
+    # rigid limit (E x 1e6) with a 2.2 m coupler: the slider at crank + coupler length, the drive torque of
+    # the rigid crank and half the (heavier) coupler
+    c = case("A", youngs_modulus=7.0e16, coupler_length=2.2)
+    assert c.values["rho1_node6_3"] == pytest.approx(2.8, abs=1e-6)
+    g, m1, m2 = 9.81, 0.6 * 6e-4 * 8400.0, 2.2 * 6e-4 * 8400.0
+    assert c.values["Lb_node1_1"] == pytest.approx(-(m1 * g * 0.3 + 0.5 * m2 * g * 0.6), rel=1e-5)
+    with pytest.raises(Exception, match="coupler_length"):
+        ex.run_case("A", "I", {"coupler_length": 0.5})
+
+
+def test_motion_of_a_nearly_rigid_mechanism_against_closed_forms():
+    """One crank revolution (spin-up in 2 s to 0.2 rad/s) with dry friction, beams 1000x stiffer: the slider
+    follows the rigid slider-crank x = l1 cos b + sqrt(l2^2 - l1^2 sin^2 b) to the residual sag (0.1 mm); the
+    driving torque is the quasi-static virtual-work torque (m1 + m2) g l1 cos(b) / 2 - f dx/db, f the friction
+    force, within 0.5 N m (the inertia torques of the slow motion are below that); the friction force is
+    nu |N| against the sliding velocity wherever |v| > 10 v_eps."""
+    m = ex.run_motion("A", {"youngs_modulus": 7.0e13, "motion_step": 0.1})
+    s = {k: np.asarray(v) for k, v in m.series.items()}
+    b, l1, l2 = s["crank_angle"], 0.6, 2.0
+    assert b[-1] == pytest.approx(2 * np.pi, abs=1e-9)
+    root = np.sqrt(l2**2 - (l1 * np.sin(b)) ** 2)
+    assert np.abs(s["slider_x"] - (l1 * np.cos(b) + root)).max() < 2e-4
+    g, m1, m2 = 9.81, l1 * 6e-4 * 8400.0, l2 * 6e-4 * 8400.0
+    dxdb = -l1 * np.sin(b) - l1**2 * np.sin(b) * np.cos(b) / root
+    mu = 0.5 * (m1 + m2) * g * l1 * np.cos(b) - s["friction_force"] * dxdb
+    assert np.abs(s["drive_torque"] - mu).max() < 0.5
+    fast = np.abs(s["slider_velocity"]) > 1e-2
+    assert fast.sum() > len(b) / 2
+    assert np.abs(np.abs(s["friction_force"][fast]) / (0.05 * s["normal_force"][fast]) - 1).max() < 0.01
+    assert np.all(np.sign(s["friction_force"][fast]) == -np.sign(s["slider_velocity"][fast]))
+
+
+def test_motion_cli_writes_csv_json_png(tmp_path):
+    from flexsid.cli import main
+
+    out = tmp_path / "m.csv"
+    js = tmp_path / "m.json"
+    png = tmp_path / "m.png"
+    assert main(["paper", "example2", "--model", "A", "--config", "motion", "--param", "youngs_modulus=7e13",
+                 "--param", "motion_step=0.2", "--param", "crank_speed=1.0", "--param", "motion_ramp=0.5",
+                 "--csv", str(out), "--json", str(js), "--plot", str(png)]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[0].split(",") == list(ex.MOTION_COLUMNS)
+    assert len(lines) > 20
+    d = json.loads(js.read_text())
+    assert set(d["series"]) == set(ex.MOTION_COLUMNS)
+    assert png.stat().st_size > 10_000
+    assert main(["paper", "example2", "--model", "A", "--config", "I", "--csv", str(out)]) == 2
+
+
+@pytest.mark.slow
+def test_ref_motion_does_not_depend_on_the_friction_regularisation():
+    """ref over one revolution with v_eps = 1e-3 and 1e-4 m/s: the slider position within 2 mm, the driving
+    and bending torques within 2 % of their range, the friction force away from the reversals within 0.1 N;
+    the friction force changes sign only where the sliding velocity does (no chattering)."""
+    a = ex.run_motion("ref", {"friction_velocity_scale": 1e-3})
+    b = ex.run_motion("ref", {"friction_velocity_scale": 1e-4})
+    sa = {k: np.asarray(v) for k, v in a.series.items()}
+    sb = {k: np.asarray(v) for k, v in b.series.items()}
+    assert np.abs(sa["slider_x"] - sb["slider_x"]).max() < 2e-3
+    for k in ("drive_torque", "Lb_node1_1", "Lb_node4_2"):
+        assert np.abs(sa[k] - sb[k]).max() < 0.02 * np.ptp(sa[k]), k
+    fast = np.abs(sa["slider_velocity"]) > 1e-2
+    assert np.abs(sa["friction_force"] - sb["friction_force"])[fast].max() < 0.1
+    for s in (sa, sb):
+        flips = np.flatnonzero(np.sign(s["friction_force"][1:]) != np.sign(s["friction_force"][:-1]))
+        vflips = np.flatnonzero(np.sign(s["slider_velocity"][1:]) != np.sign(s["slider_velocity"][:-1]))
+        assert len(flips) == len(vflips) <= 4
+        assert np.all(np.abs(flips - vflips) <= 1)
+    # ref stays in the range of the linearised equations during the motion: |theta| is not in the series,
+    # but the coupler's midpoint torque stays near its static value
+    assert 15.0 < sa["Lb_node4_2"].min() and sa["Lb_node4_2"].max() < 30.0

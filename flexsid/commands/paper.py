@@ -15,13 +15,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from flexsid.errors import UsageError
 
 
 def add_arguments(p):
     p.add_argument("example", choices=("example1", "example2"), help="which example of the paper")
     p.add_argument("--model", help="example1: C1..C7, T2, T7, B2, B7, B8 or ref; example2: A, B, C, D or ref")
-    p.add_argument("--config", choices=("I", "II"), help="configuration I (on the spring) or II (spring cut)")
+    p.add_argument("--config", choices=("I", "II", "motion"),
+                   help="example1: I (on the spring) or II (spring cut); example2: I (crank_angle), II (1 rad) or "
+                        "motion (one crank revolution with dry friction)")
     p.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
                    help="spring_stiffness, body2_mass, body2_inertia, youngs_modulus, t_release (repeatable)")
     p.add_argument("--no-geometric-stiffening", action="store_true", help="switch off the first-order terms")
@@ -29,7 +33,9 @@ def add_arguments(p):
                    help="configuration II: damped motion + static polish (default), statics from I (default of ref) "
                         "or statics from the hanging beam (default of T2, T7)")
     p.add_argument("--json", metavar="OUT", help="write the quantities (SI) to this JSON file")
-    p.add_argument("--plot", metavar="PNG", help="plot the configuration and F_n(x), L_b(x)")
+    p.add_argument("--plot", metavar="PNG", help="plot the configuration and F_n(x), L_b(x) (example2: the "
+                   "configuration, or the time histories of the motion)")
+    p.add_argument("--csv", metavar="OUT", help="example2 --config motion: write the time series (SI) as CSV")
     p.add_argument("--all", action="store_true", help="the whole Table 1 and eqs. (8)-(11) against the paper")
     p.add_argument("--doc", metavar="MD", default=None,
                    help="with --all: where to write the comparison (default docs/example1.md of the source tree)")
@@ -132,30 +138,44 @@ def _params2(items) -> dict:
 
 
 def _run_example2(args) -> int:
-    """``flexsid paper example2 --model A..D --config I|II [--param ...] [--json OUT]``; ``--all``: Table 3."""
+    """``flexsid paper example2 --model M --config I|II|motion [--param ...] [--json OUT] [--csv OUT] [--plot PNG]``;
+    ``--all``: Table 3 against the paper, docs/example2.md and Figures 14-16."""
     from flexsid.atomic import write_json
     from flexsid.paper import example2 as ex
 
     params = _params2(args.param)
     stiff = not args.no_geometric_stiffening
     if args.all:
-        pv = ex.paper_values()
-        out = {}
-        for model in ex.MODELS:
-            case = ex.run_case(model, "I", params, stiffening=stiff)
-            out[model] = case.values
-            print(f"example 2, model {model}, configuration I (crank angle {case.params['crank_angle']:g} rad), "
-                  f"{case.wall_s:.1f} s")
-            for r in ex.comparison(case, pv):
-                print(f"  {r['key']:15s} paper {r['paper']: 9.4g}  computed {r['computed']: 9.4f}  "
-                      f"deviation {r['deviation']:+.4f} {r['unit']}")
-        if args.json:
-            write_json(args.json, out)
-        return 0
+        return _run_all2(args, params, stiff)
     if not args.model or not args.config:
         raise UsageError("give --model and --config (or --all)")
     if args.model not in ex.MODELS:
         raise UsageError(f"--model must be one of {', '.join(ex.MODELS)} for example2, got {args.model!r}")
+    if args.route:
+        raise UsageError("--route belongs to example1")
+    if args.csv and args.config != "motion":
+        raise UsageError("--csv writes the time series of --config motion")
+    if args.config == "motion":
+        if not stiff:
+            raise UsageError("--no-geometric-stiffening is for the equilibria (configurations I and II)")
+        m = ex.run_motion(args.model, params)
+        s = m.series
+        print(f"example 2, model {m.model}, motion over one crank revolution (crank speed "
+              f"{m.params.get('crank_speed', 0.2):g} rad/s, {m.integrator['steps']} steps of generalized-alpha), "
+              f"{m.wall_s:.1f} s")
+        for k in ex.MOTION_COLUMNS[2:]:
+            v = np.asarray(s[k], float)
+            print(f"  {k:16s} min {v.min(): .6g}  max {v.max(): .6g}  end {v[-1]: .6g}")
+        if args.json:
+            write_json(args.json, {"model": m.model, "params": m.params, "series": s,
+                                   "integrator": {k: v for k, v in m.integrator.items() if not isinstance(v, dict)}})
+        if args.csv:
+            ex.write_motion_csv(m, args.csv)
+        if args.plot:
+            from flexsid.paper.example2_plots import plot_motion_series
+
+            plot_motion_series({m.model: m}, args.plot, f"example 2, model {m.model}: one crank revolution")
+        return 0
     case = ex.run_case(args.model, args.config, params, stiffening=stiff)
     print(f"example 2, model {case.model}, configuration {case.config} (statics at crank angle "
           f"{case.params['crank_angle']:g} rad), geometric stiffening {'on' if stiff else 'off'}, {case.wall_s:.1f} s")
@@ -163,4 +183,48 @@ def _run_example2(args) -> int:
         print(f"  {k:15s} {v: .6g} {ex.unit(k)}")
     if args.json:
         write_json(args.json, case.values)
+    if args.plot:
+        from flexsid.paper.example2_plots import plot_configurations
+
+        plot_configurations({f"{case.model}, configuration {case.config}": case}, args.plot,
+                            f"example 2, model {case.model}, configuration {case.config}")
+    return 0
+
+
+def _run_all2(args, params, stiff) -> int:
+    import time
+
+    from flexsid.atomic import write_json, write_text
+    from flexsid.paper import example2 as ex
+    from flexsid.paper.example2_doc import document, run_all
+
+    t0 = time.perf_counter()
+    print("example 2: Table 3 (configuration I of every model), configuration II, the motion")
+    res = run_all(params, stiffening=stiff)
+    pv = ex.paper_values()
+    for model in ex.MODELS:
+        case = res["cases"][(model, "I")]
+        print(f"example 2, model {model}, configuration I (crank angle {case.params['crank_angle']:g} rad), "
+              f"{case.wall_s:.1f} s")
+        for r in ex.comparison(case, pv):
+            print(f"  {r['key']:15s} paper {r['paper']: 9.4g}  computed {r['computed']: 9.4f}  "
+                  f"deviation {r['deviation']:+.4f} {r['unit']}")
+    root = Path(__file__).resolve().parents[2]
+    doc = Path(args.doc) if args.doc else root / "docs" / "example2.md"
+    figs = None
+    if not args.no_figures:
+        from flexsid.paper.example2_doc import figures
+
+        figdir = Path(args.figures) if args.figures else root / "docs" / "figures"
+        figs = figures(res, figdir)
+        for f in figs.values():
+            print(f"  figure {f}")
+        try:
+            figs = {k: str(Path(v).relative_to(doc.parent)) for k, v in figs.items()}
+        except ValueError:
+            figs = {k: str(v) for k, v in figs.items()}
+    if args.json:
+        write_json(args.json, {m: res["cases"][(m, "I")].values for m in ex.MODELS})
+    write_text(doc, document(pv, res, figs, time.perf_counter() - t0))
+    print(f"wrote {doc} ({time.perf_counter() - t0:.0f} s)")
     return 0

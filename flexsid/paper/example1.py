@@ -374,3 +374,53 @@ def format_table(rows: list[dict]) -> str:
                    f"| {r['source']} | {r['model']} | {r['key']} | {r['unit']} | {r['paper']:g} | "
                    f"{r['computed']:.2f} | {r['deviation']:+.2f} |\n" for r in rows)
     return head + body
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the qualitative findings of the paper's section 2.4, measured on the configuration-II solutions
+
+
+def _curve(case, key: str):
+    cv = case.curves[key]
+    x = np.asarray(cv["x"], float)
+    return x, 0.5 * (np.asarray(cv["left"], float) + np.asarray(cv["right"], float))
+
+
+def _extrema(y: np.ndarray) -> int:
+    d = np.sign(np.diff(y))
+    d = d[d != 0]
+    return int(np.sum(d[1:] != d[:-1]))
+
+
+def findings(cases: dict) -> dict:
+    """Section 2.4 of the paper, measured: ``cases`` maps (model, "II") -> Case (those present are used).
+
+    Per model: the largest deviation of F_n(x) and L_b(x) from ``ref`` (at ref's stations, N and N m), the
+    number of local extrema of L_b(x), the deviation of L_b from ref on [1.5, 1.8] m and on [0, 0.5] m (the
+    oscillation near x = l), F_n(0) - F_n(l), and |L_b(0)| (the dynamical boundary condition at A)."""
+    ref = cases.get(("ref", "II"))
+    out = {}
+    if ref is None:
+        return out
+    xr, Fr = _curve(ref, "Fn")
+    _, Lr = _curve(ref, "Lb")
+    for (model, cfg, *tag), c in cases.items():
+        if cfg != "II" or tag or model == "ref":
+            continue
+        x, F = _curve(c, "Fn")
+        _, Lb = _curve(c, "Lb")
+        eL = Lb - np.interp(x, xr, Lr)
+        near, far = (x >= 1.5) & (x <= 1.8), x <= 0.5
+        out[model] = {
+            "Fn_max_dev_vs_ref": float(np.abs(np.interp(xr, x, F) - Fr).max()),
+            "Lb_max_dev_vs_ref": float(np.abs(np.interp(xr, x, Lb) - Lr).max()),
+            "Lb_extrema": _extrema(Lb),
+            "Lb_dev_near_l": float(np.abs(eL[near]).max()),
+            "Lb_dev_near_0": float(np.abs(eL[far]).max()),
+            "Fn_0_minus_Fn_l": float(c.values["Fn_0"] - c.values["Fn_l"]),
+            "Lb_0_abs": float(abs(c.values["Lb_0"])),
+            "Fn_l": float(c.values["Fn_l"]), "Lb_l": float(c.values["Lb_l"]),
+            "F1_node3": float(c.values["F1_node3"]), "L3_node3": float(c.values["L3_node3"]),
+        }
+    out["ref"] = {"Fn_0_minus_Fn_l": float(ref.values["Fn_0"] - ref.values["Fn_l"]), "Lb_extrema": _extrema(Lr)}
+    return out

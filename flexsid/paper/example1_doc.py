@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 
-from .example1 import BEAM_MODELS, KEYS, UNIT, paper_units
+from .example1 import BEAM_MODELS, KEYS, UNIT, findings, paper_units
 
 # the issue's tolerances (positions mm, angles mrad, forces N, torques N m)
 TOL = {("Table 1, II", "pos"): 2.0, ("Table 1, II", "ang"): 5.0, ("Table 1, I", "pos"): 8.0,
@@ -136,6 +136,7 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
           f"{v['F1_node3']:.2f} | {v['Lb_half']:.3f} | {v['Lb_l']:.3f} | {v['L3_node3']:.3f} | "
           f"{c.extra['Fn_quadratic_0']:.4g} |")
     a("")
+    a(_findings_section(cases))
     a(NOTES)
     if figs:
         a("## Figures\n")
@@ -147,6 +148,52 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
       "notes explain (paper slips, the paper's own model limits) are tested against the value the "
       "explanation predicts, not against the printed number.\n")
     return "\n".join(L) + "\n"
+
+
+def _findings_section(cases: dict) -> str:
+    f = findings(cases)
+    if not f:
+        return ""
+    L = ["## The findings of the paper's section 2.4, measured (configuration II)\n",
+         "Deviations from `ref` at ref's stations (element ends, mean of both sides), N and N m; extrema: local "
+         "extrema of L_b(x) along the beam; 'near l' / 'near 0': the largest deviation of L_b from ref on "
+         "[1.5, 1.8] m / [0, 0.5] m.\n",
+         "| model | max dev F_n | max dev L_b | L_b extrema | L_b dev near l | L_b dev near 0 | F_n(0) - F_n(l) | "
+         "abs L_b(0) | F_n(l) | L_b(l) | F1_node3 | L3_node3 |",
+         "|" + "---|" * 12]
+    for m in BEAM_MODELS:
+        r = f.get(m)
+        if r is None:
+            continue
+        L.append(f"| {m} | {r['Fn_max_dev_vs_ref']:.2f} | {r['Lb_max_dev_vs_ref']:.3f} | {r['Lb_extrema']} | "
+                 f"{r['Lb_dev_near_l']:.3f} | {r['Lb_dev_near_0']:.3f} | {r['Fn_0_minus_Fn_l']:.2f} | {r['Lb_0_abs']:.3f} | "
+                 f"{r['Fn_l']:.2f} | {r['Lb_l']:.3f} | {r['F1_node3']:.2f} | {r['L3_node3']:.3f} |")
+    L.append(f"| ref | - | - | {f['ref']['Lb_extrema']} | - | - | {f['ref']['Fn_0_minus_Fn_l']:.2f} | - | - | - | - | - |")
+    L.append("")
+    g = lambda m, k: f[m][k] if m in f else float("nan")  # noqa: E731
+    L.append(f"- **C1-C3 give F_n(l) = 0 and L_b(l) = 0 while the bracket load is not zero**: F_n(l) = "
+             f"{g('C1', 'Fn_l'):.2f} / {g('C2', 'Fn_l'):.2f} / {g('C3', 'Fn_l'):.2f} N and L_b(l) = {g('C1', 'Lb_l'):.3f} / "
+             f"{g('C2', 'Lb_l'):.3f} / {g('C3', 'Lb_l'):.3f} N m against F1_node3 = {g('C3', 'F1_node3'):.1f} N and "
+             f"L3_node3 = {g('C3', 'L3_node3'):.2f} N m.")
+    L.append(f"- **C3 oscillates near x = l** (Gibbs-like): its L_b(x) has {g('C3', 'Lb_extrema')} local extrema "
+             f"(C7: {g('C7', 'Lb_extrema')}, ref: {f['ref']['Lb_extrema']}), and its deviation from ref grows from "
+             f"{g('C3', 'Lb_dev_near_0'):.2f} N m on [0, 0.5] m to {g('C3', 'Lb_dev_near_l'):.2f} N m on [1.5, 1.8] m "
+             f"and {g('C3', 'Lb_max_dev_vs_ref'):.2f} at x = l.")
+    L.append(f"- **C6, C7 and B8 match ref**: largest deviations {g('C6', 'Fn_max_dev_vs_ref'):.1f} / "
+             f"{g('C7', 'Fn_max_dev_vs_ref'):.1f} / {g('B8', 'Fn_max_dev_vs_ref'):.1f} N in F_n (ref's element-constant "
+             "F_n steps by half an element's weight, 4.9 N, at every station) and "
+             f"{g('C6', 'Lb_max_dev_vs_ref'):.2f} / {g('C7', 'Lb_max_dev_vs_ref'):.2f} / "
+             f"{g('B8', 'Lb_max_dev_vs_ref'):.2f} N m in L_b, against {g('C3', 'Fn_max_dev_vs_ref'):.0f} N and "
+             f"{g('C3', 'Lb_max_dev_vs_ref'):.1f} N m for C3.")
+    L.append(f"- **B7's F_n is equal at both ends**: F_n(0) - F_n(l) = {g('B7', 'Fn_0_minus_Fn_l'):.2f} N (ref: "
+             f"{f['ref']['Fn_0_minus_Fn_l']:.1f} N, B8: {g('B8', 'Fn_0_minus_Fn_l'):.1f} N): the free-free axial "
+             "eigenfunctions give F_n(0) = F_n(l) = 0 and the one static axial mode adds the same value at both ends.")
+    L.append(f"- **The T-models err more, at x = 0**: they violate L_b(0) = 0 (|L_b(0)| = {g('T2', 'Lb_0_abs'):.2f} / "
+             f"{g('T7', 'Lb_0_abs'):.2f} N m for T2 / T7, C2 / C7: {g('C2', 'Lb_0_abs'):.3f} / {g('C7', 'Lb_0_abs'):.4f}), "
+             f"and their L_b deviates from ref by up to {g('T2', 'Lb_max_dev_vs_ref'):.2f} / "
+             f"{g('T7', 'Lb_max_dev_vs_ref'):.2f} N m against {g('C2', 'Lb_max_dev_vs_ref'):.2f} / "
+             f"{g('C7', 'Lb_max_dev_vs_ref'):.2f} for C2 / C7.\n")
+    return "\n".join(L)
 
 
 CAPTIONS = {

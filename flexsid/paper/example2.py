@@ -46,7 +46,11 @@ from flexsid.errors import InputError
 from flexsid.paths import data_dir
 
 MODELS = ("A", "B", "C", "D", "ref")
-PARAMETERS = ("crank_angle", "slider_mass", "slider_inertia", "youngs_modulus")
+PARAMETERS = ("crank_angle", "slider_mass", "slider_inertia", "youngs_modulus", "coupler_length", "crank_speed",
+              "friction_coefficient", "friction_velocity_scale", "beam_damping", "motion_step", "motion_ramp")
+COUPLER_LENGTH = 2.0
+# the part of the coupler each coupler beam model stands for (its SID is made for coupler_length x this)
+COUPLER_PART = {"coupler": 1.0, "half": 0.5, "coupler_third": 1.0 / 3.0}
 KEYS = ("rho2_node2_1", "rho2_node4_2", "rho1_node6_3", "alpha3_node2_1", "alpha3_node3_2", "alpha3_node4_2",
         "alpha3_node5_2", "theta3_node2_1", "theta3_node3_2", "theta3_node5_2", "Lb_node1_1", "Lb_node4_2")
 YOUNGS = 7.0e10
@@ -91,12 +95,35 @@ def _check_model(model: str) -> None:
         raise InputError(f"--model must be one of {', '.join(MODELS)}, got {model!r}")
 
 
-def sid_file(beam: str, modeset: str, youngs_modulus: float = YOUNGS) -> Path:
-    """The SID of data/paper/example2/<beam>.toml with modesets/<modeset>.toml, made once and cached."""
+def sid_file(beam: str, modeset: str, youngs_modulus: float = YOUNGS, coupler_length: float = COUPLER_LENGTH) -> Path:
+    """The SID of data/paper/example2/<beam>.toml with modesets/<modeset>.toml, made once and cached; the
+    coupler beams are made for ``coupler_length`` (the whole coupler, or its half / third)."""
     from .sid_cache import cached_sid
 
+    over = {"material.youngs_modulus": float(youngs_modulus)}
+    if beam in COUPLER_PART and float(coupler_length) != COUPLER_LENGTH:
+        over["geometry.length"] = float(coupler_length) * COUPLER_PART[beam]
     return cached_sid(example_dir() / f"{beam}.toml", example_dir() / "modesets" / f"{modeset}.toml",
-                      {"material.youngs_modulus": float(youngs_modulus)}, cache_dir(), f"{beam}_{modeset}")
+                      over, cache_dir(), f"{beam}_{modeset}")
+
+
+def load_doc(model: str, params: dict, *, stiffening: bool = True, node_rotation: str | None = None):
+    """The system document of ``model`` with ``params`` (PARAMETERS) and its SIDs made for them."""
+    from mbs.system_file import load_system_file
+
+    _check_model(model)
+    for k in params:
+        if k not in PARAMETERS:
+            raise InputError(f"{k!r} is not a parameter of example 2 (parameters: {', '.join(PARAMETERS)})")
+    overrides = dict(params)
+    E = float(overrides.pop("youngs_modulus", YOUNGS))
+    Lc = float(overrides.get("coupler_length", COUPLER_LENGTH))
+    if not 0.6 < Lc < 100.0:
+        raise InputError(f"coupler_length must exceed the crank length 0.6 m (and be below 100 m), got {Lc}")
+    for name, (beam, ms) in SIDS[model].items():
+        overrides[name] = str(sid_file(beam, ms, E, Lc))
+    return load_system_file(system_path(model), overrides, stiffening=None if stiffening else False,
+                            node_rotation=node_rotation), E
 
 
 @dataclass
@@ -107,6 +134,31 @@ class Case:
     values: dict
     extra: dict = field(default_factory=dict)
     wall_s: float = 0.0
+
+
+def _sid_paths(doc) -> dict:
+    """body name -> its SID file (the flexible bodies of the document)."""
+    out = {}
+    for b in doc.data.get("bodies", []):
+        if b.get("type") == "flexible":
+            p = Path(str(b["sid"]))
+            out[b["name"]] = p if p.is_absolute() else doc.folder / p
+    return out
+
+
+def shapes(doc, states: dict) -> dict:
+    """Inertial (x, y) polylines of the bodies for plots: flexible bodies along their SID mesh points, the
+    slider as its origin. ``states``: body -> (position, alpha3, q)."""
+    from .example1 import _beam_shape
+
+    paths = _sid_paths(doc)
+    out = {}
+    for name, (pos, a3, q) in states.items():
+        if name in paths:
+            out[name] = _beam_shape(paths[name], {"position": pos, "alpha3": a3, "q": q}).tolist()
+        else:
+            out[name] = [list(pos[:2])]
+    return out
 
 
 def _station(bf: dict, key: str, x: float) -> float:
@@ -121,15 +173,11 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
              node_rotation: str | None = None) -> Case:
     """Configuration ``I`` (crank_angle, default 0) or ``II`` (crank_angle 1 rad) of ``model``."""
     from mbs.runner import run_analyses
-    from mbs.system_file import load_system_file
 
     _check_model(model)
     if config not in CONFIG_ANGLE:
         raise InputError(f"--config must be I or II, got {config!r}")
     params = dict(params or {})
-    for k in params:
-        if k not in PARAMETERS:
-            raise InputError(f"{k!r} is not a parameter of example 2 (parameters: {', '.join(PARAMETERS)})")
     if config == "II":
         if "crank_angle" in params and float(params["crank_angle"]) != CONFIG_ANGLE["II"]:
             raise InputError("configuration II is the equilibrium at crank_angle = 1 rad; give another "
@@ -137,12 +185,8 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
         params["crank_angle"] = CONFIG_ANGLE["II"]
     params.setdefault("crank_angle", CONFIG_ANGLE["I"])
     t0 = time.perf_counter()
-    E = float(params.pop("youngs_modulus", YOUNGS))
-    overrides = dict(params)
-    for name, (beam, ms) in SIDS[model].items():
-        overrides[name] = str(sid_file(beam, ms, E))
-    doc = load_system_file(system_path(model), overrides, stiffening=None if stiffening else False,
-                           node_rotation=node_rotation)
+    doc, E = load_doc(model, params, stiffening=stiffening, node_rotation=node_rotation)
+    params.pop("youngs_modulus", None)
     res = run_analyses(doc, "equilibrium", progress=False)["equilibrium"]
     fin = res["final"]
     out, bodies = fin["outputs"], fin["bodies"]
@@ -171,10 +215,11 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
     ra = out["reaction_A"]
     v["Lb_node1_1"] = -float(ra["drive_torque"])
     extra["Lb_node1_1_modal"] = _station(out["crank_forces"], "L_b", 0.0)
+    Lc = float(params.get("coupler_length", COUPLER_LENGTH))
     if model == "A":
-        v["Lb_node4_2"] = _station(out["coupler_forces"], "L_b", 1.0)
+        v["Lb_node4_2"] = _station(out["coupler_forces"], "L_b", Lc / 2.0)
     elif model == "ref":
-        v["Lb_node4_2"] = _station(out["coupler_forces"], "L_b", 1.0 / 3.0)
+        v["Lb_node4_2"] = _station(out["coupler_forces"], "L_b", Lc / 6.0)
     else:
         # node 4,2 is the bracket: the tip of coupler1 and the root of coupler2; reported: the root of
         # coupler2 (a cantilever mode's moment vanishes at its tip, so coupler1's value is 0 in model C,
@@ -185,6 +230,7 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
         extra["Lb_node4_2_coupler1_end"], extra["Lb_node4_2_coupler2_root"] = l1, r2
     extra["newton_iterations"] = res["newton"]["iterations"]
     extra["body_alpha3"] = {b: float(bodies[b]["alpha3"]) for b in bodies}
+    extra["shapes"] = shapes(doc, {b: (bodies[b]["position"], bodies[b]["alpha3"], bodies[b]["q"]) for b in bodies})
     v = {k: v[k] for k in KEYS}
     return Case(model, config, {**params, "youngs_modulus": E}, v, extra, time.perf_counter() - t0)
 
@@ -209,3 +255,103 @@ def comparison(case: Case, pv: dict | None = None) -> list[dict]:
     tab = pv["table3_configuration_I"][case.model]
     return [{"key": k, "unit": unit(k), "paper": tab[k], "computed": case.values[k],
              "deviation": case.values[k] - tab[k]} for k in KEYS]
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the motion over one crank revolution (Figures 14, 15 of the paper for model A; the issue asks for ref)
+
+MOTION_OUTPUTS = ("nodes", "reaction_A", "friction", "crank_forces", "coupler_forces", "coupler2_forces")
+MOTION_COLUMNS = ("t", "crank_angle", "slider_x", "drive_torque", "friction_force", "normal_force", "slider_velocity",
+                  "Lb_node1_1", "Lb_node4_2")
+
+
+@dataclass
+class Motion:
+    model: str
+    params: dict
+    series: dict  # column -> list (MOTION_COLUMNS)
+    integrator: dict
+    shapes: list = field(default_factory=list)  # [(t, {body: xy (n, 2)})] at a few times
+    wall_s: float = 0.0
+    error: str | None = None  # the integrator's message where the run stopped early (``partial=True``)
+
+
+def _lb(cols: dict, prefix: str, x: float) -> np.ndarray:
+    """L_b at station x (mean of both sides) from the flattened internal-force columns of a time series."""
+    xs = np.array([cols[f"{prefix}.x.{k}"][0] for k in range(10_000) if f"{prefix}.x.{k}" in cols])
+    i = np.flatnonzero(np.isclose(xs, x))
+    if not i.size:
+        raise InputError(f"no section station at x = {x} m")
+    return 0.5 * (np.asarray(cols[f"{prefix}.L_b_left.{i[0]}"]) + np.asarray(cols[f"{prefix}.L_b_right.{i[-1]}"]))
+
+
+def run_motion(model: str = "ref", params: dict | None = None, *, shapes_at=None, partial: bool = False,
+               stiffening: bool = True) -> Motion:
+    """One crank revolution from configuration I (crank_angle): the crank speed ramps up from 0 to crank_speed in
+    motion_ramp (spin-up profile), dry friction in the guide (friction_coefficient, regularisation
+    friction_velocity_scale), generalized-alpha with motion_step. ``partial``: where the integration fails,
+    return what was computed (``error`` says why) instead of raising.
+
+    Series (SI): crank angle beta = crank_angle + crank_speed t, slider position x of O3, the driving
+    torque mu3 at A, the friction force on the slider (along x), the guide's normal force |N|, the slider
+    velocity, the bending torques L_b at node 1,1 (modal, crank root) and at node 4,2 (modal, coupler
+    midpoint, as in Table 3)."""
+    from mbs.runner import run_analyses
+
+    t0 = time.perf_counter()
+    params = dict(params or {})
+    doc, E = load_doc(model, params, stiffening=stiffening)
+    doc.outputs = [o for o in doc.outputs if o.get("name") in MOTION_OUTPUTS]
+    bodies = [b["name"] for b in doc.data.get("bodies", [])]
+    doc.outputs += [{"name": f"state_{b}", "type": "coordinates", "body": b} for b in bodies]
+    from mbs.dynamics import IntegrationFailed
+
+    error = None
+    try:
+        res = run_analyses(doc, "motion", progress=False)
+    except IntegrationFailed as exc:
+        if not partial or "time_series" not in exc.results.get("motion", {}):
+            raise
+        res, error = exc.results, exc.message
+    mo = res["motion"]
+    ts = mo["time_series"]
+    c = ts["columns"]
+    t = np.asarray(ts["t"], float)
+    beta0 = float(params.get("crank_angle", CONFIG_ANGLE["I"]))
+    from mbs.joints import Drive
+
+    drive = Drive("spinup", angle0=beta0, omega=float(doc.params["crank_speed"]),
+                  ramp_time=float(doc.params["motion_ramp"]))
+    Lc = float(params.get("coupler_length", COUPLER_LENGTH))
+    series = {
+        "t": t, "crank_angle": np.array([drive(tk)[0] for tk in t]), "slider_x": np.asarray(c["nodes.slider.origin.x"]),
+        "drive_torque": np.asarray(c["reaction_A.drive_torque"]),
+        "friction_force": np.asarray(c["friction.force"]), "normal_force": np.asarray(c["friction.normal"]),
+        "slider_velocity": np.asarray(c["friction.velocity"]), "Lb_node1_1": _lb(c, "crank_forces", 0.0),
+    }
+    if model == "A":
+        series["Lb_node4_2"] = _lb(c, "coupler_forces", Lc / 2.0)
+    elif model == "ref":
+        series["Lb_node4_2"] = _lb(c, "coupler_forces", Lc / 6.0)
+    else:  # node 4,2 is the bracket: the root of the second half, as in Table 3
+        series["Lb_node4_2"] = _lb(c, "coupler2_forces", 0.0)
+    snaps = []
+    for tk in (shapes_at if shapes_at is not None else np.linspace(0.0, t[-1], 13)):
+        k = int(np.argmin(np.abs(t - tk)))
+        st = {}
+        for b in bodies:
+            pre = f"state_{b}."
+            q = [c[f"{pre}q{i}"][k] for i in range(1, 100) if f"{pre}q{i}" in c]
+            st[b] = ([c[pre + "position.x"][k], c[pre + "position.y"][k], 0.0], c[pre + "alpha3"][k], q)
+        snaps.append((float(t[k]), shapes(doc, st)))
+    return Motion(model, {**params, "youngs_modulus": E}, {k: np.asarray(v).tolist() for k, v in series.items()},
+                  mo["integrator"], snaps, time.perf_counter() - t0, error)
+
+
+def write_motion_csv(motion: Motion, path) -> None:
+    """The motion's series as CSV (one row per sample, columns MOTION_COLUMNS, SI units), atomically."""
+    from flexsid.atomic import write_text
+
+    cols = [np.asarray(motion.series[k], float) for k in MOTION_COLUMNS]
+    lines = [",".join(MOTION_COLUMNS)] + [",".join(f"{v:.10g}" for v in row) for row in zip(*cols)]
+    write_text(path, "\n".join(lines) + "\n")
