@@ -197,7 +197,7 @@ def test_section_2_4_findings():
     assert f["C3"]["Lb_dev_near_l"] > 3.0 * f["C3"]["Lb_dev_near_0"]
     # C6, C7, B8 match ref (F_n within ref's element steps plus a little, L_b within 1 N m); C3 does not
     for m in ("C6", "C7", "B8"):
-        assert f[m]["Fn_max_dev_vs_ref"] < 15.0 and f[m]["Lb_max_dev_vs_ref"] < 1.0, m
+        assert f[m]["Fn_max_dev_vs_ref"] < 15.0 and f[m]["Lb_max_dev_vs_ref"] < 1.0, m  # measured 11.8, 4.2, 3.3 N
     assert f["C3"]["Fn_max_dev_vs_ref"] > 40.0 and f["C3"]["Lb_max_dev_vs_ref"] > 10.0
     # B7: equal F_n at both ends (ref differs by about 90 N between them), B8 not
     assert abs(f["B7"]["Fn_0_minus_Fn_l"]) < 1.0 and f["B8"]["Fn_0_minus_Fn_l"] > 80.0

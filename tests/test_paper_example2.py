@@ -185,15 +185,15 @@ def test_motion_cli_writes_csv_json_png(tmp_path):
 @pytest.mark.slow
 def test_ref_motion_does_not_depend_on_the_friction_regularisation():
     """ref over one revolution with v_eps = 1e-3 and 1e-4 m/s: the slider position within 2 mm, the driving
-    and bending torques within 2 % of their range, the friction force away from the reversals within 0.1 N;
+    and bending torques within 1 % of their largest value, the friction force away from the reversals within 0.1 N;
     the friction force changes sign only where the sliding velocity does (no chattering)."""
     a = ex.run_motion("ref", {"friction_velocity_scale": 1e-3})
     b = ex.run_motion("ref", {"friction_velocity_scale": 1e-4})
     sa = {k: np.asarray(v) for k, v in a.series.items()}
     sb = {k: np.asarray(v) for k, v in b.series.items()}
     assert np.abs(sa["slider_x"] - sb["slider_x"]).max() < 2e-3
-    for k in ("drive_torque", "Lb_node1_1", "Lb_node4_2"):
-        assert np.abs(sa[k] - sb[k]).max() < 0.02 * np.ptp(sa[k]), k
+    for k in ("drive_torque", "Lb_node1_1", "Lb_node4_2"):  # measured: 0.5 % of the largest value
+        assert np.abs(sa[k] - sb[k]).max() < 0.01 * np.abs(sa[k]).max(), k
     fast = np.abs(sa["slider_velocity"]) > 1e-2
     assert np.abs(sa["friction_force"] - sb["friction_force"])[fast].max() < 0.1
     for s in (sa, sb):

@@ -381,9 +381,13 @@ def format_table(rows: list[dict]) -> str:
 
 
 def _curve(case, key: str):
+    """(x, value) at the distinct stations of a curve: the mean of both sides, and of the bodies that meet
+    at a station (``ref``: the two elements at a node)."""
     cv = case.curves[key]
     x = np.asarray(cv["x"], float)
-    return x, 0.5 * (np.asarray(cv["left"], float) + np.asarray(cv["right"], float))
+    y = 0.5 * (np.asarray(cv["left"], float) + np.asarray(cv["right"], float))
+    xu, inv = np.unique(np.round(x, 12), return_inverse=True)
+    return xu, np.bincount(inv, y) / np.bincount(inv)
 
 
 def _extrema(y: np.ndarray) -> int:

@@ -155,7 +155,7 @@ def _findings_section(cases: dict) -> str:
     if not f:
         return ""
     L = ["## The findings of the paper's section 2.4, measured (configuration II)\n",
-         "Deviations from `ref` at ref's stations (element ends, mean of both sides), N and N m; extrema: local "
+         "Deviations from `ref` at ref's nodes (the mean of both sides and of both elements there), N and N m; extrema: local "
          "extrema of L_b(x) along the beam; 'near l' / 'near 0': the largest deviation of L_b from ref on "
          "[1.5, 1.8] m / [0, 0.5] m.\n",
          "| model | max dev F_n | max dev L_b | L_b extrema | L_b dev near l | L_b dev near 0 | F_n(0) - F_n(l) | "
@@ -180,8 +180,9 @@ def _findings_section(cases: dict) -> str:
              f"{g('C3', 'Lb_dev_near_0'):.2f} N m on [0, 0.5] m to {g('C3', 'Lb_dev_near_l'):.2f} N m on [1.5, 1.8] m "
              f"and {g('C3', 'Lb_max_dev_vs_ref'):.2f} at x = l.")
     L.append(f"- **C6, C7 and B8 match ref**: largest deviations {g('C6', 'Fn_max_dev_vs_ref'):.1f} / "
-             f"{g('C7', 'Fn_max_dev_vs_ref'):.1f} / {g('B8', 'Fn_max_dev_vs_ref'):.1f} N in F_n (ref's element-constant "
-             "F_n steps by half an element's weight, 4.9 N, at every station) and "
+             f"{g('C7', 'Fn_max_dev_vs_ref'):.1f} / {g('B8', 'Fn_max_dev_vs_ref'):.1f} N in F_n (ref's F_n is constant per "
+             "element and jumps by an element's weight, 9.9 N, at a node; its node values here are the mean of the two "
+             "elements) and "
              f"{g('C6', 'Lb_max_dev_vs_ref'):.2f} / {g('C7', 'Lb_max_dev_vs_ref'):.2f} / "
              f"{g('B8', 'Lb_max_dev_vs_ref'):.2f} N m in L_b, against {g('C3', 'Fn_max_dev_vs_ref'):.0f} N and "
              f"{g('C3', 'Lb_max_dev_vs_ref'):.1f} N m for C3.")
