@@ -2,11 +2,10 @@
 
 import json
 
-import numpy as np
 import pytest
 
 from flexsid.errors import InputError, UsageError
-from test_mbs_helpers import sid_file, tmp_dir, write_system
+from test_mbs_helpers import tmp_dir, write_system
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 PENDULUM = ROOT / "data" / "systems" / "pendulum_rigid.toml"

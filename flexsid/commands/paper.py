@@ -89,6 +89,23 @@ def run(args) -> int:
     return 0
 
 
+def _doc_and_figures(args, name: str, make_figures):
+    """Where --all writes its document (``--doc``, default docs/NAME of the source tree) and the figures made
+    by ``make_figures(folder)`` (``--figures``, default docs/figures; none with ``--no-figures``), the figure
+    paths relative to the document where they can be."""
+    root = Path(__file__).resolve().parents[2]
+    doc = Path(args.doc) if args.doc else root / "docs" / name
+    if args.no_figures:
+        return doc, None
+    figs = make_figures(Path(args.figures) if args.figures else root / "docs" / "figures")
+    for f in figs.values():
+        print(f"  figure {f}")
+    try:
+        return doc, {k: str(Path(v).relative_to(doc.parent)) for k, v in figs.items()}
+    except ValueError:
+        return doc, {k: str(v) for k, v in figs.items()}
+
+
 def _run_all(args, params) -> int:
     import time
 
@@ -102,20 +119,9 @@ def _run_all(args, params) -> int:
     pv = ex.paper_values()
     rows = ex.comparison_rows(pv, cases)
     print(ex.format_table(rows))
-    root = Path(__file__).resolve().parents[2]
-    doc = Path(args.doc) if args.doc else root / "docs" / "example1.md"
-    figs = None
-    if not args.no_figures:
-        from flexsid.paper.example1_plots import all_figures
+    from flexsid.paper.example1_plots import all_figures
 
-        figdir = Path(args.figures) if args.figures else root / "docs" / "figures"
-        figs = all_figures(cases, figdir)
-        for f in figs.values():
-            print(f"  figure {f}")
-        try:
-            figs = {k: str(Path(v).relative_to(doc.parent)) for k, v in figs.items()}
-        except ValueError:
-            figs = {k: str(v) for k, v in figs.items()}
+    doc, figs = _doc_and_figures(args, "example1.md", lambda figdir: all_figures(cases, figdir))
     write_text(doc, document(pv, cases, rows, figs, time.perf_counter() - t0))
     print(f"wrote {doc} ({time.perf_counter() - t0:.0f} s)")
     return 0
@@ -209,20 +215,9 @@ def _run_all2(args, params, stiff) -> int:
         for r in ex.comparison(case, pv):
             print(f"  {r['key']:15s} paper {r['paper']: 9.4g}  computed {r['computed']: 9.4f}  "
                   f"deviation {r['deviation']:+.4f} {r['unit']}")
-    root = Path(__file__).resolve().parents[2]
-    doc = Path(args.doc) if args.doc else root / "docs" / "example2.md"
-    figs = None
-    if not args.no_figures:
-        from flexsid.paper.example2_doc import figures
+    from flexsid.paper.example2_doc import figures
 
-        figdir = Path(args.figures) if args.figures else root / "docs" / "figures"
-        figs = figures(res, figdir)
-        for f in figs.values():
-            print(f"  figure {f}")
-        try:
-            figs = {k: str(Path(v).relative_to(doc.parent)) for k, v in figs.items()}
-        except ValueError:
-            figs = {k: str(v) for k, v in figs.items()}
+    doc, figs = _doc_and_figures(args, "example2.md", lambda figdir: figures(res, figdir))
     if args.json:
         write_json(args.json, {m: res["cases"][(m, "I")].values for m in ex.MODELS})
     write_text(doc, document(pv, res, figs, time.perf_counter() - t0))

@@ -186,7 +186,7 @@ def document(pv: dict, res: dict, figs: dict | None, wall: float) -> str:
       f"{max(abs(R[k] - t3['anc'][k]) for k in ('Lb_node1_1', 'Lb_node4_2')):.2f} N m; the paper's own ref is within "
       f"{1e3 * dpap:.0f} mm of anc (the slider), so the computed ref sits where the paper's does.")
     th = {m: max(abs(cases[(m, "I")].values[k]) for k in KEYS if k.startswith("theta")) for m in MODELS}
-    a(f"- Rotational deformation relative to the body frames (largest |theta3| of the table): "
+    a("- Rotational deformation relative to the body frames (largest |theta3| of the table): "
       + ", ".join(f"{m} {th[m]:.3f} rad" for m in MODELS)
       + f". For `ref` it stays below 0.1 rad ({th['ref']:.3f}); for A it reaches {th['A']:.3f} rad = "
       f"{np.degrees(th['A']):.1f} deg. The linearised equations of the floating frame (the paper's [1, eq. (26)]) "
@@ -228,7 +228,7 @@ def document(pv: dict, res: dict, figs: dict | None, wall: float) -> str:
 
 
 def _motion_section(motions: dict, params: dict) -> str:
-    m, mt, mA = motions["ref"], motions["ref_tight"], motions["A"]
+    m, mt = motions["ref"], motions["ref_tight"]
     s = {k: np.asarray(v, float) for k, v in m.series.items()}
     st = {k: np.asarray(v, float) for k, v in mt.series.items()}
     vs = float(params.get("friction_velocity_scale", 1e-3))
@@ -287,7 +287,7 @@ def _model_A_motion(motions: dict) -> str:
             "4.6 rad of crank angle, without saying why). Two runs locate the cause: without friction the growth "
             f"is the same and the run stops at {end(nf) if nf.error else 'no point (it completes)'}; without the "
             "geometric stiffening terms (`--no-geometric-stiffening`) the motion "
-            + (f"completes the revolution" if ns.error is None else f"stops at {end(ns)}")
+            + ("completes the revolution" if ns.error is None else f"stops at {end(ns)}")
             + ". So it is the first-order stiffening terms acting on model A's deformation (theta3 of 0.5 rad), not "
             "the friction. A probable mechanism: joint reactions enter the body equations through phi(q) = phi0 + "
             "phi1 q (Gf) while the joints hold the linear node position o0 + phi0 q (G), so a reaction does the "
