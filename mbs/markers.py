@@ -135,6 +135,7 @@ class MarkerSet:
             }
             if node_rotation == "exponential":
                 d["Psi"] = _rotation_rates(d["A0"], d["A1"], [markers[i] for i in ids])
+                d["planar"] = not np.any(d["Psi"][:, :2, :])  # node rotations about z only (a planar SID)
             d["has_phi1"] = bool(np.any(d["phi1"]))
             d["has_psi1"] = bool(np.any(d["psi1"]))
             for k, i in enumerate(ids):
@@ -171,15 +172,31 @@ class MarkerSet:
                 q, qd = X[s, 7:], U[s, 6:]
                 o = d["o0"] + _mv(d["o1"], q)
                 oq = _mv(d["o1"], qd)  # o_dot in body coordinates
-                if expo:
+                if expo and d["planar"]:
+                    # rotations about z: exp is the plane rotation, J = I, and the rate term vanishes
+                    psz = d["Psi"][:, 2, :]
+                    thz, thdz = (psz * q).sum(axis=-1), (psz * qd).sum(axis=-1)
+                    cz, sz = np.cos(thz), np.sin(thz)
+                    E = np.zeros((len(ids), 3, 3))
+                    E[:, 0, 0] = E[:, 1, 1] = cz
+                    E[:, 0, 1], E[:, 1, 0], E[:, 2, 2] = -sz, sz, 1.0
+                    Jl = None
+                    Ab = E @ d["A0"]
+                    Om = np.zeros((len(ids), 3))
+                    Om[:, 2] = thdz
+                    S = skew(Om)
+                    aq = S @ Ab
+                    bdd = S @ aq
+                elif expo:
                     th, thd = _mv(d["Psi"], q), _mv(d["Psi"], qd)
                     E, Jl = exp_map(th)
                     Ab = E @ d["A0"]
                     Om = _mv(Jl, thd)  # angular velocity of the node relative to the body (body coords)
-                    aq = skew(Om) @ Ab  # A_b_dot (elastic part)
+                    S = skew(Om)
+                    aq = S @ Ab  # A_b_dot (elastic part)
                     # velocity part of A_b_ddot: (Om_dot_v x) A_b + Om x (Om x A_b)
                     Omd = left_jacobian_rate(th, thd)
-                    bdd = (skew(Omd) + skew(Om) @ skew(Om)) @ Ab
+                    bdd = (skew(Omd) + S @ S) @ Ab
                 else:
                     Ab = d["A0"] + (d["A1"] @ q[:, None, :, None])[..., 0]
                     aq = (d["A1"] @ qd[:, None, :, None])[..., 0]  # A_b_dot (elastic part)
@@ -224,7 +241,7 @@ class MarkerSet:
             if nq:
                 J[:, 0:3, 6:] = R @ d["o1"]
                 if expo:
-                    rot = Jl @ d["Psi"]  # d(node rotation)/dq in body coordinates (3, nq)
+                    rot = d["Psi"] if Jl is None else Jl @ d["Psi"]  # d(node rotation)/dq, body coordinates
                     J[:, 3:12, 6:] = -(sk[:, 1:] @ (R @ rot)[:, None]).reshape(nm, 9, nq)
                 else:
                     RA1 = (R[:, None] @ d["A1"].transpose(0, 2, 1, 3))  # (nm, c, 3, nq)

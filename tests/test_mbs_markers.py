@@ -68,3 +68,30 @@ def test_marker_rates_and_jacobian_match_finite_differences(node_rotation):
         assert np.abs(A.T @ A - np.eye(3)).max() < 1e-13  # a rotation
         W = s0.Ad[0] @ A.T
         assert np.abs(np.array([W[2, 1], W[0, 2], W[1, 0]]) - s0.omega[0]).max() < 1e-12
+
+
+def test_planar_shortcut_equals_the_general_exponential():
+    """A node that turns about z only takes the plane-rotation branch; forced through the general exp/J path
+    it gives the same marker state to round-off."""
+    rng = np.random.default_rng(11)
+    psi0 = np.zeros((3, NQ))
+    psi0[2] = rng.normal(size=NQ) * 0.4
+    phi0 = np.zeros((3, NQ))
+    phi0[:2] = rng.normal(size=(2, NQ)) * 0.2
+    AP1 = np.stack([skew(psi0[:, k]) for k in range(NQ)], axis=2)
+    nd = NodeData("n", np.array([1.0, 0.2, 0.0]), phi0, phi0, np.zeros((3, NQ, NQ)), psi0,
+                  np.zeros((3, NQ, NQ)), np.eye(3), AP1)
+    mk = Marker("body.n", 0, nd, matrix_from_rotvec([0.0, 0.0, 0.5]))
+    group = SimpleNamespace(nq=NQ, nv=6 + NQ)
+    x0 = np.concatenate([[0.3, -0.4, 0.0], [1.0, 0.0, 0.0, 0.0], rng.normal(size=NQ) * 0.4])
+    u = np.concatenate([[0.2, 0.1, 0.0], [0.0, 0.0, 0.3], rng.normal(size=NQ) * 0.9])
+    R0 = matrix_from_rotvec([0.0, 0.0, -0.7])
+    states = []
+    for planar in (True, False):
+        ms = MarkerSet([mk], np.array([0]), np.array([0]), [group], [np.arange(6 + NQ)], 6 + NQ)
+        assert ms.per_group[0]["planar"]
+        ms.per_group[0]["planar"] = planar
+        states.append(_at(ms, group, x0, R0, u, 0.0, jac=True))
+    a, b = states
+    for name in ("p", "A", "pd", "Ad", "pdd", "Add", "omega", "MJ", "MJf", "W"):
+        assert np.abs(getattr(a, name) - getattr(b, name)).max() < 1e-13, name
