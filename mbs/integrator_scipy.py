@@ -10,7 +10,7 @@ value in its difference array. LSODA cannot be corrected in place and runs witho
 
 Error control is scipy's (rtol, atol per component); atol is scaled per coordinate: metres for
 translations, radians for rotations, and for an elastic coordinate q_k the atol divided by the
-largest node displacement of mode k (so that every tolerance is a displacement).
+displacement of mode k (``coordinate_scales``; so that every tolerance is a displacement).
 """
 
 from __future__ import annotations
@@ -22,13 +22,16 @@ METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA, "DOP853": DOP853, "RK45":
 
 
 def coordinate_scales(system) -> tuple[np.ndarray, np.ndarray]:
-    """Per-coordinate scale of x and u: 1 for r, p, v, omega; 1/max|phi_k| for q_k."""
+    """Per-coordinate scale of x and u: 1 for r, p, v, omega; 1/d_k for q_k, d_k the displacement of mode k:
+    the larger of its largest SID node displacement and its mass-weighted RMS displacement sqrt(Me_kk / m)
+    (a mode that hardly moves the SID nodes, e.g. an axial mode with nodes at the SID nodes, still gets
+    the size of its motion)."""
     sx = np.ones(system.nx)
     su = np.ones(system.nv)
     for k, b in enumerate(system.bodies):
         d = b.data
         if d.nq:
-            mx = np.zeros(d.nq)
+            mx = np.sqrt(np.maximum(np.diag(np.asarray(d.Me, float)), 0.0) / max(float(d.mass), 1e-300))
             for nd in d.nodes.values():
                 mx = np.maximum(mx, np.abs(nd.phi0).max(axis=0))
             mx[mx == 0] = 1.0

@@ -140,6 +140,7 @@ def test_configuration_II_table1(model):
 @pytest.mark.slow
 def test_ref_configuration_II():
     c = case("ref", "II")
+    assert c.route == "dynamic"  # the released motion of the 10 bodies, then the static polish
     check_table1(c, T1["configuration_II"]["ref"], 2.0, 5.0, skip=("rho2_node3",))
     # rho2_node3: the paper's anc value (-1991), not its ref value (-1999)
     assert abs(1e3 * c.values["rho2_node3"] - T1["configuration_II"]["anc"]["rho2_node3"]) < 2.0

@@ -50,7 +50,7 @@ def _params(items) -> dict:
     from flexsid.paper.example1 import PARAMETERS
 
     out = parse_overrides(items)
-    allowed = PARAMETERS + ("t_release", "beta_damping", "damping", "spring_length")
+    allowed = PARAMETERS + ("t_release", "release_step", "beta_damping", "damping", "spring_length")
     for k in out:
         if k not in allowed:
             raise UsageError(f"--param {k!r} is not a parameter of example 1 (parameters: {', '.join(allowed)})")

@@ -80,10 +80,8 @@ ROUTES = ("dynamic", "static", "hanging")
 
 
 def default_route(model: str) -> str:
-    """Configuration II: the damped motion from I (one-body chord / Buckens models), statics from I (ref),
-    statics from the hanging beam (tangent models: their configuration I lies outside their linear range)."""
-    if model == "ref":
-        return "static"
+    """Configuration II: the damped motion from I (chord / Buckens models and ref), statics from the hanging
+    beam (tangent models: their configuration I lies outside their linear range)."""
     if model.startswith("T"):
         return "hanging"
     return "dynamic"
