@@ -197,6 +197,8 @@ def _findings_section(cases: dict) -> str:
 
 
 CAPTIONS = {
+    "fig5": "Figure 5. Shape functions of the models C2, C4, C5, C6, T2, T7, B2, B7 and B8 (axial dotted, lateral "
+            "solid; here each scaled to a largest value of 1).",
     "fig6": "Figure 6. Equilibrium configurations I and II of the beam structure. (Here: C7 with and without "
             "geometric stiffening, the rigid beam, and ref in configuration II; body 2 drawn thick.)",
     "fig7": "Figure 7. Motion of the beam structure from equilibrium configuration I to equilibrium configuration "

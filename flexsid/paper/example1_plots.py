@@ -73,10 +73,51 @@ def _save(fig, path):
     fig.clf()
 
 
+FIG5_MODELS = ("C2", "C4", "C5", "C6", "T2", "T7", "B2", "B7", "B8")
+
+
+def plot_shape_functions(path, models=FIG5_MODELS) -> Path:
+    """Figure 5: the shape functions of the mode sets on the paper beam, axial W1 dotted, lateral W2 solid,
+    each scaled to a largest value of 1 (one panel per mode set)."""
+    from preprocess.model_file import load_model
+    from reducer.basis import build_basis
+    from reducer.modeset import load_modeset
+
+    from flexsid.paths import data_dir
+
+    plt = _plt()
+    model = load_model(data_dir() / "models" / "paper_beam.toml")
+    x = np.linspace(0.0, 2.0, 401)
+    ncols = 3
+    nrows = int(np.ceil(len(models) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.0 * ncols, 2.6 * nrows), squeeze=False, sharex=True)
+    for k, name in enumerate(models):
+        ax = axes[k // ncols][k % ncols]
+        basis = build_basis(model, load_modeset(name))
+        f = model.meta["fields_at"](basis.shapes, x)
+        for j, kind in enumerate(basis.kinds):
+            w = f["u"][:, j] if kind == "axial" else f["v"][:, j]
+            sc = max(float(np.abs(w).max()), 1e-300)
+            ax.plot(x, w / sc, ":" if kind == "axial" else "-", lw=1.2, color=f"C{j % 10}")
+        ax.axhline(0.0, color="0.7", lw=0.6)
+        ax.set_title(f"{name}: {basis.count} shape functions", fontsize=9)
+        ax.set_ylim(-1.15, 1.15)
+        ax.tick_params(labelsize=7)
+    for k in range(len(models), nrows * ncols):
+        axes[k // ncols][k % ncols].axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("x [m]", fontsize=8)
+    fig.suptitle("Example 1, Figure 5: shape functions (axial W1 dotted, lateral W2 solid, scaled to 1)", fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return Path(path)
+
+
 def all_figures(cases: dict, figdir) -> dict:
     plt = _plt()
     figdir = Path(figdir)
-    out = {}
+    out = {"fig5": plot_shape_functions(figdir / "example1_fig5_shape_functions.png")}
     # Figure 6: configurations I and II (C7), also without geometric stiffening and with a rigid beam
     fig, ax = plt.subplots(figsize=(7, 7))
     for key, style, lab in ((("C7", "I"), "b-", "C7, I"), (("C7", "II"), "b--", "C7, II"),

@@ -240,8 +240,8 @@ def _motion_section(motions: dict, params: dict) -> str:
          "0.2 + 2 / 2 = 32.4 s; dry friction nu = `friction_coefficient` = 0.05 in the guide E, regularised "
          "as f = -nu |N| v / sqrt(v^2 + v_eps^2), v_eps = `friction_velocity_scale` (default 1e-3 m/s; docs/mbs.md), "
          "|N| the guide's normal reaction; the beams with a light stiffness-proportional damping `beam_damping` = "
-         "1e-3 s (the paper states none; it damps the start transient of the sub-bodies' 9 Hz modes by 3 % per "
-         "cycle); generalized-alpha, h = `motion_step` = 0.01 s, rho_inf 0.8. Output every 0.05 s. CSV columns: "
+         "1e-3 s (the paper states none; the sub-bodies' first bending modes, about 9 Hz, get a damping ratio of "
+         "2.8 %); generalized-alpha, h = `motion_step` = 0.01 s, rho_inf 0.8. Output every 0.05 s. CSV columns: "
          + ", ".join(f"`{c}`" for c in ("t", "crank_angle", "slider_x", "drive_torque", "friction_force",
                                           "normal_force", "slider_velocity", "Lb_node1_1", "Lb_node4_2")) + " (SI).\n",
          f"ref: {m.integrator['steps']} steps, {m.integrator['rhs_evaluations']} evaluations, {m.wall_s:.0f} s wall "
@@ -252,7 +252,7 @@ def _motion_section(motions: dict, params: dict) -> str:
          f"{s['Lb_node4_2'].max():.2f} N m.\n",
          _model_A_motion(motions),
          f"**The regularisation tightened 10x** (v_eps = {vs:g} -> {vs / 10:g} m/s), same run otherwise:\n",
-         "| series | largest difference | of its range | away from the reversals (|v| > 10 v_eps) |",
+         "| series | largest difference | of its range | away from the reversals (abs(v) > 10 v_eps) |",
          "|---|---|---|---|"]
     for k, u in (("slider_x", "m"), ("drive_torque", "N m"), ("friction_force", "N"), ("Lb_node1_1", "N m"),
                  ("Lb_node4_2", "N m")):
@@ -284,8 +284,8 @@ def _model_A_motion(motions: dict) -> str:
     return ("**Model A does not get through the revolution**: its coupler starts to oscillate (about 1.7 Hz, "
             f"the slider's velocity reversing each half cycle) with a growing amplitude, and the run stops at {end(mA)}. "
             "Figure 15 shows the motion up to there (the paper's Figure 15 also ends early, at t = 22.8 s, about "
-            "4.6 rad of crank angle, without saying why). Two runs locate the cause: without friction the growth "
-            f"is the same and the run stops at {end(nf) if nf.error else 'no point (it completes)'}; without the "
+            "4.6 rad of crank angle, without saying why). Two runs locate the cause: without friction the oscillation "
+            f"grows as well and the run stops at {end(nf) if nf.error else 'no point (it completes)'}; without the "
             "geometric stiffening terms (`--no-geometric-stiffening`) the motion "
             + ("completes the revolution" if ns.error is None else f"stops at {end(ns)}")
             + ". So it is the first-order stiffening terms acting on model A's deformation (theta3 of 0.5 rad), not "
