@@ -206,3 +206,10 @@ def test_section_2_4_findings():
     for t, c in (("T2", "C2"), ("T7", "C7")):
         assert f[t]["Lb_0_abs"] > 0.2 and f[c]["Lb_0_abs"] < 0.05
         assert f[t]["Lb_max_dev_vs_ref"] > f[c]["Lb_max_dev_vs_ref"]
+
+
+def test_figure5_shape_functions_png(tmp_path):
+    from flexsid.paper.example1_plots import plot_shape_functions
+
+    p = plot_shape_functions(tmp_path / "fig5.png", models=("C2", "T7", "B8"))
+    assert p.stat().st_size > 20_000 and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
