@@ -204,3 +204,10 @@ def test_ref_motion_does_not_depend_on_the_friction_regularisation():
     # ref stays in the range of the linearised equations during the motion: |theta| is not in the series,
     # but the coupler's midpoint torque stays near its static value
     assert 15.0 < sa["Lb_node4_2"].min() and sa["Lb_node4_2"].max() < 30.0
+
+
+@pytest.mark.slow
+def test_model_A_reactions_feed_energy_through_the_stiffening_terms():
+    # docs/example2.md: the reactions do positive work through Gf - G, more than the damping takes out
+    w = ex.reaction_work("A", 6.0)
+    assert w["reaction_work"] > 5.0 * w["damping_work"] > 0.0

@@ -43,7 +43,11 @@ def run_all(params: dict | None = None, *, stiffening: bool = True, log=print) -
     log(f"  A    motion: {motions['A'].wall_s:5.1f} s" + (" (stopped early)" if motions["A"].error else ""))
     motions["A_no_stiffening"] = run_motion("A", params, partial=True, stiffening=False)
     motions["A_no_friction"] = run_motion("A", {**params, "friction_coefficient": 0.0}, partial=True)
-    return {"cases": cases, "motions": motions, "params": params}
+    from .example2 import reaction_work
+
+    res_work = reaction_work("A", 6.0, params)
+    log(f"  A    work of the reactions through Gf - G over 6 s: {res_work['reaction_work']:.2f} J")
+    return {"cases": cases, "motions": motions, "params": params, "reaction_work_A": res_work}
 
 
 def figures(res: dict, figdir) -> dict:
@@ -217,7 +221,7 @@ def document(pv: dict, res: dict, figs: dict | None, wall: float) -> str:
       f"{v['theta3_node5_2']:.4f} | {v['Lb_node1_1']:.2f} | {v['Lb_node4_2']:.2f} |")
     a("\n(The paper prints no table for configuration II.)\n")
     # ---- motion
-    a(_motion_section(motions, res["params"]))
+    a(_motion_section(motions, res["params"], res.get("reaction_work_A")))
     if figs:
         a("## Figures\n")
         for k, cap in CAPTIONS.items():
@@ -227,7 +231,7 @@ def document(pv: dict, res: dict, figs: dict | None, wall: float) -> str:
     return "\n".join(L) + "\n"
 
 
-def _motion_section(motions: dict, params: dict) -> str:
+def _motion_section(motions: dict, params: dict, work: dict | None = None) -> str:
     m, mt = motions["ref"], motions["ref_tight"]
     s = {k: np.asarray(v, float) for k, v in m.series.items()}
     st = {k: np.asarray(v, float) for k, v in mt.series.items()}
@@ -250,7 +254,7 @@ def _motion_section(motions: dict, params: dict) -> str:
          f"{s['friction_force'].min():.2f} to {s['friction_force'].max():.2f} N (|N| {s['normal_force'].min():.1f} to "
          f"{s['normal_force'].max():.1f} N), L_b at node 4,2 {s['Lb_node4_2'].min():.2f} to "
          f"{s['Lb_node4_2'].max():.2f} N m.\n",
-         _model_A_motion(motions),
+         _model_A_motion(motions, work),
          f"**The regularisation tightened 10x** (v_eps = {vs:g} -> {vs / 10:g} m/s), same run otherwise:\n",
          "| series | largest difference | of its range | away from the reversals (abs(v) > 10 v_eps) |",
          "|---|---|---|---|"]
@@ -271,7 +275,7 @@ def _motion_section(motions: dict, params: dict) -> str:
     return "\n".join(L)
 
 
-def _model_A_motion(motions: dict) -> str:
+def _model_A_motion(motions: dict, work: dict | None = None) -> str:
     mA, ns, nf = motions["A"], motions["A_no_stiffening"], motions["A_no_friction"]
 
     def end(m):
@@ -289,12 +293,13 @@ def _model_A_motion(motions: dict) -> str:
             "geometric stiffening terms (`--no-geometric-stiffening`) the motion "
             + ("completes the revolution" if ns.error is None else f"stops at {end(ns)}")
             + ". So it is the first-order stiffening terms acting on model A's deformation (theta3 of 0.5 rad), not "
-            "the friction. A probable mechanism: joint reactions enter the body equations through phi(q) = phi0 + "
+            "the friction. The mechanism: joint reactions enter the body equations through phi(q) = phi0 + "
             "phi1 q (Gf) while the joints hold the linear node position o0 + phi0 q (G), so a reaction does the "
-            "power lambda^T (Gf - G) u on the motion, which is of second order in the deformation: negligible for "
-            "ref (theta3 below 0.1 rad, the revolution completes), enough to feed an oscillation of model A. "
-            "This is the paper's conclusion in another form: A's deformations are too large for the linearised "
-            "equations.\n")
+            "power -lambda^T (Gf - G) u on the motion, of second order in the deformation"
+            + (f" (measured over the first {work['t_end']:.0f} s of model A: {work['reaction_work']:+.2f} J of work "
+               f"put in this way against {work['damping_work']:.2f} J taken out by the beams' damping)" if work else "")
+            + ". For ref (theta3 below 0.1 rad) the revolution completes. This is the paper's conclusion in another "
+            "form: A's deformations are too large for the linearised equations.\n")
 
 
 INTRO = """Schwertassek, v. Dombrowski, Wallrapp (1999), section 3 (shared/reference/000_5ac404b7ab700720.txt):
