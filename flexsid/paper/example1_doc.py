@@ -45,6 +45,7 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
       "[--route dynamic|static|hanging] [--json OUT] [--plot PNG]`: reduces the beam (SID cached in `~/.cache/flexsid/"
       "paper_example1` or `$FLEXSID_CACHE_DIR`, never in the data folder), runs the system, prints / writes "
       "the quantities in SI units (m, rad, N, N m).")
+    ref_s = f"{cases[('ref', 'II')].wall_s:.0f} s" if ("ref", "II") in cases else "some seconds"
     a("- Configuration I: static Newton on the spring (one load step). Configuration II, **route `dynamic`** (the "
       "default of the chord and Buckens models and of `ref`, the paper's route): the spring is cut at configuration I, "
       "the motion damped by the 40 N m s/rad damper is integrated for `t_release` = 6 s (generalized-alpha, index 3, "
@@ -54,7 +55,7 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
       "the table of routes below). 6 s of motion do not settle the structure (the pendulum mode, damping ratio "
       "about 0.2, still swings by 0.2 rad; Figure 7 shows 15 s); they bring it into the basin of configuration "
       "II, and the Newton polish does the rest. `ref` (10 flexible bodies with 4 kHz axial element modes) takes "
-      "about 20 s this way; with scipy's Radau (error control resolves those modes) its release took 3.4 min for "
+      f"{ref_s} this way; with scipy's Radau (error control resolves those modes) its release took 3.4 min for "
       "0.71 s of motion and failed. **Route `hanging`** (the default of T2, T7): Newton from the straight beam "
       "hanging down (`beam_angle_deg = -90`), the spring removed, 4 load steps. The tangent-frame models' "
       "configuration I lies far outside their linear range (T2: node 3 2.30 m from A, the linear field "
