@@ -74,8 +74,14 @@ class GeneralizedAlpha:
         self.newton_tol = newton_tol
         self.maxiter = maxiter
         self.min_step = min_step
-        self.sx, self.su = coordinate_scales(system)
-        self.sx_v = self._velocity_layout(self.sx)
+        # per-coordinate scales in the velocity layout (translations, rotations 1, q_k 1/d_k): what the
+        # Newton test, the finite-difference steps and the error norm measure positions with
+        _, self.sx_v = coordinate_scales(system)
+        # the position coordinates behind each velocity coordinate (translations, q); -1 for rotations
+        pos = -np.ones(system.nv, dtype=np.int64)
+        for ix, iv in zip(system.ix, system.iv):
+            pos[iv[:3]], pos[iv[6:]] = ix[:3], ix[7:]
+        self._pos_of_v = pos
         colour = StaticSolver(system, t0)
         self.classes, self.rows = colour.classes, colour.rows
         self.nvb = [b.data.nv for b in system.bodies]
@@ -100,16 +106,6 @@ class GeneralizedAlpha:
                        "projections": 0}
 
     # ------------------------------------------------------------------------------------------
-    def _velocity_layout(self, sx: np.ndarray) -> np.ndarray:
-        """The per-coordinate scales of x mapped to the velocity layout (rotation: 1)."""
-        s = self.system
-        out = np.ones(s.nv)
-        for k in range(len(s.bodies)):
-            ix, iv = s.ix[k], s.iv[k]
-            out[iv[:3]] = sx[ix[:3]]
-            out[iv[6:]] = sx[ix[7:]]
-        return out
-
     def _initial_step(self) -> float:
         """A first step from the accelerations: h with h^2 |a| / 2 about rtol-sized, within [1e-6, 1e-2] s."""
         an = np.abs(self.a * self.sx_v).max(initial=0.0)
@@ -205,12 +201,9 @@ class GeneralizedAlpha:
 
     def _error(self, a_new: np.ndarray, h: float, x_new: np.ndarray) -> float:
         e = h * h * abs(self.beta - 1.0 / 6.0) * (a_new - self.a)
-        s = self.system
-        ref = np.ones(s.nv)
-        for k in range(len(s.bodies)):
-            ix, iv = s.ix[k], s.iv[k]
-            ref[iv[:3]] = np.abs(x_new[ix[:3]])
-            ref[iv[6:]] = np.abs(x_new[ix[7:]]) * self.sx[ix[7:]]
+        pos = self._pos_of_v
+        # reference sizes in scaled units: |r|, |q| d_k; 1 for rotations
+        ref = np.where(pos >= 0, np.abs(x_new[np.maximum(pos, 0)]) * self.sx_v, 1.0)
         w = self.atol + self.rtol * ref
         return float(np.sqrt(np.mean((e * self.sx_v / w) ** 2)))
 

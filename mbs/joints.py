@@ -167,6 +167,8 @@ class JointSet:
         self.m = sum(j.nrows for j in joints)
         offsets = np.cumsum([0] + [j.nrows for j in joints])
         self.row0 = offsets[:-1]
+        self._drive_rows = [(int(self.row0[k] + jt.nrows - 1), jt.drive) for k, jt in enumerate(joints)
+                            if jt.drive is not None]  # (row, drive): the last row of a driven joint
         self.groups = []
         keys = []
         for jt in joints:
@@ -265,9 +267,8 @@ class JointSet:
         """The explicit time derivative of the rows (m,): -theta_d'(t) on drive rows, 0 elsewhere (ground
         markers are fixed), so that gdot = G u + g_t without the jets pass."""
         out = np.zeros(self.m)
-        for k, jt in enumerate(self.joints):
-            if jt.drive is not None:
-                out[self.row0[k] + jt.nrows - 1] = -jt.drive(t)[1]
+        for row, drive in self._drive_rows:
+            out[row] = -drive(t)[1]
         return out
 
     def reactions(self, ms, grads, lam: np.ndarray):

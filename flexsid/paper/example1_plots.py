@@ -58,19 +58,18 @@ def plot_case(case, png):
     for a in axs:
         a.grid(alpha=0.3)
     fig.tight_layout()
-    Path(png).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    return png
+    return _save(fig, png)
 
 
-def _save(fig, path):
+def _save(fig, path) -> Path:
+    """Write ``fig`` as PNG (atomically) and close it; the figure helpers of both paper examples use this."""
     from flexsid.atomic import atomic_path
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path, ".png") as tmp:
         fig.savefig(tmp, dpi=110, format="png")
-    fig.clf()
+    _plt().close(fig)
+    return Path(path)
 
 
 FIG5_MODELS = ("C2", "C4", "C5", "C6", "T2", "T7", "B2", "B7", "B8")
@@ -110,7 +109,6 @@ def plot_shape_functions(path, models=FIG5_MODELS) -> Path:
     fig.suptitle("Example 1, Figure 5: shape functions (axial W1 dotted, lateral W2 solid, scaled to 1)", fontsize=10)
     fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
     return Path(path)
 
 
@@ -136,7 +134,6 @@ def all_figures(cases: dict, figdir) -> dict:
     ax.set_title("Example 1: equilibrium configurations I and II")
     out["fig6"] = figdir / "example1_fig6_configurations.png"
     _save(fig, out["fig6"])
-    plt.close(fig)
     # Figure 7: motion from I to II (C7)
     c = cases.get(("C7", "II"))
     if c is not None and c.history:
@@ -157,7 +154,6 @@ def all_figures(cases: dict, figdir) -> dict:
         fig.tight_layout()
         out["fig7"] = figdir / "example1_fig7_motion.png"
         _save(fig, out["fig7"])
-        plt.close(fig)
     # Figures 9-11: F_n(x), L_b(x) in configuration II against ref
     groups = {"fig9": ("chord-frame models", ("C1", "C2", "C3", "C4", "C5", "C6", "C7")),
               "fig10": ("tangent-frame models (and C2, C7)", ("T2", "T7", "C2", "C7")),
@@ -188,5 +184,4 @@ def all_figures(cases: dict, figdir) -> dict:
         fig.tight_layout()
         out[fk] = figdir / f"example1_{fk}_internal_forces.png"
         _save(fig, out[fk])
-        plt.close(fig)
     return out

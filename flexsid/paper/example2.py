@@ -278,7 +278,9 @@ class Motion:
 
 def _lb(cols: dict, prefix: str, x: float) -> np.ndarray:
     """L_b at station x (mean of both sides) from the flattened internal-force columns of a time series."""
-    xs = np.array([cols[f"{prefix}.x.{k}"][0] for k in range(10_000) if f"{prefix}.x.{k}" in cols])
+    head = f"{prefix}.x."
+    n = sum(1 for c in cols if c.startswith(head))  # stations x.0 ... x.(n-1)
+    xs = np.array([cols[f"{head}{k}"][0] for k in range(n)])
     i = np.flatnonzero(np.isclose(xs, x))
     if not i.size:
         raise InputError(f"no section station at x = {x} m")

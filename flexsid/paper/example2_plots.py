@@ -7,27 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .example1_plots import _plt, _save
+
 COLOURS = {"A": "tab:blue", "B": "tab:orange", "C": "tab:green", "D": "tab:red", "ref": "black"}
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path) -> Path:
-    from flexsid.atomic import atomic_path
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    _plt().close(fig)
-    return path
 
 
 def _draw(ax, shapes: dict, colour, label, lw=1.6, ls="-"):
