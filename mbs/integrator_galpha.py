@@ -44,7 +44,7 @@ import scipy.linalg as sla
 from flexsid.errors import NumericalError
 
 from .integrator_scipy import coordinate_scales
-from .statics import StaticSolver
+from .statics import StaticSolver, coloured_fd_columns
 
 
 class GeneralizedAlpha:
@@ -84,7 +84,6 @@ class GeneralizedAlpha:
         self._pos_of_v = pos
         colour = StaticSolver(system, t0)
         self.classes, self.rows = colour.classes, colour.rows
-        self.nvb = [b.data.nv for b in system.bodies]
         self.t = float(t0)
         self.x = system.normalize(np.asarray(x0, dtype=float))
         self.u = np.asarray(u0, dtype=float).copy()
@@ -133,17 +132,8 @@ class GeneralizedAlpha:
         nv, m = s.nv, s.m
         J = np.zeros((nv + m, nv + m))
         kx = h * h * self.beta * self.c  # d(position)/d(a)
-        for cls in self.classes:
-            for l in range(max(self.nvb[b] for b in cls)):
-                members = [b for b in cls if self.nvb[b] > l]
-                da = np.zeros(nv)
-                cols = np.array([s.iv[b][l] for b in members])
-                da[cols] = 1e-7 / (kx * self.sx_v[cols])  # a position perturbation of 1e-7 (scaled)
-                r1, _ = self._residual(t, a + da, lam, h)
-                dr = r1 - r0
-                for b, col in zip(members, cols):
-                    rows = self.rows[b]
-                    J[rows, col] = dr[rows] / da[col]
+        steps = 1e-7 / (kx * self.sx_v)  # a position perturbation of 1e-7 (scaled)
+        coloured_fd_columns(s, self.classes, self.rows, steps, lambda d: self._residual(t, a + d, lam, h)[0], r0, J)
         if m:
             J[:nv, nv:] = ev0["Gf"].T
         try:

@@ -75,6 +75,22 @@ def body_colouring(system) -> list[list[int]]:
     return [classes[c] for c in sorted(classes)], adj
 
 
+def coloured_fd_columns(system, classes, rows, steps: np.ndarray, residual, r0: np.ndarray, J: np.ndarray) -> None:
+    """Fill J[:, v] for every velocity column v by finite differences with a body colouring: one call of
+    ``residual(d)`` per colour class and body column, d (nv,) carrying ``steps[v]`` on the columns of the
+    class's bodies; of each perturbed body only its ``rows[b]`` are read (they are untouched by the others)."""
+    nvb = [b.data.nv for b in system.bodies]
+    for cls in classes:
+        for k in range(max(nvb[b] for b in cls)):
+            members = [b for b in cls if nvb[b] > k]
+            cols = np.array([system.iv[b][k] for b in members])
+            d = np.zeros(system.nv)
+            d[cols] = steps[cols]
+            dr = residual(d) - r0
+            for b, c in zip(members, cols):
+                J[rows[b], c] = dr[rows[b]] / d[c]
+
+
 @dataclass
 class StaticResult:
     x: np.ndarray
@@ -123,19 +139,8 @@ class StaticSolver:
         sysm = self.sys
         nv, m = sysm.nv, sysm.m
         Jm = np.zeros((nv + m, nv + m))
-        nvb = [b.data.nv for b in sysm.bodies]
-        h = self.fd_step
-        for cls in self.classes:
-            for l in range(max(nvb[b] for b in cls)):
-                d = np.zeros(nv)
-                members = [b for b in cls if nvb[b] > l]
-                for b in members:
-                    d[sysm.iv[b][l]] = h
-                r1, _ = self.residual(sysm.retract(x, d), lam, s_load)
-                dr = (r1 - r0) / h
-                for b in members:
-                    rows = self.rows[b]
-                    Jm[rows, sysm.iv[b][l]] = dr[rows]
+        coloured_fd_columns(sysm, self.classes, self.rows, np.full(nv, self.fd_step),
+                            lambda d: self.residual(sysm.retract(x, d), lam, s_load)[0], r0, Jm)
         Jm[:nv, nv:] = -ev0["Gf"].T
         return Jm
 
