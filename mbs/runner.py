@@ -99,12 +99,14 @@ def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | No
                     res["time_series"] = _series(built, doc, sysm, dr)
                 res["integrator"] = dr.stats
                 res["_built"] = built
+                res["_dynamic"] = dr
                 results[a["name"]] = res
                 exc.results = results
                 raise
             x, u, lam = dr.x[-1], dr.u[-1], dr.lam[-1]
             t_end = float(dr.t[-1])
             res["integrator"] = dr.stats
+            res["_dynamic"] = dr  # the samples with their multipliers (DynamicResult)
             res["constraint_violation_max"] = float(np.max(dr.constraint_violation)) if len(dr.t) else 0.0
             if time_series:
                 res["time_series"] = _series(built, doc, sysm, dr)

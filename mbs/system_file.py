@@ -94,13 +94,9 @@ def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | 
     st.finish()
     if stiffening is not None:
         stiff = stiff and stiffening
-    if node_rotation is not None:
-        if node_rotation not in NODE_ROTATIONS:
-            raise InputError(f"node_rotation must be one of {', '.join(NODE_ROTATIONS)}, got {node_rotation!r}")
-        node_rotation_ = node_rotation
-    else:
-        node_rotation_ = node_rotation_file
-    doc = SystemDoc(p, data, params, name, description, gravity, stiff, node_rotation_)
+    if node_rotation is not None and node_rotation not in NODE_ROTATIONS:
+        raise InputError(f"node_rotation must be one of {', '.join(NODE_ROTATIONS)}, got {node_rotation!r}")
+    doc = SystemDoc(p, data, params, name, description, gravity, stiff, node_rotation or node_rotation_file)
     # validate all parts once by building the tables (SID files are opened by build_system)
     _check_structure(root, doc)
     root.finish()

@@ -363,21 +363,17 @@ def reaction_work(model: str = "A", t_end: float = 6.0, params: dict | None = No
     """The work [J] that the joint reactions do on the motion through Gf - G (reactions act through
     phi(q) = phi0 + phi1 q, the joints hold the linear node positions) over the first ``t_end`` s of the
     motion, against the work the beams' damping De takes out, from the output samples (every 0.05 s)."""
-    from mbs.dynamics import IntegrationFailed, simulate
+    from mbs.dynamics import IntegrationFailed
     from mbs.runner import run_analyses
-    from mbs.statics import assemble
-    from mbs.system_file import build_system
 
     doc, _ = load_doc(model, dict(params or {}))
-    eq = run_analyses(doc, "equilibrium", progress=False, time_series=False)["equilibrium"]["_state"]
-    a = next(a for a in doc.analyses if a["name"] == "motion")
-    sysm = build_system(doc, set_values=a["set"]).system
-    x, u = assemble(sysm, 0.0, eq["x"], np.zeros(sysm.nv))
+    doc.outputs = []
+    next(a for a in doc.analyses if a["name"] == "motion")["t_end"] = float(t_end)
     try:
-        dr = simulate(sysm, t_end, x0=x, u0=u, output_step=a["output_step"], method=a["method"], step=a["step"],
-                      spectral_radius=a["spectral_radius"], rtol=a["rtol"], atol=a["atol"], progress=False)
+        mo = run_analyses(doc, "motion", progress=False, time_series=False)["motion"]
     except IntegrationFailed as exc:
-        dr = exc.partial
+        mo = exc.results["motion"]
+    dr, sysm = mo["_dynamic"], mo["_built"].system
     p_react, p_damp = [], []
     for t, xx, uu, ll in zip(dr.t, dr.x, dr.u, dr.lam):
         ev = sysm.evaluate(float(t), xx, uu, lam=ll)
