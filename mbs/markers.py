@@ -9,7 +9,7 @@ node's rotation. In the inertial frame p = r + R o and A = R A_b.
 The node frame A_b(q) (``node_rotation``):
 
 - ``"exponential"`` (default): the rotation exp(theta~) AP0 of the SID's linearised rotation vector
-  theta = Psi q, Psi from AP.M1 = skew(Psi) AP0 (= psi.M0 for SIDs that follow the standard). The
+  theta = psi.M0 q (the SID reader checks AP.M1 = skew(psi.M0) AP0). The
   node frame stays orthonormal, its angle about a plane's normal is the body angle + theta exactly
   (the paper's linearised alpha_3 = alpha_body + psi q), and a torque L transmitted by a joint does
   the work L . psi0 dq on the elastic coordinates, as the linear theory's psi^T L;
@@ -75,21 +75,6 @@ class MarkerState:
 NODE_ROTATIONS = ("exponential", "linear")
 
 
-def _rotation_rates(A0: np.ndarray, A1: np.ndarray, markers: list) -> np.ndarray:
-    """Psi (m, 3, nq) with A1[..., k] = skew(Psi[:, k]) A0; the AP.M1 of a SID node must be of that form."""
-    W = np.einsum("mijk,mlj->mkil", A1, A0)  # (m, nq, 3, 3): A1_k A0^T
-    sym = 0.5 * (W + W.transpose(0, 1, 3, 2))
-    scale = np.maximum(np.abs(W).max(axis=(1, 2, 3), initial=0.0), 1.0)
-    bad = np.flatnonzero(np.abs(sym).max(axis=(1, 2, 3), initial=0.0) > 1e-8 * scale)
-    if bad.size:
-        from flexsid.errors import InputError
-
-        mk = markers[int(bad[0])]
-        raise InputError(f"marker {mk.name!r}: AP.M1 of node {mk.node.label!r} is not skew(psi) AP0, so it is "
-                         "no linearised rotation; use node_rotation = \"linear\" in [system]", field="node_rotation")
-    return np.stack([W[..., 2, 1], W[..., 0, 2], W[..., 1, 0]], axis=-1).transpose(0, 2, 1)
-
-
 def _mv(A, v):
     """Stacked matrix-vector products A (..., i, j) v (..., j)."""
     return (A @ v[..., None])[..., 0]
@@ -134,7 +119,9 @@ class MarkerSet:
                 "A1": np.einsum("mijq,mjk->mikq", np.array([n.AP1 for n in nodes]).reshape(len(ids), 3, 3, g.nq), Rm),
             }
             if node_rotation == "exponential":
-                d["Psi"] = _rotation_rates(d["A0"], d["A1"], [markers[i] for i in ids])
+                # the node's rotation vector per unit q: psi.M0 (mbs.sid_adapter checks AP.M1 = skew(psi.M0) AP0,
+                # so the Taylor frame and the rotation agree to first order)
+                d["Psi"] = d["psi0"]
                 d["planar"] = not np.any(d["Psi"][:, :2, :])  # node rotations about z only (a planar SID)
             d["has_phi1"] = bool(np.any(d["phi1"]))
             d["has_psi1"] = bool(np.any(d["psi1"]))
