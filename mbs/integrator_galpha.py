@@ -118,10 +118,9 @@ class GeneralizedAlpha:
         u = self.u + h * ((1.0 - self.gamma) * self.abar + self.gamma * abar)
         return x, u, abar, dxi
 
-    def _residual(self, t: float, a_new: np.ndarray, lam: np.ndarray, h: float, jets: bool = False):
+    def _residual(self, t: float, a_new: np.ndarray, lam: np.ndarray, h: float):
         x, u, _, _ = self._state(a_new, h)
-        ev = self.system.evaluate(t, x, u, jets=jets, lam=lam)
-        ev["u_at"] = u
+        ev = self.system.evaluate(t, x, u, jets=False, lam=lam)  # gdot = G u + g_t needs no jets
         r1 = ev["M"] @ a_new - ev["Q"]
         if len(lam):
             r1 = r1 + ev["Gf"].T @ lam
@@ -149,9 +148,8 @@ class GeneralizedAlpha:
 
     def _newton(self, t_new: float, h: float):
         """Solve one step; returns (x, u, a, abar, lam, dxi, ev) or None when Newton fails; ev is the
-        evaluation of the last iterate (with the velocity constraints gdot)."""
+        evaluation of the last iterate (its M and G serve the velocity projection)."""
         nv = self.system.nv
-        jets = False  # gdot = G u + g_t is formed from G (JointSet.g_t), no jets pass needed
         a = self.a.copy()
         lam = self.lam.copy()
         kx = h * h * self.beta * self.c
@@ -161,11 +159,11 @@ class GeneralizedAlpha:
             if self.lu is None or not 0.5 < h / self.lu_h < 2.0 or attempt == 1:
                 if attempt == 1:
                     a, lam = self.a.copy(), self.lam.copy()
-                r, ev = self._residual(t_new, a, lam, h, jets)
+                r, ev = self._residual(t_new, a, lam, h)
                 self._jacobian(t_new, a, lam, h, r, ev)
                 fresh = True
             else:
-                r, ev = self._residual(t_new, a, lam, h, jets)
+                r, ev = self._residual(t_new, a, lam, h)
             prev = None
             for it in range(self.maxiter):
                 self.stats_["newton_iterations"] += 1
@@ -183,7 +181,7 @@ class GeneralizedAlpha:
                 if prev is not None and err > 2.0 * prev:
                     break  # diverging
                 prev = err
-                r, ev = self._residual(t_new, a, lam, h, jets)
+                r, ev = self._residual(t_new, a, lam, h)
             if fresh and attempt == 1:
                 break
         self.stats_["newton_failures"] += 1
