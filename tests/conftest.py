@@ -12,3 +12,40 @@ def paper_beam():
 
     return load_model("paper_beam")
 
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """A 200 KB tmpfs mounted at tmp_path/full (root only; skipped elsewhere): a disk that fills up."""
+    import subprocess
+
+    if os.geteuid() != 0:
+        pytest.skip("mounting a tmpfs needs root")
+    mnt = tmp_path / "full"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(mnt)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode(errors='replace').strip()}")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+@pytest.fixture
+def fill_disk():
+    """A function ``fill(folder, keep_bytes=0)`` that fills ``folder``'s file system (returns the filler)."""
+    return _fill_disk
+
+
+def _fill_disk(folder, keep_bytes: int = 0):
+    filler = os.path.join(folder, "filler.bin")
+    st = os.statvfs(folder)
+    free = st.f_bavail * st.f_frsize
+    with open(filler, "wb") as fh:
+        try:
+            fh.write(b"\0" * max(free - keep_bytes, 0))
+            fh.flush()
+        except OSError:
+            pass
+    return filler
