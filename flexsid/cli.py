@@ -3,7 +3,10 @@
 Each sub-command lives in its own module ``flexsid.commands.<name>`` with two functions,
 ``add_arguments(parser)`` and ``run(args) -> int``, registered in ``COMMANDS`` below.
 
-Exit codes: 0 ok, 1 invalid input or failed check, 2 usage, 3 numerical failure.
+Exit codes: 0 ok, 1 invalid input or failed check, 2 usage, 3 numerical failure, 130 Ctrl-C,
+143 SIGTERM, 129 SIGHUP. Every error ends in one line on stderr, never a traceback (unless
+``--traceback``): flexsid errors, and also out of memory, too deep recursion, overflow and any
+``OSError``.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 
 from . import __version__
@@ -29,6 +33,67 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "paper": ("flexsid.commands.paper", "reproduce the paper's examples"),
     "batch": ("flexsid.commands.batch", "run a batch reduction pipeline (local pool or Dask)"),
 }
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised like Ctrl-C so that cleanup (temporary files, finished work) runs."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(signal.Signals(signum).name)
+
+
+_handled: dict = {"pid": None, "signum": None}
+
+
+def _on_signal(signum, frame):
+    if os.getpid() != _handled["pid"]:  # a forked child: behave as without the handler
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+        return
+    signal.signal(signum, signal.SIG_DFL)  # a second signal ends the process at once
+    _handled["signum"] = signum
+    raise Terminated(signum)
+
+
+def install_signal_handlers() -> dict:
+    """Make SIGTERM and SIGHUP raise :class:`Terminated` in this process (main thread only).
+
+    Returns the previous handlers, for :func:`restore_signal_handlers`.
+    """
+    import threading
+
+    previous = {}
+    if threading.current_thread() is not threading.main_thread():
+        return previous
+    _handled.update(pid=os.getpid(), signum=None)
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:  # nohup stays nohup
+            previous[sig] = signal.signal(sig, _on_signal)
+    return previous
+
+
+def restore_signal_handlers(previous: dict) -> None:
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, MemoryError):
+        from .limits import ENV_MEMORY
+
+        return (f"out of memory; the input asks for more than this machine has (set {ENV_MEMORY}, "
+                f"e.g. {ENV_MEMORY}=2G, to have such inputs refused before they allocate)")
+    if isinstance(exc, RecursionError):
+        return "input nested too deeply (recursion limit reached)"
+    if isinstance(exc, OverflowError):
+        return f"number out of range: {exc}"
+    if isinstance(exc, OSError):
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        name = exc.filename if exc.filename is not None else ""
+        return f"{name}: {reason}" if name else reason
+    return f"{type(exc).__name__}: {exc}"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -62,13 +127,26 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    previous = install_signal_handlers()
     try:
-        return int(args._run(args) or 0)
+        return _run(args)
+    finally:
+        restore_signal_handlers(previous)
+
+
+def _run(args) -> int:
+    try:
+        rc = int(args._run(args) or 0)
+        if _handled.get("signum"):  # the command caught the signal and kept its finished work
+            return _report_signal(args)
+        return rc
     except FlexsidError as exc:
         if args.traceback:
             raise
         print(f"flexsid {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except Terminated:
+        return _report_signal(args)
     except KeyboardInterrupt:
         print(f"flexsid {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -76,6 +154,18 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except (MemoryError, RecursionError, OverflowError, OSError) as exc:
+        if args.traceback:
+            raise
+        print(f"flexsid {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+
+
+def _report_signal(args) -> int:
+    signum = _handled.get("signum") or signal.SIGTERM
+    print(f"flexsid {args.command}: terminated by {signal.Signals(signum).name}; finished work kept, "
+          "no partial files", file=sys.stderr)
+    return 128 + int(signum)
 
 
 if __name__ == "__main__":
