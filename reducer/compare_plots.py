@@ -42,8 +42,8 @@ def plot_internal_forces(comp, path, title: str | None = None):
     plt.close(fig)
 
 
-def csv_text(comp) -> str:
-    """x, FE F_n and L_b (of the first set's support), then F_n and L_b of every set."""
+def csv_table(comp):
+    """``(header, rows)``: x, FE F_n and L_b (of the first set's support), then F_n and L_b of every set."""
     cols = ["x_m"]
     data = [comp.x]
     first = comp.sets[0].static
@@ -52,6 +52,18 @@ def csv_text(comp) -> str:
     for s in comp.sets:
         cols += [f"{s.name}_Fn_N", f"{s.name}_Lb_Nm"]
         data += [s.static["Fn"], s.static["Lb"]]
-    arr = np.column_stack(data)
-    lines = [",".join(cols)] + [",".join(f"{v:.10g}" for v in row) for row in arr]
-    return "\n".join(lines) + "\n"
+    return cols, np.column_stack(data).tolist()
+
+
+def csv_text(comp) -> str:
+    """The table of :func:`csv_table` as CSV text (csv module: set names with commas are quoted)."""
+    from flexsid.atomic import csv_string
+
+    return csv_string(*csv_table(comp), float_format=".10g")
+
+
+def write_csv(comp, path) -> None:
+    """The table of :func:`csv_table` as a CSV file, atomically."""
+    from flexsid.atomic import write_csv as _write
+
+    _write(path, *csv_table(comp), float_format=".10g")

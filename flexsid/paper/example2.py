@@ -352,11 +352,10 @@ def run_motion(model: str = "ref", params: dict | None = None, *, shapes_at=None
 
 def write_motion_csv(motion: Motion, path) -> None:
     """The motion's series as CSV (one row per sample, columns MOTION_COLUMNS, SI units), atomically."""
-    from flexsid.atomic import write_text
+    from flexsid.atomic import write_csv
 
-    cols = [np.asarray(motion.series[k], float) for k in MOTION_COLUMNS]
-    lines = [",".join(MOTION_COLUMNS)] + [",".join(f"{v:.10g}" for v in row) for row in zip(*cols)]
-    write_text(path, "\n".join(lines) + "\n")
+    cols = [np.asarray(motion.series[k], float).tolist() for k in MOTION_COLUMNS]
+    write_csv(path, MOTION_COLUMNS, zip(*cols), float_format=".10g")
 
 
 def reaction_work(model: str = "A", t_end: float = 6.0, params: dict | None = None) -> dict:
