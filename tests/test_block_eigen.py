@@ -145,8 +145,11 @@ def test_projector_keeps_to_a_symmetric_subspace():
     full = np.sort(spla.eigsh(K.tocsc(), k=30, M=M.tocsc(), sigma=0.0, which="LM", return_eigenvectors=False))
     lam, X = block_shift_invert(K, M, 12, 0.0, projector=bending)
     assert np.abs(bending(X) - X).max() < 1e-10 * np.abs(X).max()
-    assert np.all(np.min(np.abs(lam[:, None] / full[None, :] - 1), axis=1) < 1e-8)
     res, floor = residuals(K, M, lam, X)
+    # each lambda matches one of the full spectrum to 1e-8, or to 10x its round-off floor where that
+    # is larger: K x of any double vector carries eps || |K| |x| || (first bending mode here: ~1e-7,
+    # where eigsh and a dense eigh differ by 1.2e-7 too)
+    assert np.all(np.min(np.abs(lam[:, None] / full[None, :] - 1), axis=1) < np.maximum(1e-8, 10 * floor))
     assert np.all(res <= np.maximum(1e-8, 10 * floor))
     assert np.all(res[floor < 1e-9] < 1e-8)
 
