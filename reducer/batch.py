@@ -1,9 +1,11 @@
 """Batch reduction pipelines: the same tasks on a local process pool, a Dask LocalCluster, or a
 running Dask scheduler (``scheduler="tcp://host:8786"``).
 
-``run(pipeline)`` locks the output folder, skips tasks whose record and output are valid (with
-``resume=True``), runs the rest, writes each record as its task finishes, and rebuilds the
-manifest. Ctrl-C cancels what has not started, keeps every finished task and exits cleanly.
+``run(pipeline)`` locks the output folder, refuses one that holds another pipeline's manifest
+(unless ``force``), skips tasks whose record and output are valid (with ``resume=True``), runs the
+rest, writes each record as its task finishes, and rebuilds the manifest. A dead worker fails
+only its own task (retried once, see :mod:`reducer.workpool`). Ctrl-C stops what runs, keeps
+every finished task and writes the manifest.
 """
 
 from __future__ import annotations
@@ -13,12 +15,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from flexsid.errors import InputError, UsageError
+from flexsid.errors import FlexsidError, InputError, UsageError
 
-from .manifest import FolderLock, is_finished, read_records, write_manifest, write_record
+from .manifest import (FolderLock, is_finished, manifest_rows, read_manifest_owner, read_records, write_manifest,
+                       write_record)
 from .pipeline import Pipeline, read_pipeline
+from .workpool import run_pool
 
 ENGINES = ("pool", "dask")
+SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx")
 
 
 @dataclass
@@ -30,6 +35,7 @@ class BatchResult:
     failed: int
     wall_s: float
     interrupted: bool = False
+    manifest_error: str | None = None  # the manifest or some records could not be written
 
     @property
     def manifest(self) -> Path:
@@ -37,12 +43,55 @@ class BatchResult:
 
 
 def plan(pipeline: Pipeline, resume: bool) -> tuple[list, list]:
-    """(tasks to run, tasks already finished). Without resume an existing finished output is redone."""
+    """(tasks to run, tasks already finished). Without resume an existing finished output is redone;
+    with it, each finished output is re-read (content hash and SID reader) and a damaged one redone."""
     records = read_records(pipeline.output_dir) if resume else {}
     todo, done = [], []
     for t in pipeline.tasks:
-        (done if resume and is_finished(records.get(t.task_id)) else todo).append(t)
+        (done if resume and is_finished(records.get(t.task_id), t.output) else todo).append(t)
     return todo, done
+
+
+def check_scheduler(address: str) -> str:
+    """A Dask scheduler address (tcp://, tls://, inproc:// or ucx:// with a host), else UsageError."""
+    from urllib.parse import urlsplit
+
+    try:
+        u = urlsplit(str(address))
+        ok = u.scheme in SCHEDULER_SCHEMES and bool(u.hostname)
+        u.port  # noqa: B018  a bad port raises ValueError
+    except ValueError:
+        ok = False
+    if not ok:
+        raise UsageError(f"--scheduler must be a Dask address such as tcp://host:8786 "
+                         f"({', '.join(s + '://' for s in SCHEDULER_SCHEMES)} with a host), got {address!r}")
+    return str(address)
+
+
+def check_owner(pipeline: Pipeline, force: bool) -> None:
+    """Refuse an output folder that holds another pipeline's manifest (unless ``force``)."""
+    owner = read_manifest_owner(pipeline.output_dir)
+    if owner is None or force:
+        return
+    name, file = owner
+    if name == pipeline.name and (file is None or file == pipeline.file):
+        return
+    what = "a manifest.json that is not a batch manifest" if name == "?" else \
+        f"the manifest of another pipeline ({name!r}{f', {file}' if file else ''})"
+    raise InputError(f"holds {what}; choose another output or add --force to write into it",
+                     file=str(pipeline.output_dir), field="pipeline.output")
+
+
+def _sweep(pipeline: Pipeline) -> None:
+    """Remove temporary files of dead processes from the output folder (a killed task's)."""
+    from flexsid import atomic
+
+    sweep = getattr(atomic, "sweep_stale", None)
+    if sweep is not None:
+        try:
+            sweep(pipeline.output_dir)
+        except (OSError, FlexsidError):
+            pass
 
 
 def _progress(total: int, enabled: bool):
@@ -56,15 +105,17 @@ def _progress(total: int, enabled: bool):
 
 def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None = None, resume: bool = False,
         dry_run: bool = False, engine: str = "pool", progress: bool | None = None,
-        output: str | Path | None = None) -> BatchResult:
-    """Run a pipeline. ``engine``: "pool" (concurrent.futures processes) or "dask" (LocalCluster);
+        output: str | Path | None = None, force: bool = False) -> BatchResult:
+    """Run a pipeline. ``engine``: "pool" (local worker processes) or "dask" (LocalCluster);
     ``scheduler`` (a Dask address) overrides both and runs on that cluster; ``output`` replaces
-    the pipeline's output folder."""
-    pl = pipeline if isinstance(pipeline, Pipeline) else read_pipeline(pipeline, output)
+    the pipeline's output folder; ``force`` writes into a folder holding another pipeline's manifest."""
     if workers < 1:
         raise UsageError(f"--workers must be >= 1, got {workers}")
     if engine not in ENGINES:
         raise UsageError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if scheduler:
+        check_scheduler(scheduler)
+    pl = pipeline if isinstance(pipeline, Pipeline) else read_pipeline(pipeline, output)
     if progress is None:
         progress = sys.stderr.isatty()
     t0 = time.perf_counter()
@@ -74,22 +125,37 @@ def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None
                  "output": t.output, "parameters": t.overrides} for t in pl.tasks]
         return BatchResult(pl, rows, 0, len(done), 0, time.perf_counter() - t0)
 
-    pl.output_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        pl.output_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the output folder: {exc.strerror}", file=str(pl.output_dir),
+                         field="pipeline.output") from None
     with FolderLock(pl.output_dir):
+        check_owner(pl, force)
+        if resume:
+            _sweep(pl)
         todo, done = plan(pl, resume)
         bar = _progress(len(todo), progress)
         failed = 0
         interrupted = False
+        unsaved: dict[str, dict] = {}  # records that could not be written (full disk)
+
+        got: set[str] = set()
 
         def finished(rec):
             nonlocal failed
-            write_record(pl.output_dir, rec)
+            got.add(rec["task_id"])
+            try:
+                write_record(pl.output_dir, rec)
+            except (OSError, FlexsidError):
+                unsaved[rec["task_id"]] = rec
             failed += rec["status"] != "done"
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(f"failed {failed}" if failed else "")
 
         payloads = [t.to_dict() for t in todo]
+        manifest_error = None
         try:
             if scheduler or engine == "dask":
                 _run_dask(payloads, workers, scheduler, finished)
@@ -99,14 +165,26 @@ def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None
                 for p in payloads:
                     finished(run_task(p))
             else:
-                _run_pool(payloads, workers, finished)
+                run_pool(payloads, workers, finished)
         except KeyboardInterrupt:
             interrupted = True
         finally:
             if bar is not None:
                 bar.close()
-            rows = write_manifest(pl.output_dir, pl.name, pl.tasks, read_records(pl.output_dir))
-    return BatchResult(pl, rows, len(todo), len(done), failed, time.perf_counter() - t0, interrupted)
+            _sweep(pl)
+            stale = {t.task_id for t in todo} - got  # not redone (interrupted): their old records do not count
+            records = {k: r for k, r in {**read_records(pl.output_dir), **unsaved}.items() if k not in stale}
+            try:
+                rows = write_manifest(pl.output_dir, pl.name, pl.tasks, records, pl.file)
+            except (OSError, FlexsidError) as exc:
+                rows = manifest_rows(pl.tasks, records)
+                reason = getattr(exc, "strerror", None) or str(exc)
+                manifest_error = f"cannot write the manifest in {pl.output_dir}: {reason}"
+            if unsaved:
+                manifest_error = (manifest_error + "; " if manifest_error else "") + \
+                    f"{len(unsaved)} task records could not be written (a --resume redoes them)"
+    return BatchResult(pl, rows, len(todo), len(done), failed, time.perf_counter() - t0, interrupted,
+                       manifest_error)
 
 
 def _result(future, payload) -> dict:
@@ -118,29 +196,6 @@ def _result(future, payload) -> dict:
     except Exception as exc:
         return {"task_id": payload["task_id"], "name": payload["name"], "output": payload["output"],
                 "status": "failed", "error": f"worker failed: {type(exc).__name__}: {exc}"}
-
-
-def _run_pool(payloads, workers, finished):
-    import concurrent.futures as cf
-    import multiprocessing as mp
-
-    from .batch_task import run_task
-
-    # forkserver: workers fork from a clean server that imported the solver stack once, so they
-    # start in milliseconds without inheriting this process's threads, BLAS or HDF5 state
-    ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["reducer.batch_task", "preprocess.model_file", "reducer.reduce", "flexsid.sid",
-                                "h5py", "scipy.sparse.linalg", "skfem"])
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = {ex.submit(run_task, p): p for p in payloads}
-        try:
-            for f in cf.as_completed(futs):
-                finished(_result(f, futs[f]))
-        except KeyboardInterrupt:
-            for f in futs:
-                f.cancel()
-            ex.shutdown(wait=False, cancel_futures=True)
-            raise
 
 
 def _run_dask(payloads, workers, scheduler, finished):

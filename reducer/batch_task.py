@@ -76,6 +76,13 @@ def run_task(task: dict) -> dict:
                 rec["frequencies_hz"] = [float(f) for f in sid.frequencies_hz]
         except FlexsidError as exc:
             rec["error"] = str(exc)
+        except OSError as exc:  # full disk, read-only folder, ...: this task fails, the others go on
+            import errno
+
+            if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG) or not exc.filename:
+                rec["error"] = f"cannot write {os.path.basename(task['output'])}: {exc.strerror or exc}"
+            else:
+                rec["error"] = f"{os.path.basename(str(exc.filename))}: {exc.strerror or exc}"
         except MemoryError:
             rec["error"] = "out of memory"
         except Exception as exc:  # an unexpected failure is recorded, not raised: the batch goes on

@@ -22,7 +22,7 @@ from flexsid.atomic import write_json, write_text
 from flexsid.errors import InputError
 
 MANIFEST_COLUMNS = ["task_id", "name", "status", "model", "modeset", "parameters", "mesh", "output",
-                    "content_sha256", "wall_s", "peak_rss_mb", "mass_kg", "nq", "frequencies_hz", "error"]
+                    "content_sha256", "wall_s", "peak_rss_mb", "mass_kg", "nq", "frequencies_hz", "error", "attempts"]
 
 
 class FolderLock:
@@ -74,6 +74,8 @@ def read_records(folder: Path) -> dict[str, dict]:
     if not d.is_dir():
         return out
     for f in sorted(d.glob("*.json")):
+        if f.name.startswith("."):  # a record being written (its temporary file)
+            continue
         try:
             rec = json.loads(f.read_text())
             out[rec["task_id"]] = rec
@@ -82,14 +84,21 @@ def read_records(folder: Path) -> dict[str, dict]:
     return out
 
 
-def is_finished(record: dict | None) -> bool:
-    """A task is finished if it succeeded and its output still has the recorded content."""
-    if not record or record.get("status") != "done":
+def is_finished(record: dict | None, output: str | Path | None = None) -> bool:
+    """A task is finished if it succeeded and its output (``output``, default the recorded path)
+    still has the recorded content and reads as a SID file; a damaged one is redone."""
+    if not record or record.get("status") != "done" or not record.get("content_sha256"):
         return False
-    out = Path(record.get("output", ""))
-    if not out.is_file():
+    out = Path(output if output is not None else record.get("output", ""))
+    if not out.is_file() or content_hash(out) != record.get("content_sha256"):
         return False
-    return content_hash(out) == record.get("content_sha256")
+    try:
+        from flexsid.sid import read_sid_hdf5
+
+        read_sid_hdf5(out)
+    except Exception:  # InputError for a damaged file; anything else is no better
+        return False
+    return True
 
 
 def content_hash(path: Path) -> str:
@@ -111,9 +120,22 @@ def content_hash(path: Path) -> str:
                 h.update(n.encode())
                 h.update(str(a.dtype).encode() + str(a.shape).encode())
                 h.update(a.tobytes() if a.dtype.kind != "O" else repr(a.tolist()).encode())
-    except OSError:
+    except Exception:  # not HDF5, truncated, damaged: no hash, so the task is redone
         return ""
     return h.hexdigest()
+
+
+def read_manifest_owner(folder: Path) -> tuple[str, str | None] | None:
+    """(pipeline name, pipeline file) of the manifest in ``folder``; None without one;
+    ("?", None) for a manifest.json that is not a batch manifest."""
+    f = Path(folder) / "manifest.json"
+    if not f.exists():
+        return None
+    try:
+        m = json.loads(f.read_text())
+        return str(m["pipeline"]), (None if m.get("file") is None else str(m["file"]))
+    except (OSError, ValueError, KeyError, TypeError):
+        return "?", None
 
 
 def manifest_rows(tasks, records: dict[str, dict]) -> list[dict]:
@@ -126,14 +148,17 @@ def manifest_rows(tasks, records: dict[str, dict]) -> list[dict]:
             "output": t.output, "content_sha256": rec.get("content_sha256"), "wall_s": rec.get("wall_s"),
             "peak_rss_mb": rec.get("peak_rss_mb"), "mass_kg": rec.get("mass_kg"), "nq": rec.get("nq"),
             "frequencies_hz": rec.get("frequencies_hz"), "error": rec.get("error"),
+            "attempts": rec.get("attempts", 1 if rec else None),
         })
     return rows
 
 
-def write_manifest(folder: Path, pipeline_name: str, tasks, records: dict[str, dict]) -> list[dict]:
+def write_manifest(folder: Path, pipeline_name: str, tasks, records: dict[str, dict],
+                   pipeline_file: str | None = None) -> list[dict]:
     """manifest.json (every number) and manifest.csv (one row per task), both atomically."""
     rows = manifest_rows(tasks, records)
-    write_json(Path(folder) / "manifest.json", {"pipeline": pipeline_name, "tasks": rows})
+    head = {"pipeline": pipeline_name} if pipeline_file is None else {"pipeline": pipeline_name, "file": pipeline_file}
+    write_json(Path(folder) / "manifest.json", {**head, "tasks": rows})
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=MANIFEST_COLUMNS)
     w.writeheader()

@@ -22,8 +22,10 @@ Schema (docs/batch.md)::
     frequencies = true                   # frequencies into the manifest
     sid_summary = true                   # mass, nq into the manifest
 
-Every task has a deterministic id (hash of its model text, overrides and mode-set text), so a
-resumed run recognises what is done. Output names are sanitised and cannot leave the output folder.
+Every task has a deterministic id (hash of its output name, overrides and the content of every
+file it reads: model, mode set and the mesh the model names), so a resumed run recognises what is
+done and redoes what changed. Identical tasks are merged. The task count is checked against
+``FLEXSID_MAX_TASKS`` before any task is built. Output names are sanitised and cannot leave the output folder.
 """
 
 from __future__ import annotations
@@ -32,11 +34,13 @@ import glob
 import hashlib
 import itertools
 import json
+import math
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from flexsid.errors import InputError
+from flexsid.limits import check_count
 from flexsid.paths import resolve_data_file
 from flexsid.schema import Table, load_toml
 
@@ -88,36 +92,61 @@ def _file_digest(path: Path) -> str:
         raise InputError(f"cannot read {path}: {exc.strerror}", file=str(path)) from None
 
 
-def task_id(model_text_hash: str, overrides: dict, modeset_hash: str, mesh_hash: str = "") -> str:
-    key = json.dumps([model_text_hash, sorted(overrides.items()), modeset_hash, mesh_hash], default=str)
+def task_id(model_text_hash: str, overrides: dict, modeset_hash: str, mesh_hash: str = "", name: str = "") -> str:
+    """The task's identity: the content of every file it reads, its overrides and its output name."""
+    key = json.dumps([model_text_hash, sorted(overrides.items()), modeset_hash, mesh_hash, name], default=str)
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
-def _variants(inp: Table) -> list[dict]:
-    grid = inp.table("grid", required=False)
+def _lists(t: Table | None) -> tuple[list[str], list[list]]:
+    if t is None:
+        return [], []
+    keys = list(t.keys())
+    lists = [t.raw(k) for k in keys]
+    for k, v in zip(keys, lists):
+        if not isinstance(v, list) or not v:
+            raise t.error(k, f"must be a non-empty list of values, got {v!r}")
+    return keys, lists
+
+
+def _count_variants(inp: Table) -> int:
+    """How many variants an input's grid and zip make (computed, not built)."""
+    _, glists = _lists(inp.table("grid", required=False))
     zipped = inp.table("zip", required=False)
-    combos = [{}]
-    if grid is not None:
-        keys = list(grid.keys())
-        lists = []
-        for k in keys:
-            v = grid.raw(k)
-            if not isinstance(v, list) or not v:
-                raise grid.error(k, f"must be a non-empty list of values, got {v!r}")
-            lists.append(v)
-        combos = [dict(zip(keys, c)) for c in itertools.product(*lists)]
-    if zipped is not None:
-        keys = list(zipped.keys())
-        lists = [zipped.raw(k) for k in keys]
-        for k, v in zip(keys, lists):
-            if not isinstance(v, list) or not v:
-                raise zipped.error(k, f"must be a non-empty list of values, got {v!r}")
-        n = {len(v) for v in lists}
-        if len(n) > 1:
-            raise zipped.error(None, f"lists must have equal length, got {sorted(n)}")
-        rows = [dict(zip(keys, r)) for r in zip(*lists)]
+    _, zlists = _lists(zipped)
+    n = {len(v) for v in zlists}
+    if len(n) > 1:
+        raise zipped.error(None, f"lists must have equal length, got {sorted(n)}")
+    return math.prod(len(v) for v in glists) * (n.pop() if n else 1)
+
+
+def _variants(inp: Table) -> list[dict]:
+    gkeys, glists = _lists(inp.table("grid", required=False))
+    zkeys, zlists = _lists(inp.table("zip", required=False))
+    combos = [dict(zip(gkeys, c)) for c in itertools.product(*glists)]
+    if zkeys:
+        rows = [dict(zip(zkeys, r)) for r in zip(*zlists)]
         combos = [{**c, **r} for c in combos for r in rows]
     return combos
+
+
+def _model_mesh(raw: dict | None, model_file: Path, overrides: dict) -> Path | None:
+    """The mesh file a model names ([mesh].file, after the overrides), resolved as the model does."""
+    f = overrides.get("mesh.file")
+    if f is None:
+        mesh = (raw or {}).get("mesh")
+        f = mesh.get("file") if isinstance(mesh, dict) else None
+    if not isinstance(f, str) or not f:
+        return None
+    path = Path(f)
+    return path if path.is_absolute() else model_file.parent / path
+
+
+def _raw_model(model_file: Path) -> dict | None:
+    try:
+        return load_toml(model_file, "model file")
+    except InputError:
+        return None  # the task reports it
 
 
 def _fill(template: str, values: dict, file: str) -> str:
@@ -167,15 +196,15 @@ def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipelin
     inputs_raw = top.raw("inputs")
     if not isinstance(inputs_raw, list) or not inputs_raw:
         raise top.error("inputs", "must be a non-empty array of tables ([[inputs]])")
-    tasks: list[Task] = []
-    seen: dict[str, str] = {}
+    inputs = []
+    total = 0
     for i, item in enumerate(inputs_raw):
         inp = Table(item, file, f"inputs[{i}]")
         model = inp.string("model", None)
         mesh_glob = inp.string("mesh", None)
         template_model = inp.string("template", None)
         name_tpl = inp.string("name_template", template)
-        variants = _variants(inp)
+        nvar = _count_variants(inp)
         inp.finish()
         if (model is None) == (mesh_glob is None):
             raise inp.error(None, "needs exactly one of model (a model file) or mesh (a glob of meshes)")
@@ -192,23 +221,46 @@ def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipelin
             if not mfile.exists():
                 raise inp.error("model", f"names {model!r}, found neither a file nor data/models/{model}.toml")
             sources = [(Path(model).stem, mfile.resolve(), {}, None)]
+        total += len(sources) * nvar * len(modesets)
+        check_count(total, "tasks", file=file, field="inputs")  # before a single task is built
+        inputs.append((inp, name_tpl, sources))
+
+    tasks: list[Task] = []
+    seen: dict[str, str] = {}
+    ids: set[str] = set()
+    digests: dict[Path, str] = {}
+
+    def digest(path: Path) -> str:
+        path = Path(path)
+        if path not in digests:
+            digests[path] = _file_digest(path) if path.is_file() else "missing"
+        return digests[path]
+
+    for inp, name_tpl, sources in inputs:
+        variants = _variants(inp)
         for label, mf, base_over, mesh in sources:
-            mhash = _file_digest(mf)
-            meshhash = _file_digest(Path(mesh)) if mesh else ""
+            mhash = digest(mf)
+            raw_model = _raw_model(mf)
             for over in variants:
                 overrides = {**base_over, **over}
+                mesh_file = _model_mesh(raw_model, mf, overrides)  # the mesh this variant reads, if any
+                meshhash = digest(mesh_file) if mesh_file is not None else ""
+                mesh_col = mesh or (str(mesh_file) if mesh_file is not None else None)
                 for ms_name, ms_file, ms_hash in modesets:
                     values = {"model": label, "modeset": ms_name, **over}
                     nm = safe_name(_fill(name_tpl, values, file))
-                    tid = task_id(mhash, overrides, ms_hash, meshhash)
+                    tid = task_id(mhash, overrides, ms_hash, meshhash, nm)
                     if nm in seen and seen[nm] != tid:
                         raise InputError(f"gives the same output name {nm!r} to two different tasks; "
                                          "add the varied parameters to it", file=file, field="pipeline.name_template")
                     seen[nm] = tid
+                    if tid in ids:  # the same task twice: run once, listed once
+                        continue
+                    ids.add(tid)
                     out = (out_dir / (nm + ".sid.h5")).resolve()
                     if out_dir not in out.parents:
                         raise InputError(f"output {out} would leave the output folder", file=file,
                                          field="pipeline.name_template")
-                    tasks.append(Task(tid, nm, str(mf), overrides, str(ms_file), str(out), mesh, collect))
+                    tasks.append(Task(tid, nm, str(mf), overrides, str(ms_file), str(out), mesh_col, collect))
     top.finish()
-    return Pipeline(file, name, out_dir, tasks)
+    return Pipeline(str(p.resolve()), name, out_dir, tasks)

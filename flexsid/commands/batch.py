@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 
 def add_arguments(p):
     p.add_argument("pipeline", help="pipeline file (TOML), see docs/batch.md")
@@ -12,13 +14,16 @@ def add_arguments(p):
     p.add_argument("--resume", action="store_true", help="redo only tasks without a valid finished output")
     p.add_argument("--dry-run", action="store_true", help="list the tasks, compute nothing")
     p.add_argument("--output", metavar="DIR", help="output folder (default: the pipeline's [pipeline].output)")
+    p.add_argument("--force", action="store_true",
+                   help="write into an output folder that holds another pipeline's manifest")
 
 
 def run(args) -> int:
     from reducer.batch import run as run_batch
 
     res = run_batch(args.pipeline, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                    dry_run=args.dry_run, engine=args.engine, output=args.output)
+                    dry_run=args.dry_run, engine=args.engine, output=args.output,
+                    force=args.force)
     pl = res.pipeline
     if args.dry_run:
         for r in res.rows:
@@ -31,7 +36,9 @@ def run(args) -> int:
     for r in res.rows:
         if r["status"] == "failed":
             print(f"  failed {r['name']}: {r['error']}")
+    if res.manifest_error:
+        print(f"flexsid batch: error: {res.manifest_error}", file=sys.stderr)
     if res.interrupted:
         print("interrupted: finished tasks are kept; run again with --resume")
         return 130
-    return 1 if any(r["status"] == "failed" for r in res.rows) else 0
+    return 1 if res.manifest_error or any(r["status"] == "failed" for r in res.rows) else 0

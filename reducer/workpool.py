@@ -1,0 +1,199 @@
+"""A local process pool for batch tasks that survives dead workers and dies with its parent.
+
+Each worker is a forkserver process with one task pipe and one "alive" pipe from the main
+process. A worker that dies (kill -9, out-of-memory killer, crash in C) fails only the task it
+was running: the task is retried once on a fresh worker, and recorded failed ("worker died
+(signal 9) twice") if that worker dies too. The other tasks go on.
+
+If the main process dies, its end of every alive pipe closes: each worker's watchdog thread sees
+that, stops the task (SIGTERM, so a temporary file is removed) and exits within a second or so.
+On Linux the worker also asks the kernel (``PR_SET_PDEATHSIG``) for SIGTERM when its parent, the
+forkserver, ends; the forkserver ends when its own pipe from the main process closes, and the
+resource tracker when the last process holding its pipe is gone.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import time
+from collections import deque
+
+PRELOAD = ["reducer.batch_task", "preprocess.model_file", "reducer.reduce", "flexsid.sid",
+           "h5py", "scipy.sparse.linalg", "skfem"]
+GRACE_S = 1.0  # after the main process is gone: time for a clean stop before a hard exit
+PR_SET_PDEATHSIG = 1
+
+
+def _set_pdeathsig(sig: int) -> None:
+    """Ask Linux to send ``sig`` to this process when its parent ends (a no-op elsewhere)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
+def _stop(signum, frame):
+    raise SystemExit(128 + signum)
+
+
+def _watchdog(alive) -> None:
+    """Block on the alive pipe; when the main process is gone, stop this worker."""
+    try:
+        alive.recv()
+    except (EOFError, OSError):
+        pass
+    except Exception:
+        pass
+    os.kill(os.getpid(), signal.SIGTERM)  # a clean stop between two bytecodes ...
+    time.sleep(GRACE_S)
+    os._exit(1)  # ... or a hard one if the task is inside a long C call
+
+
+def worker_main(conn, alive, target) -> None:
+    """A worker: run ``target(payload)`` for each payload received until None or EOF."""
+    ppid = os.getppid()
+    _set_pdeathsig(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
+    if os.getppid() != ppid:  # the parent ended before the kernel was asked
+        os._exit(1)
+    threading.Thread(target=_watchdog, args=(alive,), daemon=True).start()
+    while True:
+        try:
+            payload = conn.recv()
+        except (EOFError, OSError):
+            return
+        if payload is None:
+            return
+        conn.send(target(payload))
+
+
+class _Worker:
+    def __init__(self, ctx, target):
+        import multiprocessing as mp
+
+        self.conn, child = mp.Pipe(duplex=True)
+        alive_r, self.alive = mp.Pipe(duplex=False)
+        self.proc = ctx.Process(target=worker_main, args=(child, alive_r, target), daemon=True)
+        self.proc.start()
+        child.close()
+        alive_r.close()
+        self.payload = None
+
+    def give(self, payload):
+        self.payload = payload
+        self.conn.send(payload)
+
+    def death(self) -> str:
+        code = self.proc.exitcode
+        if code is None:
+            return "worker died"
+        if code < 0:
+            return f"worker died (signal {-code})"
+        return f"worker died (exit code {code})"
+
+    def close(self, how: str = "stop"):
+        """Stop this worker: "stop" asks it to end, "term" stops its task, "kill" ends it now."""
+        try:
+            if how == "stop":
+                self.conn.send(None)
+            elif self.proc.is_alive():
+                self.proc.terminate() if how == "term" else self.proc.kill()
+        except (OSError, ValueError):
+            pass
+
+    def join(self, timeout: float) -> None:
+        self.proc.join(timeout)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(5)
+        for c in (self.conn, self.alive):
+            c.close()
+
+
+def _failed(payload: dict, error: str, attempts: int) -> dict:
+    return {"task_id": payload["task_id"], "name": payload["name"], "output": payload["output"],
+            "status": "failed", "error": error, "attempts": attempts}
+
+
+def run_pool(payloads, workers: int, finished, target=None, retries: int = 1) -> None:
+    """Run ``target`` (default ``reducer.batch_task.run_task``) on each payload in ``workers``
+    processes; ``finished(record)`` is called in this process as each task ends. A task whose
+    worker dies is retried ``retries`` times on a fresh worker. Ctrl-C stops the running tasks
+    (their temporary files are removed) and re-raises."""
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
+    if target is None:
+        from .batch_task import run_task as target
+
+    # forkserver: workers fork from a clean server that imported the solver stack once, so they
+    # start in milliseconds without inheriting this process's threads, BLAS or HDF5 state
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(PRELOAD)
+    queue = deque(payloads)
+    attempts: dict[str, int] = {}
+    pool: list[_Worker] = []
+    clean = False
+    try:
+        while queue or any(w.payload is not None for w in pool):
+            while queue and len(pool) < workers:
+                pool.append(_Worker(ctx, target))
+            for w in pool:
+                if w.payload is None and queue:
+                    p = queue.popleft()
+                    attempts[p["task_id"]] = attempts.get(p["task_id"], 0) + 1
+                    try:
+                        w.give(p)
+                    except OSError:  # it died before it got the task: the death is seen below
+                        pass
+            busy = [w for w in pool if w.payload is not None]
+            ready = set(wait([w.conn for w in busy] + [w.proc.sentinel for w in busy]))
+            for w in busy:
+                rec = None
+                if w.conn in ready:
+                    try:
+                        rec = w.conn.recv()
+                    except Exception:  # EOF or a half-sent result: the worker died
+                        rec = None
+                if rec is not None:
+                    p, w.payload = w.payload, None
+                    if attempts[p["task_id"]] > 1:
+                        rec["attempts"] = attempts[p["task_id"]]
+                    finished(rec)
+                elif w.conn in ready or w.proc.sentinel in ready:
+                    w.proc.join(5)
+                    p, w.payload = w.payload, None
+                    pool.remove(w)
+                    w.join(0)
+                    n = attempts[p["task_id"]]
+                    if n > retries:
+                        finished(_failed(p, f"{w.death()} {'twice' if n == 2 else f'{n} times'}", n))
+                    else:  # once more, on a fresh worker
+                        attempts[p["task_id"]] = n + 1
+                        fresh = _Worker(ctx, target)
+                        pool.append(fresh)
+                        try:
+                            fresh.give(p)
+                        except OSError:
+                            pass
+            idle = [w for w in pool if w.payload is None]
+            for w in idle[:max(0, len(idle) - len(queue))]:  # nothing left for them
+                w.close("stop")
+                w.join(5)
+                pool.remove(w)
+        clean = True
+    finally:
+        how = "stop" if clean else "term"
+        for w in pool:
+            w.close(how)
+        for w in pool:
+            w.join(2.0)
