@@ -15,7 +15,6 @@ Conventions (also written into every file, see :data:`CONVENTIONS`):
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -233,254 +232,35 @@ class SID:
 
 
 # ------------------------------------------------------------------------------------------
-# HDF5
+# HDF5 (flexsid.sid_hdf5) and text from files
 # ------------------------------------------------------------------------------------------
 
-def _str_array(values) -> np.ndarray:
-    import h5py
-
-    return np.array([str(v) for v in values], dtype=h5py.string_dtype())
-
-
-def _write_taylor(group, t: Taylor) -> None:
-    for key in ("order", "nrow", "ncol", "nq", "nqn", "structure"):
-        group.attrs[key] = int(getattr(t, key))
-    group.create_dataset("M0", data=np.asarray(t.M0, dtype=float))
-    if t.order >= 1:
-        ds = group.create_dataset("M1", data=np.asarray(t.M1, dtype=float))
-        ds.attrs["index_order"] = M1_INDEX_ORDER
-
-
 def write_sid_hdf5(sid: SID, path) -> Path:
-    """Write ``sid`` to ``path`` (HDF5, schema docs/sid-hdf5.md) atomically; returns the path."""
-    import h5py
+    """Write ``sid`` to ``path`` (HDF5, schema docs/sid-hdf5.md, sealed with a SHA-256 digest)
+    atomically; returns the path. See :func:`flexsid.sid_hdf5.write_sid_hdf5`."""
+    from .sid_hdf5 import write_sid_hdf5 as write
 
-    from flexsid.atomic import atomic_path
-
-    sid.check()
-    conv = {**CONVENTIONS, **sid.conventions}
-    missing = [k for k in REQUIRED_CONVENTIONS if k not in conv]
-    if missing:
-        raise SIDSchemaError("conventions", f"missing {', '.join(missing)}")
-    with atomic_path(path, suffix=".h5") as tmp:
-        with h5py.File(tmp, "w", track_order=True) as f:
-            f.attrs["format"] = SCHEMA_FORMAT
-            f.attrs["schema_version"] = SCHEMA_VERSION
-            for k, v in conv.items():
-                f.attrs[k] = str(v)
-            g = f.create_group("refmod")
-            g.attrs["mass"] = float(sid.refmod.mass)
-            g.attrs["nelastq"] = int(sid.refmod.nelastq)
-            g.create_dataset("ielastq", data=_str_array(sid.refmod.ielastq))
-            fr = f.create_group("frame", track_order=True)
-            fr.attrs["node_order"] = _str_array(sid.frames)
-            for label, node in sid.frames.items():
-                ng = fr.create_group(_group_name(label), track_order=True)
-                ng.attrs["label"] = str(label)
-                ng.attrs["rframe"] = str(node.rframe)
-                for oname, t in node.objects().items():
-                    _write_taylor(ng.create_group(oname), t)
-            for name in BODY_OBJECTS:
-                _write_taylor(f.create_group(name), getattr(sid, name))
-            m = f.create_group("modes")
-            if sid.frequencies_hz is not None:
-                m.create_dataset("frequencies_hz", data=np.asarray(sid.frequencies_hz, dtype=float))
-            if sid.mode_kinds is not None:
-                m.create_dataset("kinds", data=_str_array(sid.mode_kinds))
-            if sid.mode_names is not None:
-                m.create_dataset("names", data=_str_array(sid.mode_names))
-            p = f.create_group("provenance")
-            for k, v in sid.provenance.items():
-                p.attrs[k] = v if isinstance(v, str) else json.dumps(v)
-            if sid.mesh is not None:
-                mg = f.create_group("mesh")
-                mg.create_dataset("points", data=np.asarray(sid.mesh["points"], dtype=float))
-                cg = mg.create_group("cells")
-                for ctype, conn in sid.mesh.get("cells", {}).items():
-                    cg.create_dataset(ctype, data=np.asarray(conn, dtype=np.int64))
-            if sid.fields:
-                fg = f.create_group("fields")
-                fg.attrs["index_order"] = "mode, point, component"
-                for k, v in sid.fields.items():
-                    fg.create_dataset(k, data=np.asarray(v))
-            for gname, data in sid.groups.items():
-                gg = f.require_group(gname)
-                for k, v in data.items():
-                    if isinstance(v, str):
-                        gg.attrs[k] = v
-                    else:
-                        arr = np.asarray(v)
-                        gg.create_dataset(k, data=_str_array(arr.ravel()) if arr.dtype.kind in "UO" else arr)
-    return Path(path)
-
-
-def _group_name(label: str) -> str:
-    """A node label as an HDF5 group name ('/' is the only character HDF5 names cannot hold)."""
-    if not str(label) or "/" in str(label) or str(label) in (".",):
-        raise SIDSchemaError(f"frame/{label}", "a node label must be non-empty and hold no '/'")
-    return str(label)
-
-
-class _Reader:
-    """Reads one SID file, turning every problem into an InputError that names file and place."""
-
-    def __init__(self, f, path: str):
-        self.f = f
-        self.path = path
-
-    def fail(self, where: str | None, message: str):
-        from flexsid.errors import InputError
-
-        raise InputError(message, file=self.path, field=where)
-
-    def group(self, name: str):
-        import h5py
-
-        obj = self.f.get(name)
-        if obj is None:
-            self.fail(name, "is missing")
-        if not isinstance(obj, h5py.Group):
-            self.fail(name, "must be a group")
-        return obj
-
-    def attr_int(self, g, key: str, where: str) -> int:
-        if key not in g.attrs:
-            self.fail(where, f"lacks the attribute {key!r}")
-        v = g.attrs[key]
-        try:
-            iv = int(v)
-        except (TypeError, ValueError):
-            self.fail(where, f"attribute {key!r} must be an integer, got {v!r}")
-        if float(v) != iv:
-            self.fail(where, f"attribute {key!r} must be an integer, got {v!r}")
-        return iv
-
-    def dataset(self, g, key: str, where: str) -> np.ndarray:
-        import h5py
-
-        obj = g.get(key)
-        if obj is None or not isinstance(obj, h5py.Dataset):
-            self.fail(f"{where}/{key}", "is missing")
-        try:
-            return obj[()]
-        except (OSError, RuntimeError, ValueError) as exc:
-            self.fail(f"{where}/{key}", f"cannot be read (damaged or truncated file): {exc}")
-
-    def strings(self, g, key: str, where: str) -> list[str]:
-        arr = self.dataset(g, key, where)
-        return [a.decode("utf-8") if isinstance(a, bytes) else str(a) for a in np.atleast_1d(arr)]
-
-    def taylor(self, g, where: str) -> Taylor:
-        ints = {k: self.attr_int(g, k, where) for k in ("order", "nrow", "ncol", "nq", "nqn", "structure")}
-        M0 = np.asarray(self.dataset(g, "M0", where), dtype=float)
-        M1 = None
-        if ints["order"] >= 1:
-            M1 = np.asarray(self.dataset(g, "M1", where), dtype=float)
-            order = g["M1"].attrs.get("index_order", None)
-            if order is not None and str(order) != M1_INDEX_ORDER:
-                self.fail(f"{where}/M1", f"has index order {order!r}; this reader needs {M1_INDEX_ORDER!r}")
-        return Taylor(ints["order"], ints["nrow"], ints["ncol"], ints["nq"], ints["nqn"], ints["structure"], M0, M1)
+    return write(sid, path)
 
 
 def read_sid_hdf5(path) -> SID:
-    """Read and validate a SID file; a damaged, truncated, foreign or wrong-version file raises
-    :class:`flexsid.errors.InputError` naming the file and what is wrong."""
-    import h5py
+    """Read and validate a SID file; a damaged, truncated, foreign, hostile or wrong-version file
+    raises :class:`flexsid.errors.InputError` naming the file and what is wrong.
+    See :func:`flexsid.sid_hdf5.read_sid_hdf5`."""
+    from .sid_hdf5 import read_sid_hdf5 as read
 
-    from flexsid.errors import InputError
+    return read(path)
 
-    path = str(path)
-    if not Path(path).is_file():
-        raise InputError("SID file not found", file=path)
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise InputError(f"is not a readable HDF5 file (damaged, truncated or another format): {exc}",
-                         file=path) from None
-    try:
-        with f:
-            r = _Reader(f, path)
-            fmt = f.attrs.get("format")
-            if fmt is None or str(fmt) != SCHEMA_FORMAT:
-                r.fail(None, f"is not a flexsid SID file: root attribute 'format' is {fmt!r}, expected {SCHEMA_FORMAT!r}")
-            if "schema_version" not in f.attrs:
-                r.fail(None, "has no root attribute 'schema_version'")
-            version = f.attrs["schema_version"]
-            shown = version.item() if isinstance(version, np.generic) else version
-            if not np.isscalar(version) or isinstance(shown, (str, bytes)) or int(shown) != SCHEMA_VERSION:
-                r.fail(None, f"has SID schema version {shown!r}; this flexsid reads version {SCHEMA_VERSION}")
-            conventions = {str(k): str(v) for k, v in f.attrs.items() if k not in ("format", "schema_version")}
-            for k in REQUIRED_CONVENTIONS:
-                if k not in conventions:
-                    r.fail(None, f"lacks the root attribute {k!r}")
-            if conventions["m1_index_order"] != M1_INDEX_ORDER:
-                r.fail(None, f"stores M1 as {conventions['m1_index_order']!r}; this reader needs {M1_INDEX_ORDER!r}")
-            if conventions["oe_column_order"].replace(" ", "") != ",".join(OE_COLUMNS):
-                r.fail(None, f"has Oe columns {conventions['oe_column_order']!r}; expected {', '.join(OE_COLUMNS)}")
-            g = r.group("refmod")
-            if "mass" not in g.attrs:
-                r.fail("refmod", "lacks the attribute 'mass'")
-            nq = r.attr_int(g, "nelastq", "refmod")
-            refmod = Refmod(float(g.attrs["mass"]), nq, r.strings(g, "ielastq", "refmod"))
-            fr = r.group("frame")
-            order = [str(s.decode() if isinstance(s, bytes) else s) for s in fr.attrs.get("node_order", list(fr.keys()))]
-            frames = {}
-            for label in order:
-                if label not in fr:
-                    r.fail(f"frame/{label}", "is listed in node_order but missing")
-                ng = fr[label]
-                objs = {}
-                for oname in NODE_OBJECTS:
-                    if oname in ng:
-                        objs[oname] = r.taylor(ng[oname], f"frame/{label}/{oname}")
-                    elif oname != "sigma":
-                        r.fail(f"frame/{label}/{oname}", "is missing")
-                frames[label] = SIDNode(str(ng.attrs.get("label", label)), str(ng.attrs.get("rframe", "body ref")), **objs)
-            body = {name: r.taylor(r.group(name), name) for name in BODY_OBJECTS}
-            extras = {"frequencies_hz": None, "mode_kinds": None, "mode_names": None}
-            if "modes" in f:
-                m = f["modes"]
-                if "frequencies_hz" in m:
-                    extras["frequencies_hz"] = np.asarray(r.dataset(m, "frequencies_hz", "modes"), dtype=float)
-                if "kinds" in m:
-                    extras["mode_kinds"] = r.strings(m, "kinds", "modes")
-                if "names" in m:
-                    extras["mode_names"] = r.strings(m, "names", "modes")
-            provenance = {str(k): str(v) for k, v in f["provenance"].attrs.items()} if "provenance" in f else {}
-            mesh = None
-            if "mesh" in f:
-                mg = f["mesh"]
-                cg = mg["cells"] if "cells" in mg else {}
-                cells = {k: np.asarray(r.dataset(cg, k, "mesh/cells")) for k in cg}
-                mesh = {"points": np.asarray(r.dataset(mg, "points", "mesh")), "cells": cells}
-            fields = None
-            if "fields" in f:
-                fields = {k: np.asarray(r.dataset(f["fields"], k, "fields")) for k in f["fields"]}
-            known = {"refmod", "frame", "provenance", "mesh", "fields", *BODY_OBJECTS}
-            standard_modes = {"frequencies_hz", "kinds", "names"}
-            groups = {}
-            for gname in f:
-                if gname in known or not isinstance(f[gname], h5py.Group):
-                    continue
-                gg = f[gname]
-                data = {k: (r.strings(gg, k, gname) if gg[k].dtype.kind in "OS" else np.asarray(r.dataset(gg, k, gname)))
-                        for k in gg if isinstance(gg[k], h5py.Dataset) and not (gname == "modes" and k in standard_modes)}
-                data.update({str(k): str(v) for k, v in gg.attrs.items()})
-                if data:
-                    groups[gname] = data
-    except InputError:
-        raise
-    except (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError,
-            UnicodeDecodeError) as exc:  # h5py on a damaged file: report, never a traceback
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"is damaged or not a valid SID file ({type(exc).__name__}: {msg})", file=path) from None
-    sid = SID(refmod=refmod, frames=frames, **body, conventions=conventions, provenance=provenance, mesh=mesh,
-              fields=fields, groups=groups, **extras)
-    try:
-        sid.check()
-    except SIDSchemaError as exc:
-        raise InputError(str(exc).split(": ", 1)[1], file=path, field=exc.where) from None
-    return sid
+
+def printable(text, limit: int | None = None) -> str:
+    """``text`` safe for a terminal: control and other non-printable characters escaped as
+    Python does in repr (``\\n``, ``\\x1b``, ``\\u202e``); cut to ``limit`` characters (with ...)."""
+    s = str(text)
+    if not s.isprintable():
+        s = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in s)
+    if limit is not None and len(s) > limit:
+        s = s[: max(limit - 3, 0)] + "..."
+    return s
 
 
 # ------------------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ import pytest
 from flexsid.errors import InputError
 from flexsid.sid import (BODY_OBJECTS, M1_INDEX_ORDER, SCHEMA_VERSION, check_identities, read_sid_hdf5,
                          write_sid_hdf5)
+from flexsid.sid_hdf5 import file_digest
 from reducer.reduce import reduce
 
 
@@ -138,10 +139,34 @@ def test_damaged_content(c7_file, edit, fragments):
     _expect(c7_file, *fragments)
 
 
+def reseal(f):
+    """Recompute the digest of a file edited in place (a crafted file that passes the checksum)."""
+    f.attrs["sha256"] = file_digest(f)
+
+
 def test_nonfinite_values_rejected(c7_file):
     with h5py.File(c7_file, "a") as f:
         f["Me/M0"][0, 0] = np.nan
+    _expect(c7_file, "checksum mismatch: the file was changed or damaged after it was written")
+    with h5py.File(c7_file, "a") as f:
+        reseal(f)
     _expect(c7_file, "Me", "non-finite")
+
+
+def test_checksum_covers_datasets_and_attributes(c7_file, tmp_path):
+    edits = [lambda f: f["Ke/M0"].__setitem__((0, 0), f["Ke/M0"][0, 0] * (1 + 1e-15)),
+             lambda f: f["section_forces/x"].__setitem__(0, 1.0),
+             lambda f: f["provenance"].attrs.__setitem__("modeset_name", "C8"),
+             lambda f: f["modes/names"].__setitem__(0, "renamed"),
+             lambda f: f["refmod"].attrs.__setitem__("mass", 10.0800001),
+             lambda f: f.attrs.__setitem__("sha256", "0" * 64),
+             lambda f: f.attrs.__delitem__("sha256")]
+    for i, edit in enumerate(edits):
+        p = tmp_path / f"e{i}.sid.h5"
+        p.write_bytes(c7_file.read_bytes())
+        with h5py.File(p, "a") as f:
+            edit(f)
+        _expect(p, "checksum")
 
 
 def test_atomic_write_keeps_old_file(c7_file):
@@ -157,5 +182,6 @@ def test_atomic_write_keeps_old_file(c7_file):
 def test_identity_check_catches_a_broken_file(c7, c7_file):
     with h5py.File(c7_file, "a") as f:
         f["Ge/M0"][0, 5] += 1.0
+        reseal(f)
     failed = [c[0] for c in check_identities(read_sid_hdf5(c7_file)) if not c[1]]
     assert failed == ["Ge_l = 2 Cr.M1_l (mass part)"]
