@@ -280,6 +280,76 @@ def _m1(t: Taylor, nq: int) -> np.ndarray:
     return t.M1 if t.order >= 1 and t.M1 is not None else np.zeros((t.nrow, t.ncol, nq))
 
 
+def _matrix_checks(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]]:
+    """Symmetry of Me, Ke, De; Me positive definite, Ke positive semi-definite: (name, ok, detail)."""
+    out = []
+    n = sid.nq
+    Me, Ke, De = sid.Me.M0, sid.Ke.M0, sid.De.M0
+    for name, A, scale in (("Me", Me, None), ("Ke", Ke, None), ("De", De, max(np.abs(De).max(initial=0), 1e-300))):
+        ok, e = _close(A, A.T, rtol, scale)
+        out.append((f"{name} symmetric", bool(ok), f"{name} - {name}^T: max relative difference {e:.2e}"))
+    lam_m = np.linalg.eigvalsh(0.5 * (Me + Me.T)) if n else np.ones(1)
+    out.append(("Me positive definite", bool(lam_m.min() > 1e-12 * max(lam_m.max(), 1e-300)),
+                f"smallest/largest eigenvalue {lam_m.min():.3e} / {lam_m.max():.3e}"))
+    lam_k = np.linalg.eigvalsh(0.5 * (Ke + Ke.T)) if n else np.zeros(1)
+    out.append(("Ke positive semi-definite", bool(lam_k.min() >= -1e-9 * max(abs(lam_k).max(), 1e-300)),
+                f"smallest eigenvalue {lam_k.min():.3e}"))
+    return out
+
+
+def _side_group_problems(sid: SID) -> list[tuple[str, str]]:
+    """Side groups whose shapes disagree with nq: [(where, message)]."""
+    n = sid.nq
+    out = []
+    geo = sid.groups.get("stiffening") or {}
+    for key, cols in (("Cr", 3), ("Oe", 6)):
+        if key in geo and np.shape(geo[key]) != (n, cols, n):
+            out.append((f"stiffening/{key}", f"has shape {np.shape(geo[key])}, expected {(n, cols, n)}"))
+    sf = sid.groups.get("section_forces") or {}
+    if sf:
+        ns = np.shape(sf["x"])[0] if "x" in sf and np.ndim(sf["x"]) == 1 else None
+        if ns is None:
+            out.append(("section_forces/x", "is missing or not a list of stations"))
+        for key, v in sf.items():
+            if ns is None or isinstance(v, str) or key == "x":
+                continue
+            if np.shape(v) not in ((ns,), (ns, n)):
+                out.append((f"section_forces/{key}", f"has shape {np.shape(v)}, expected ({ns},) or {(ns, n)}"))
+            elif np.asarray(v).dtype.kind not in "fiu" or not np.all(np.isfinite(v)):
+                out.append((f"section_forces/{key}", "holds non-finite or non-numeric values"))
+    for key, v in (sid.fields or {}).items():
+        if np.ndim(v) < 2 or np.shape(v)[0] != n:
+            out.append((f"fields/{key}", f"has shape {np.shape(v)}, expected ({n}, npoints, ...)"))
+    return out
+
+
+def physics_problems(sid: SID, rtol: float = 1e-8) -> list[tuple[str, str]]:
+    """What makes a SID unfit to simulate, as [(where, message)]; empty when it is fit.
+
+    Finite values, mass > 0 [kg], Me symmetric positive definite, Ke symmetric positive
+    semi-definite, De symmetric, side groups of shapes consistent with nq.
+    """
+    out = []
+    if not (np.isfinite(sid.mass) and sid.mass > 0):
+        out.append(("refmod.mass", f"must be a positive number, got {sid.mass!r}"))
+    taylors = dict(sid.body_objects())
+    for label, node in sid.frames.items():
+        taylors.update({f"frame/{label}/{k}": t for k, t in node.objects().items()})
+    bad = [name for name, t in taylors.items()
+           if not np.all(np.isfinite(t.M0)) or (t.M1 is not None and not np.all(np.isfinite(t.M1)))]
+    out.extend((name, "holds non-finite values") for name in bad)
+    shapes = sid.expected_shapes()
+    for name in ("Me", "Ke", "De"):
+        if getattr(sid, name).M0.shape != shapes[name]:
+            out.append((name, f"has shape {getattr(sid, name).M0.shape}, expected {shapes[name]}"))
+    if out:
+        return out
+    out.extend((name.split()[0], f"is not {name.split(' ', 1)[1]} ({detail})")
+               for name, ok, detail in _matrix_checks(sid, rtol) if not ok)
+    out.extend(_side_group_problems(sid))
+    return out
+
+
 def check_identities(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]]:
     """Check what must hold between the SID objects; a list of (name, ok, detail).
 
@@ -297,15 +367,7 @@ def check_identities(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]
         add(name, ok, f"{what}: max relative difference {e:.2e}")
 
     Me, Ke = sid.Me.M0, sid.Ke.M0
-    rel("Me symmetric", Me, Me.T, "Me - Me^T")
-    rel("Ke symmetric", Ke, Ke.T, "Ke - Ke^T")
-    rel("De symmetric", sid.De.M0, sid.De.M0.T, "De - De^T", scale=max(np.abs(sid.De.M0).max(initial=0), 1e-300))
-    lam_m = np.linalg.eigvalsh(0.5 * (Me + Me.T)) if n else np.ones(1)
-    add("Me positive definite", lam_m.min() > 1e-12 * max(lam_m.max(), 1e-300),
-        f"smallest/largest eigenvalue {lam_m.min():.3e} / {lam_m.max():.3e}")
-    lam_k = np.linalg.eigvalsh(0.5 * (Ke + Ke.T)) if n else np.zeros(1)
-    add("Ke positive semi-definite", lam_k.min() >= -1e-9 * max(abs(lam_k).max(), 1e-300),
-        f"smallest eigenvalue {lam_k.min():.3e}")
+    out.extend(_matrix_checks(sid, rtol))
     J0 = sid.J.M0
     rel("J symmetric", J0, J0.T, "J0 - J0^T")
     lam_j = np.linalg.eigvalsh(0.5 * (J0 + J0.T))
@@ -315,6 +377,11 @@ def check_identities(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]
     mdcm1 = _m1(sid.mdCM, n)
     rel("mdCM.M1 = Ct.M0^T", mdcm1[:, 0, :], sid.Ct.M0.T, "mdCM.M1[:, 0, k] - Ct.M0[k, :]")
     geo = sid.groups.get("stiffening")
+    side = _side_group_problems(sid)
+    for where, message in side:
+        add(f"side group {where}", False, message)
+    if side:
+        geo = None
     if geo is not None and "Cr" in geo and "Oe" in geo:
         cr1 = _m1(sid.Cr, n) - np.asarray(geo["Cr"])
         oe1 = _m1(sid.Oe, n) - np.asarray(geo["Oe"])
@@ -358,6 +425,7 @@ def check_identities(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]
 
     if sid.frequencies_hz is not None and n:
         d = np.diag(Me)
-        f = np.sqrt(np.maximum(np.diag(Ke), 0.0) / d) / (2 * np.pi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.sqrt(np.maximum(np.diag(Ke), 0.0) / d) / (2 * np.pi)
         rel("frequencies = sqrt(Ke_ii / Me_ii) / 2 pi", f, sid.frequencies_hz, "stored - computed")
     return out

@@ -90,17 +90,25 @@ _CACHE: dict = {}
 
 
 def load_sid_body(path, name: str) -> BodyData:
-    """Read a SID file (flexsid.sid.read_sid_hdf5) and adapt it; files are read once per process
-    (keyed by path and modification time)."""
-    from flexsid.sid import read_sid_hdf5
+    """Read a SID file (flexsid.sid.read_sid_hdf5), refuse it where it is unfit to simulate
+    (flexsid.sid.physics_problems: non-finite values, mass <= 0, Me not symmetric positive
+    definite, Ke not symmetric positive semi-definite, side groups of wrong shape) and adapt it;
+    files are read once per process (keyed by path, size and modification time)."""
+    from flexsid.sid import physics_problems, read_sid_hdf5
 
     p = Path(path).resolve()
     if not p.is_file():
         raise InputError("SID file not found", file=str(path))
-    key = (str(p), p.stat().st_mtime_ns)
+    st = p.stat()
+    key = (str(p), st.st_mtime_ns, st.st_size)
     sid = _CACHE.get(key)
     if sid is None:
         sid = read_sid_hdf5(p)
+        problems = physics_problems(sid)
+        if problems:
+            where, message = problems[0]
+            more = f" (and {len(problems) - 1} more problems; flexsid validate lists them)" if len(problems) > 1 else ""
+            raise InputError(f"{message}; a body with this SID cannot be simulated{more}", file=str(path), field=where)
         _CACHE[key] = sid
     return body_data_from_sid(sid, name, source=str(path))
 

@@ -1,22 +1,44 @@
-"""Check a SID file: its schema (read and validated) and the identities between its objects."""
+"""Check a SID file: its schema (read and validated), its checksum and the identities between its objects."""
 
 from __future__ import annotations
+
+import argparse
+import math
+
+
+def _tolerance(text: str) -> float:
+    """A relative tolerance: a finite number >= 0 (argparse type; anything else is a usage error)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return v
 
 
 def add_arguments(p):
     p.add_argument("file", help="a SID file (.sid.h5)")
-    p.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of the identities (default 1e-8)")
+    p.add_argument("--rtol", type=_tolerance, default=1e-8,
+                   help="relative tolerance of the identities, a finite number >= 0 (default 1e-8)")
     p.add_argument("-v", "--verbose", action="store_true", help="list the checks that pass too")
 
 
 def run(args) -> int:
-    from flexsid.sid import check_identities, read_sid_hdf5
+    from flexsid.sid import check_identities, printable
+    from flexsid.sid_hdf5 import read_sid_hdf5_checked
 
-    sid = read_sid_hdf5(args.file)  # schema errors raise InputError: exit 1, one line
-    checks = check_identities(sid, rtol=args.rtol)
+    # schema errors and hostile content raise InputError: exit 1, one line; a checksum that does
+    # not match is reported as a failed check beside the identities
+    sid, checksum_problem = read_sid_hdf5_checked(args.file)
+    checks = [("checksum", checksum_problem is None, checksum_problem or "SHA-256 over all datasets and attributes")]
+    checks += check_identities(sid, rtol=args.rtol)
     failed = [c for c in checks if not c[1]]
     for name, ok, detail in checks:
         if args.verbose or not ok:
-            print(f"{'ok  ' if ok else 'FAIL'}  {name}: {detail}")
-    print(f"{args.file}: schema ok; {len(checks) - len(failed)} of {len(checks)} identities hold")
+            print(printable(f"{'ok  ' if ok else 'FAIL'}  {name}: {detail}", 2000))
+    identities = checks[1:]
+    bad = [c for c in identities if not c[1]]
+    print(printable(f"{args.file}: schema ok; {'checksum FAILED; ' if checksum_problem else ''}"
+                    f"{len(identities) - len(bad)} of {len(identities)} identities hold", 2000))
     return 1 if failed else 0
