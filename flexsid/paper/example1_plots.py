@@ -65,8 +65,7 @@ def _save(fig, path) -> Path:
     """Write ``fig`` as PNG (atomically) and close it; the figure helpers of both paper examples use this."""
     from flexsid.atomic import atomic_path
 
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path, ".png") as tmp:
+    with atomic_path(path, ".png") as tmp:  # makes the folder; a full disk ends in one InputError line
         fig.savefig(tmp, dpi=110, format="png")
     _plt().close(fig)
     return Path(path)
