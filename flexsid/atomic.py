@@ -72,6 +72,8 @@ def _fd_of(path: str) -> int | None:
 
 def _classify(target: Path):
     """``("file", real_path)`` for a regular or new file, ``("through", None)`` for a sink to stream into."""
+    if "\0" in str(target):
+        raise _fail(target.name.replace("\0", "\\0"), "the name holds a NUL character")
     if _fd_of(str(target)) is not None:
         return "through", None
     real = Path(os.path.realpath(target))

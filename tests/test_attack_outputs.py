@@ -57,6 +57,15 @@ def test_a_null_device_stays_a_device(tmp_path):
 
 
 @root_only
+def test_a_device_that_is_full(tmp_path, capsys):
+    dev = tmp_path / "full"
+    os.mknod(dev, 0o666 | stat.S_IFCHR, os.makedev(1, 7))  # like /dev/full: every write fails with ENOSPC
+    assert main([*MODES, "--json", str(dev)]) == 1
+    assert one_line(capsys.readouterr().err) == "flexsid modes: error: full: cannot write: No space left on device"
+    assert stat.S_ISCHR(os.lstat(dev).st_mode)
+
+
+@root_only
 def test_a_block_device_is_refused(tmp_path):
     dev = tmp_path / "disk"
     os.mknod(dev, 0o600 | stat.S_IFBLK, os.makedev(240, 0))
@@ -227,12 +236,14 @@ def test_full_disk_ends_in_one_line(small_tmpfs, fill_disk, tmp_path):
     assert sorted(p.name for p in full.iterdir()) == ["filler.bin", "m.json"]
 
 
-def test_full_disk_png_and_bytes(small_tmpfs, fill_disk, capsys):
+def test_full_disk_png_vtu_and_bytes(small_tmpfs, fill_disk, capsys):
     full = small_tmpfs
     write_bytes(full / "b.sid.h5", b"old")
-    fill_disk(full, keep_bytes=8192)
+    fill_disk(full)
     assert main([*MODES, "--plot", str(full / "m.png")]) == 1
     assert "m.png: cannot write: No space left on device" in one_line(capsys.readouterr().err)
+    assert main([*MODES, "--vtu", str(full / "m.vtu")]) == 1
+    assert "m.vtu: cannot write: No space left on device" in one_line(capsys.readouterr().err)
     with pytest.raises(InputError, match=r"^b\.sid\.h5: cannot write: No space left on device$"):
         write_bytes(full / "b.sid.h5", b"\1" * 400_000)
     assert (full / "b.sid.h5").read_bytes() == b"old"
@@ -267,6 +278,12 @@ def test_a_folder_and_a_file_as_parent(tmp_path, capsys):
     assert parent.read_text() == "p" and sorted(p.name for p in folder.iterdir()) == ["keep.txt"]
     with pytest.raises(InputError, match="cannot write"):
         write_text(tmp_path / ("x" * 300), "name too long")
+    loop = tmp_path / "loop.json"
+    loop.symlink_to("loop.json")
+    with pytest.raises(InputError, match="loop.json: cannot write: Too many levels of symbolic links"):
+        write_text(loop, "x")
+    with pytest.raises(InputError, match="cannot write: the name holds a NUL character"):
+        write_text(tmp_path / "a\0b.json", "x")
     assert leftovers(tmp_path) == []
 
 
