@@ -33,8 +33,12 @@ class FolderLock:
         self._fh = None
 
     def __enter__(self):
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(self.path, "a+")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fh = open(self.path, "a+")
+        except OSError as exc:
+            raise InputError(f"cannot create the lock {self.path}: {exc.strerror}",
+                             file=str(self.path.parent.parent), field="pipeline.output") from None
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -43,10 +47,11 @@ class FolderLock:
             fh.close()
             raise InputError(f"is in use by another batch run ({holder}); wait for it or choose another output",
                              file=str(self.path.parent.parent), field="pipeline.output") from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"pid {os.getpid()} on {os.uname().nodename}\n")
-        fh.flush()
+        try:  # the holder's name is for the message of a second run; a full disk only loses it
+            os.ftruncate(fh.fileno(), 0)
+            os.pwrite(fh.fileno(), f"pid {os.getpid()} on {os.uname().nodename}\n".encode(), 0)
+        except OSError:
+            pass
         self._fh = fh
         return self
 
@@ -92,9 +97,9 @@ def is_finished(record: dict | None, output: str | Path | None = None) -> bool:
     out = Path(output if output is not None else record.get("output", ""))
     if not out.is_file() or content_hash(out) != record.get("content_sha256"):
         return False
-    try:
-        from flexsid.sid import read_sid_hdf5
+    from flexsid.sid import read_sid_hdf5
 
+    try:
         read_sid_hdf5(out)
     except Exception:  # InputError for a damaged file; anything else is no better
         return False
