@@ -15,7 +15,7 @@ where a folder is needed) becomes one :class:`~flexsid.errors.InputError` line n
 (``out.json: cannot write: No space left on device``).
 
 Temporary files are named ``.NAME.<pid>-<host>.<random>.part<ext>``; :func:`sweep_stale` removes
-those whose process is gone (or older than a day). Each write sweeps its folder.
+those whose process is gone (or older than a day). A write sweeps its folder (at most once a minute).
 """
 
 from __future__ import annotations
@@ -175,6 +175,17 @@ def sweep_stale(folder: str | os.PathLike) -> list[Path]:
     return removed
 
 
+_last_sweep: dict[str, float] = {}
+
+
+def _sweep_now(folder: Path) -> None:
+    """Sweep ``folder`` on a write, at most once a minute per folder and process (a folder may hold many files)."""
+    key, now = str(folder), time.monotonic()
+    if now - _last_sweep.get(key, -1e9) >= 60.0:
+        _last_sweep[key] = now
+        sweep_stale(folder)
+
+
 def _temp_in(folder: Path, name: str, sfx: str) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.{os.getpid()}-{_HOST}.", suffix=".part" + sfx, dir=folder)
     os.close(fd)
@@ -203,7 +214,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
             return
         folder = real.parent
         _prepare_folder(target, folder)
-        sweep_stale(folder)
+        _sweep_now(folder)
         try:
             st = os.stat(real)
             mode, owner = stat.S_IMODE(st.st_mode) & 0o777, (st.st_uid, st.st_gid)
