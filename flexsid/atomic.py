@@ -230,7 +230,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
         os.replace(tmp, real)
         tmp = None
         _fsync_dir(folder)
-    except FlexsidError:
+    except (FlexsidError, BrokenPipeError):  # a closed pipe stays a BrokenPipeError: the reader left, quietly
         raise
     except OSError as exc:
         raise _fail(target, _reason(exc)) from exc
@@ -253,6 +253,8 @@ def atomic_open(target: str | os.PathLike, mode: str = "w", **open_kw):
         try:
             with os.fdopen(_open_through(target), mode, **open_kw) as fh:
                 yield fh
+        except BrokenPipeError:
+            raise
         except OSError as exc:
             raise _fail(target, _reason(exc)) from exc
         return

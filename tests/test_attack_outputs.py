@@ -112,6 +112,36 @@ def test_stdout_links_are_written_through(tmp_path, capfd):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
 
 
+PIPE_WRITER = textwrap.dedent("""
+    import sys
+    from flexsid import cli
+    from flexsid.atomic import atomic_path, write_text
+
+    def add_arguments(p):
+        p.add_argument("how")
+
+    def run(args):
+        if args.how == "text":
+            write_text("/dev/stdout", "x" * 2_000_000)
+        else:
+            with atomic_path("/dev/stdout", ".png") as tmp:
+                tmp.write_bytes(b"x" * 2_000_000)
+        return 0
+
+    cli.COMMANDS["pipe"] = ("__main__", "write much to standard output")
+    sys.exit(cli.main(["pipe", sys.argv[1]]))
+""")
+
+
+@pytest.mark.parametrize("how", ["text", "path"])
+def test_a_reader_that_leaves_is_quiet(how):
+    p = subprocess.Popen([sys.executable, "-c", PIPE_WRITER, how], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert p.stdout.read(3) == b"xxx"
+    p.stdout.close()  # like | head -c 3
+    err = p.stderr.read()
+    assert p.wait(20) == 0 and err == b""
+
+
 def test_stdout_redirected_to_a_file_keeps_its_offset(tmp_path):
     out = tmp_path / "log.txt"
     code = "from flexsid.atomic import write_text; print('before', flush=True); write_text('/dev/fd/1', 'json\\n')"
