@@ -548,6 +548,8 @@ def _declared(r: _Reader) -> dict:
 
     g = r.group("refmod")
     mass = r.attr_float(g, "mass", "refmod")
+    if not (np.isfinite(mass) and mass > 0):
+        r.fail("refmod.mass", f"must be a positive number, got {_shown(mass)}")
     nq = r.attr_int(g, "nelastq", "refmod", 0, None)
     check_count(nq, "modes", file=r.path, field="refmod.nelastq")
     if "refmod/ielastq" not in r.datasets:
