@@ -64,9 +64,12 @@ def _fd_of(path: str) -> int | None:
         if m:
             own = p.startswith(("/dev/fd/", "/proc/self/", "/proc/thread-self/", f"/proc/{os.getpid()}/"))
             return int(m.group("fd")) if own else -1  # -1: another process's descriptor, opened by name
-        if not os.path.islink(p):
+        try:
+            if not os.path.islink(p):
+                return None
+            p = os.path.join(head, os.readlink(p))
+        except OSError:  # unreadable link: not a descriptor; the write itself will say what is wrong
             return None
-        p = os.path.join(head, os.readlink(p))
     return None
 
 
@@ -89,7 +92,7 @@ def _classify(target: Path):
         return "through", None
     kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a block device" if stat.S_ISBLK(st.st_mode)
             else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
-    raise _fail(target, f"it is {kind}" if kind != "not a regular file" else kind)
+    raise _fail(target, f"it is {kind}")
 
 
 def _open_through(target: Path) -> int:
@@ -116,6 +119,11 @@ def _prepare_folder(target: Path, folder: Path) -> None:
 
 
 def _umask() -> int:
+    with contextlib.suppress(OSError, ValueError):  # Linux: read it without changing it (threads)
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
