@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
+import re
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -18,19 +21,155 @@ from .errors import InputError
 _MISSING = object()
 REQUIRED = _MISSING  # default meaning "no default: the key must be there"
 
+ENV_MAX_BYTES = "FLEXSID_MAX_TOML_BYTES"
+MAX_TOML_BYTES = 16 * 2**20  # largest TOML file read [bytes]; raise with FLEXSID_MAX_TOML_BYTES
+MAX_DEPTH = 32  # deepest nesting of tables and arrays in a TOML file
+MAX_ABS = 1e30  # largest magnitude of any schema-checked number (SI units)
 
-def load_toml(path: str | Path, what: str = "file") -> dict:
-    """Parse a TOML file; a missing file or a syntax error becomes an InputError naming it."""
+
+def _max_bytes() -> int:
+    v = os.environ.get(ENV_MAX_BYTES)
+    if not v:
+        return MAX_TOML_BYTES
+    try:
+        return int(v)
+    except ValueError:
+        raise InputError(f"must be an integer number of bytes, got {v!r}", field=ENV_MAX_BYTES) from None
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_input_bytes(path: str | Path, what: str = "file", limit: int | None = None) -> bytes:
+    """The bytes of an input file: a regular file of at most ``limit`` bytes (default
+    :data:`MAX_TOML_BYTES`), else an InputError naming it (missing, directory, device, FIFO, too large)."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{what} not found: {p}", file=str(p))
+    limit = _max_bytes() if limit is None else limit
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise InputError(f"{what} not found: {p}", file=str(p)) from None
+    except OSError as exc:
+        raise InputError(f"{what} cannot be read: {exc.strerror}", file=str(p)) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{what} is {_kind(st.st_mode)}, not a regular file", file=str(p))
+    if st.st_size > limit:
+        raise InputError(f"{what} has {st.st_size} bytes, above the limit of {limit} "
+                         f"(raise it with {ENV_MAX_BYTES}=<bytes>)", file=str(p))
     try:
         with open(p, "rb") as fh:
-            return tomllib.load(fh)
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # replaced since the stat
+                raise InputError(f"{what} is not a regular file", file=str(p))
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise InputError(f"{what} cannot be read: {exc.strerror}", file=str(p)) from None
+    if len(data) > limit:
+        raise InputError(f"{what} has more than {limit} bytes (raise the limit with {ENV_MAX_BYTES}=<bytes>)",
+                         file=str(p))
+    return data
+
+
+def _line_of(data: bytes | str, pos: int) -> int:
+    return data[:pos].count(b"\n" if isinstance(data, bytes) else "\n") + 1
+
+
+def _deep_line(text: str, depth: int) -> int | None:
+    """The line where brackets (``[``, ``{``) first nest more than ``depth`` deep (strings not parsed)."""
+    level = 0
+    for m in re.finditer(r"[\[{]|[\]}]", text):
+        level += 1 if m.group() in "[{" else -1
+        if level > depth:
+            return _line_of(text, m.start())
+    return None
+
+
+def _depth(obj) -> int:
+    """Nesting depth of parsed TOML (tables and arrays), without recursion."""
+    deepest, stack = 0, [(obj, 0)]
+    while stack:
+        o, d = stack.pop()
+        if isinstance(o, dict):
+            stack.extend((v, d + 1) for v in o.values())
+        elif isinstance(o, list):
+            stack.extend((v, d + 1) for v in o)
+        else:
+            continue
+        deepest = max(deepest, d + 1)
+        if deepest > MAX_DEPTH:
+            break
+    return deepest
+
+
+def parse_toml(data: bytes, file: str) -> dict:
+    """Parse TOML bytes; every failure (not UTF-8, NUL bytes, syntax, integers beyond Python's
+    digit limit, nesting deeper than :data:`MAX_DEPTH`) is a one-line InputError naming the file
+    and, where known, the line."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"is not a UTF-8 text file (byte {exc.start}, line {_line_of(data, exc.start)})",
+                         file=file) from None
+    nul = text.find("\0")
+    if nul >= 0:
+        raise InputError(f"holds a NUL byte (line {_line_of(text, nul)}): not a text file", file=file)
+    try:
+        out = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"is not valid TOML: {exc}", file=str(p)) from None
-    except UnicodeDecodeError:
-        raise InputError("is not a UTF-8 text file", file=str(p)) from None
+        raise InputError(f"is not valid TOML: {exc}", file=file) from None
+    except RecursionError:
+        line = _deep_line(text, MAX_DEPTH)
+        raise InputError(f"nests tables or arrays more than {MAX_DEPTH} deep" + (f" (line {line})" if line else ""),
+                         file=file) from None
+    except ValueError as exc:  # Python's limit on the digits of an int (sys.get_int_max_str_digits)
+        m = re.search(r"[0-9_]{1000,}", text)
+        where = f" (line {_line_of(text, m.start())})" if m else ""
+        raise InputError(f"holds an integer with too many digits{where}: {str(exc).split(':')[0]}",
+                         file=file) from None
+    if _depth(out) > MAX_DEPTH:
+        line = _deep_line(text, MAX_DEPTH)
+        raise InputError(f"nests tables or arrays more than {MAX_DEPTH} deep" + (f" (line {line})" if line else ""),
+                         file=file)
+    return out
+
+
+def read_toml(path: str | Path, what: str = "file") -> tuple[dict, bytes]:
+    """Parse a TOML file (see :func:`parse_toml`); returns the data and the bytes read."""
+    data = read_input_bytes(path, what)
+    return parse_toml(data, str(path)), data
+
+
+def load_toml(path: str | Path, what: str = "file") -> dict:
+    """Parse a TOML file; a missing or non-regular file, one larger than :data:`MAX_TOML_BYTES`,
+    or a file that is no valid TOML becomes a one-line InputError naming it."""
+    return read_toml(path, what)[0]
+
+
+def show(v: Any, width: int = 40) -> str:
+    """``repr(v)`` cut to ``width`` characters (hostile values stay one short line)."""
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10**30:
+        return f"an integer of {len(str(abs(v)))} digits"
+    r = repr(v)
+    return r if len(r) <= width else r[: width - 3] + "..."
+
+
+def clean_key(key: Any, width: int = 40) -> str:
+    """A TOML key as it may stand in a one-line message: printable, at most ``width`` characters."""
+    k = str(key)
+    if not k.isprintable() or not k:
+        k = repr(k)[1:-1] if k else '""'
+    return k if len(k) <= width else k[: width - 3] + "..."
+
+
+def _finite(v) -> bool:
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # int beyond float range
+        return False
 
 
 class Table:
@@ -46,7 +185,9 @@ class Table:
 
     # -- paths -----------------------------------------------------------------------------
     def field(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else str(key)
+        """The dotted path of ``key``, printable (control characters escaped, long keys cut)."""
+        k = clean_key(key)
+        return f"{self.path}.{k}" if self.path else k
 
     def error(self, key: str | None, message: str) -> InputError:
         return InputError(message, file=self.file, field=self.field(key) if key else (self.path or None))
@@ -82,17 +223,21 @@ class Table:
         lt: float | None = None,
         gt: float | None = None,
         integer: bool = False,
+        within: tuple[float, float] | None = None,
+        unit: str = "",
     ) -> Any:
+        """A finite number of magnitude <= :data:`MAX_ABS`; ``within`` = (lo, hi): its physical
+        range (inclusive, in ``unit``)."""
         v = self.raw(key, default)
         if v is None:
             return None
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             kind = "an integer" if integer else "a number"
-            raise self.error(key, f"must be {kind}, got {v!r}")
+            raise self.error(key, f"must be {kind}, got {show(v)}")
         if integer and not isinstance(v, int):
-            raise self.error(key, f"must be an integer, got {v!r}")
-        if not math.isfinite(v):
-            raise self.error(key, f"must be finite, got {v!r}")
+            raise self.error(key, f"must be an integer, got {show(v)}")
+        if not _finite(v):
+            raise self.error(key, f"must be a finite number, got {show(v)}")
         if positive and not v > 0:
             raise self.error(key, f"must be > 0, got {v!r}")
         if nonnegative and not v >= 0:
@@ -101,6 +246,11 @@ class Table:
             raise self.error(key, f"must be < {lt}, got {v!r}")
         if gt is not None and not v > gt:
             raise self.error(key, f"must be > {gt}, got {v!r}")
+        if within is not None and not within[0] <= v <= within[1]:
+            u = f" {unit}" if unit else ""
+            raise self.error(key, f"must lie in [{within[0]:g}, {within[1]:g}]{u}, got {v!r}")
+        if abs(v) > MAX_ABS:
+            raise self.error(key, f"must be a number of magnitude at most {MAX_ABS:g}, got {show(v)}")
         return int(v) if integer else float(v)
 
     def string(self, key: str, default: Any = _MISSING, choices: tuple[str, ...] | None = None) -> Any:
@@ -108,16 +258,16 @@ class Table:
         if v is None:
             return None
         if not isinstance(v, str):
-            raise self.error(key, f"must be a string, got {v!r}")
+            raise self.error(key, f"must be a string, got {show(v)}")
         if choices is not None and v not in choices:
             hint = _did_you_mean(v, choices)
-            raise self.error(key, f"must be one of {', '.join(choices)}, got {v!r}{hint}")
+            raise self.error(key, f"must be one of {', '.join(choices)}, got {show(v)}{hint}")
         return v
 
     def boolean(self, key: str, default: Any = _MISSING) -> Any:
         v = self.raw(key, default)
         if not isinstance(v, bool):
-            raise self.error(key, f"must be true or false, got {v!r}")
+            raise self.error(key, f"must be true or false, got {show(v)}")
         return v
 
     def vector(self, key: str, length: int | None = None, default: Any = _MISSING) -> Any:
@@ -127,9 +277,9 @@ class Table:
         ok = isinstance(v, list) and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
         if not ok or (length is not None and len(v) != length):
             want = f"a list of {length} numbers" if length else "a list of numbers"
-            raise self.error(key, f"must be {want}, got {v!r}")
-        if not all(math.isfinite(a) for a in v):
-            raise self.error(key, f"must hold finite numbers, got {v!r}")
+            raise self.error(key, f"must be {want}, got {show(v)}")
+        if not all(_finite(a) and abs(a) <= MAX_ABS for a in v):
+            raise self.error(key, f"must hold finite numbers of magnitude at most {MAX_ABS:g}, got {show(v)}")
         return [float(a) for a in v]
 
     def finish(self) -> None:
