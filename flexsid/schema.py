@@ -37,12 +37,13 @@ def _max_bytes() -> int:
         raise InputError(f"must be an integer number of bytes, got {v!r}", field=ENV_MAX_BYTES) from None
 
 
-def _kind(mode: int) -> str:
+def file_kind(mode: int) -> str:
+    """What a non-regular file is, from its st_mode: "a directory", "a FIFO", ..."""
     for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
                        (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
         if test(mode):
             return name
-    return "not a regular file"
+    return "a special file"
 
 
 def read_input_bytes(path: str | Path, what: str = "file", limit: int | None = None) -> bytes:
@@ -57,7 +58,7 @@ def read_input_bytes(path: str | Path, what: str = "file", limit: int | None = N
     except OSError as exc:
         raise InputError(f"{what} cannot be read: {exc.strerror}", file=str(p)) from None
     if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"{what} is {_kind(st.st_mode)}, not a regular file", file=str(p))
+        raise InputError(f"{what} is {file_kind(st.st_mode)}, not a regular file", file=str(p))
     if st.st_size > limit:
         raise InputError(f"{what} has {st.st_size} bytes, above the limit of {limit} "
                          f"(raise it with {ENV_MAX_BYTES}=<bytes>)", file=str(p))

@@ -67,7 +67,11 @@ def axial_grid(length: float, stations: list[float], elements: int) -> np.ndarra
 def build_frame1d(spec) -> FEModel:
     """Assemble the frame model of a ``family = "frame1d"`` model spec."""
     d = spec.discretisation
-    elements = d.number("elements", 40, integer=True, positive=True, lt=10_000_001)
+    elements = d.number("elements", 40, integer=True, positive=True)
+    from .model_file import assembly_check
+
+    n = elements + len(spec.nodes) + 1  # axial_grid gives every segment between stations >= 1 element
+    assembly_check(n, 3 * (n + 1), 6, file=spec.file, field="discretisation.elements", asked=elements)
     rotary = d.boolean("rotary_inertia", False)
     d.finish()
     L = spec.length

@@ -45,6 +45,7 @@ SUPPORTED_CELLS = {
     "quad8": ("quad", 4, "quad8"),
     "quad9": ("quad", 4, "quad9"),
 }
+MESH_READ_FACTOR = 8  # memory of meshio.read per byte of the mesh file (estimate)
 # midside nodes of meshio's quadratic cells: (local node, corner a, corner b); -1: cell centre
 _MIDSIDE = {
     "triangle6": [(3, 0, 1), (4, 1, 2), (5, 2, 0)],
@@ -77,9 +78,21 @@ def read_mesh(path: str | Path):
     """
     import meshio
 
+    import os
+    import stat
+
+    from flexsid.limits import check_memory
+    from flexsid.schema import file_kind
+
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"mesh file not found: {p}", file=str(p))
+    try:
+        st = os.stat(p)
+    except OSError:
+        raise InputError(f"mesh file not found: {p}", file=str(p)) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"mesh file is {file_kind(st.st_mode)}, not a regular file", file=str(p))
+    # meshio holds the whole file and its arrays: about MESH_READ_FACTOR x the file size
+    check_memory(MESH_READ_FACTOR * st.st_size, f"reading a mesh file of {st.st_size} bytes", file=str(p))
     buf = io.StringIO()
     try:
         with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
@@ -112,8 +125,7 @@ def import_mesh(mio, file: str, element: str | None = None, field_name: str = "m
                          field=field_name)
     ctype = types[0]
     shape, nc, default_elem = SUPPORTED_CELLS[ctype]
-    conn = np.vstack([np.asarray(b.data, dtype=np.int64) for b in solid])
-    pts = np.asarray(mio.points, dtype=float)
+    conn, pts = _checked_arrays(mio, solid, file, field_name)
     xy = pts[:, :2]
     scale = float(np.ptp(xy[conn.ravel()], axis=0).max())
     if pts.shape[1] > 2 and np.abs(pts[conn.ravel(), 2]).max() > 1e-9 * scale:
@@ -139,6 +151,45 @@ def import_mesh(mio, file: str, element: str | None = None, field_name: str = "m
     point_dof = np.where(dist <= 1e-8 * scale, idx, -1).astype(np.int64)
     sets = _named_sets(mio)
     return ImportedMesh(file=str(file), cell_type=ctype, element=elem_name, space=space, point_dof=point_dof, sets=sets)
+
+
+def _checked_arrays(mio, solid, file, field_name):
+    """Connectivity (nel, k) int64 and points (n, 2|3) float of the 2D cells, checked before the FE
+    model is built: element count and assembly memory within the limits, finite coordinates of
+    magnitude <= 1e6 m, every point index in range."""
+    from .model_file import RANGES, assembly_check
+
+    nel = sum(len(b.data) for b in solid)
+    npts = len(mio.points)
+    k = max(np.asarray(b.data).shape[-1] if np.asarray(b.data).ndim == 2 else 0 for b in solid)
+    # quadratic fields on the corner mesh: about 4 points per element, 2 DOFs each
+    assembly_check(nel, 2 * max(npts, 4 * nel), 2 * max(k, 9), file=file, field=field_name)
+    try:
+        pts = np.asarray(mio.points, dtype=float)
+        conn = np.vstack([np.asarray(b.data, dtype=np.int64).reshape(len(b.data), -1) for b in solid])
+    except (TypeError, ValueError):
+        raise InputError("has points or cells that are not numeric arrays of one shape", file=file,
+                         field=field_name) from None
+    if pts.ndim != 2 or pts.shape[1] not in (2, 3) or pts.shape[0] == 0:
+        raise InputError(f"has points of shape {pts.shape}; need (n, 2) or (n, 3) coordinates", file=file,
+                         field=field_name)
+    bad = ~np.isfinite(pts).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(f"point {i} (0-based) has a coordinate that is not finite: {pts[i].tolist()}; "
+                         f"{int(bad.sum())} such points", file=file, field=field_name)
+    lo, hi = RANGES["position"][0]
+    far = (np.abs(pts) > hi).any(axis=1)
+    if far.any():
+        i = int(np.flatnonzero(far)[0])
+        raise InputError(f"point {i} (0-based) lies {np.abs(pts[i]).max():.3g} m from the origin, beyond "
+                         f"{hi:g} m (SI units: meters)", file=file, field=field_name)
+    out = (conn < 0) | (conn >= npts)
+    if out.any():
+        e, j = (int(a[0]) for a in np.nonzero(out))
+        raise InputError(f"element {e} (0-based, 2D cells in file order) refers to point {int(conn[e, j])}, "
+                         f"but the mesh has points 0 to {npts - 1}", file=file, field=field_name)
+    return conn, pts
 
 
 def _check_cells(xy, conn, ctype, nc, scale, file, field_name):
@@ -200,14 +251,14 @@ def build_from_mesh(spec) -> "FEModel":  # noqa: F821
     """Assemble the plane-stress model of a ``family = "mesh"`` model spec."""
     mt = spec.mesh
     fname = mt.string("file")
-    thickness = mt.number("thickness", positive=True)
+    thickness = mt.number("thickness", positive=True, within=(1e-9, 1e6), unit="m")
     element = mt.string("element", None, choices=tuple(ELEMENTS))
     mt.finish()
     spec.discretisation.finish()
     path = Path(fname)
     if not path.is_absolute():
         path = Path(spec.file).parent / path
-    if not path.is_file():
+    if not path.exists():
         raise InputError(f"mesh file not found: {path}", file=spec.file, field="mesh.file")
     imp = import_mesh(read_mesh(path), str(path), element, model_file=spec.file)
     space = imp.space

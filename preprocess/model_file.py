@@ -25,11 +25,27 @@ from pathlib import Path
 
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
-from flexsid.schema import REQUIRED, Table, load_toml
+from flexsid.schema import REQUIRED, Table, read_toml
 
 from .fe_model import FEModel, Material, Section
 
 FAMILIES = ("frame1d", "plane2d", "mesh")
+# physical ranges of the schema's numbers (SI); docs/model-files.md lists them
+RANGES = {
+    "length": ((1e-6, 1e6), "m"),
+    "size": ((1e-9, 1e6), "m"),  # section height, width, thickness; mesh thickness
+    "area": ((1e-18, 1e12), "m^2"),
+    "izz": ((1e-36, 1e24), "m^4"),
+    "youngs_modulus": ((1.0, 1e20), "Pa"),
+    "density": ((1e-6, 1e8), "kg/m^3"),
+    "position": ((-1e6, 1e6), "m"),  # node x, y and mesh coordinates
+}
+
+
+def ranged(t: Table, key: str, kind: str, default=REQUIRED):
+    """``t.number(key)`` within ``RANGES[kind]``."""
+    within, unit = RANGES[kind]
+    return t.number(key, default, positive=within[0] > 0, within=within, unit=unit)
 INTERFACES = ("rigid", "averaging")
 
 
@@ -83,7 +99,7 @@ def apply_overrides(raw: dict, overrides: dict | None, file: str) -> dict:
 def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpec:
     """Parse and validate the family-independent parts of a model file."""
     p = resolve_data_file(str(path), "models")
-    raw0 = load_toml(p, "model file")
+    raw0, data = read_toml(p, "model file")
     raw = apply_overrides(raw0, overrides, str(p))
     file = str(p)
     top = Table(raw, file)
@@ -95,8 +111,8 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
 
     mat_t = top.table("material")
     material = Material(
-        youngs_modulus=mat_t.number("youngs_modulus", positive=True),
-        density=mat_t.number("density", positive=True),
+        youngs_modulus=ranged(mat_t, "youngs_modulus", "youngs_modulus"),
+        density=ranged(mat_t, "density", "density"),
         poisson_ratio=mat_t.number("poisson_ratio", 0.3, gt=-1.0, lt=0.5),
     )
     mat_t.finish()
@@ -104,13 +120,13 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     section = None
     sec_t = top.table("section", required=family != "mesh")
     if sec_t is not None:
-        height = sec_t.number("height", None, positive=True)
-        width = sec_t.number("width", None, positive=True)
+        height = ranged(sec_t, "height", "size", None)
+        width = ranged(sec_t, "width", "size", None)
         rect = width is not None and height is not None
         # a rectangle b x h may be given by width and height alone: A = b h, I = b h^3 / 12
-        area = sec_t.number("area", width * height if rect else REQUIRED, positive=True)
-        izz = sec_t.number("izz", width * height**3 / 12 if rect else REQUIRED, positive=True)
-        thickness = sec_t.number("thickness", width, positive=True)
+        area = ranged(sec_t, "area", "area", width * height if rect else REQUIRED)
+        izz = ranged(sec_t, "izz", "izz", width * height**3 / 12 if rect else REQUIRED)
+        thickness = ranged(sec_t, "thickness", "size", width)
         if family == "plane2d" and height is None:
             raise sec_t.error("height", "is required for a plane2d model")
         if family == "plane2d" and thickness is None:
@@ -121,8 +137,9 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     length = None
     geo_t = top.table("geometry", required=family != "mesh")
     if geo_t is not None:
-        length = geo_t.number("length", positive=True)
+        length = ranged(geo_t, "length", "length")
         geo_t.finish()
+    _check_products(file, material, section, length)
 
     disc = top.table("discretisation", required=False) or Table({}, file, "discretisation")
     mesh = top.table("mesh", required=family == "mesh")
@@ -132,11 +149,15 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     for label in list(nodes_t.keys()):
         v = nodes_t.raw(label)
         fld = nodes_t.field(label)
+        if not str(label) or not str(label).isprintable() or any(c in str(label) for c in "/.\\"):
+            raise InputError("is not a usable node label: give a printable name without '/', '.' or '\\'",
+                             file=file, field=fld)
         if isinstance(v, (int, float)) and not isinstance(v, bool):
-            nodes.append(NodeSpec(label=str(label), x=float(v)))
+            x = ranged(nodes_t, label, "position")
+            nodes.append(NodeSpec(label=str(label), x=x))
             continue
         nt = Table(v, file, fld)
-        x = nt.number("x", None)
+        x = ranged(nt, "x", "position", None)
         rel = nt.number("s", None, nonnegative=True)
         if rel is not None:
             if x is not None or length is None:
@@ -148,7 +169,7 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
         spec = NodeSpec(
             label=str(label),
             x=x,
-            y=nt.number("y", 0.0),
+            y=ranged(nt, "y", "position", 0.0),
             set=nt.string("set", None),
             interface=nt.string("interface", None, choices=INTERFACES),
         )
@@ -175,9 +196,39 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
         discretisation=disc,
         mesh=mesh,
         description=description,
-        sha256=hashlib.sha256(Path(p).read_bytes()).hexdigest(),
+        sha256=hashlib.sha256(data).hexdigest(),
         raw=raw,
     )
+
+
+def _check_products(file: str, material: Material, section: Section | None, length: float | None) -> None:
+    """The stiffness and mass products the assembly forms (E A, E I, rho A, E I / l^3) must be finite and > 0."""
+    import math
+
+    if section is None:
+        return
+    E, rho, A, I = material.youngs_modulus, material.density, section.area, section.izz
+    L = length or 1.0
+    for what, v in (("E A", E * A), ("E I", E * I), ("rho A", rho * A), ("E I / l^3", E * I / L**3),
+                    ("rho A l", rho * A * L)):
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"gives {what} = {v!r}, outside floating-point range: check the units of "
+                             "material and section", file=file, field="section")
+
+
+def assembly_check(nel: int, ndof: int, dofs_per_element: int, *, file: str, field: str,
+                   asked: int | None = None) -> None:
+    """Refuse an FE model too large to assemble, before anything is allocated: the element count
+    against the "elements" cap, and the memory of the stiffness and mass assembly (COO triplets of
+    both matrices, 24 bytes per entry, and their CSR forms) against the memory budget. ``asked``:
+    the element count the file gives (default ``nel``), checked against the cap."""
+    from flexsid.limits import check_count, check_memory
+
+    check_count(nel if asked is None else asked, "elements", file=file, field=field)
+    entries = float(nel) * dofs_per_element**2
+    estimate = 2 * entries * (24 + 12) + 16.0 * ndof
+    check_memory(estimate, f"the stiffness and mass matrices of {nel} elements ({ndof} DOFs)", file=file,
+                 field=field)
 
 
 def load_model(path: str | Path, overrides: dict | None = None) -> FEModel:

@@ -654,6 +654,13 @@ def build_plane2d(spec) -> FEModel:
     d.finish()
     if ny % 2:
         raise d.error("elements_y", f"must be even so that a node row lies on the beam axis y = 0, got {ny}")
+    from .model_file import assembly_check
+
+    nx_all = nx + len(spec.nodes) + 1  # axial_grid: at least one element per segment between stations
+    per = {"quad9": 18, "quad8": 16, "tri6": 12}[element]
+    nodes = (2 * nx_all + 1) * (2 * ny + 1)
+    assembly_check(nx_all * ny * (2 if element == "tri6" else 1), 2 * nodes, per, file=spec.file,
+                   field="discretisation.elements_x", asked=nx * ny)
     L = spec.length
     sec = spec.section
     h, t = sec.height, sec.thickness
