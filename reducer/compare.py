@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
+from flexsid.errors import InputError
 from preprocess.eigen import classify, solve_modes
 from preprocess.symmetry import projector
 from preprocess.fe_model import FEModel
@@ -32,7 +33,7 @@ from preprocess.statics import StaticSolver
 from .basis import build_basis, mode_cache
 from .frames import SolverCache, frame_support
 from .loadcase import LoadCase
-from .modeset import ModeSet, load_modeset
+from .modeset import ModeSet, check_against_model, load_modeset
 
 
 MAX_FE_MODES = 60  # larger models: the lowest nq + 10 FE modes per support (at most this many)
@@ -242,7 +243,14 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     """Compare mode sets (names, files or ModeSet objects) on ``model``; see the module docstring."""
     t0 = time.perf_counter()
     cache = cache or SolverCache(model)
+    from flexsid.limits import check_count
+
+    check_count(nstations, "stations", field="--stations")
+    if not nstations >= 1:
+        raise InputError(f"must be a positive integer, got {nstations}", field="--stations")
     sets = [m if isinstance(m, ModeSet) else load_modeset(m) for m in modesets]
+    for ms in sets:
+        check_against_model(ms, model)
     fe_modes = mode_cache(model, cache)._modes  # shared with the basis builder: one eigen solve per support
     results: list[SetResult] = []
     ref = _Reference(model, loadcase, cache) if loadcase is not None else None

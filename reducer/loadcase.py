@@ -44,7 +44,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
-from flexsid.schema import Table, load_toml
+from flexsid.schema import Table, load_toml, show
 
 
 @dataclass
@@ -107,7 +107,10 @@ def read_loadcase(path: str | Path) -> LoadCase:
     file = str(p)
     top = Table(raw, file)
     lt = top.table("loadcase", required=False) or Table({}, file, "loadcase")
-    lc = LoadCase(name=lt.string("name", p.stem), file=file, description=lt.string("description", ""))
+    name = lt.string("name", p.stem)
+    if not (0 < len(name) <= 200 and name.isprintable()):
+        raise lt.error("name", f"must be a printable name of 1 to 200 characters, got {show(name)}")
+    lc = LoadCase(name=name, file=file, description=lt.string("description", ""))
     lt.finish()
     for i, item in enumerate(_array(top, "node_force")):
         t = Table(item, file, f"node_force[{i}]")
@@ -132,14 +135,14 @@ def read_loadcase(path: str | Path) -> LoadCase:
         v = pt.raw("normal_force")
         if v == "self":
             lc.prestress = "self"
-        elif isinstance(v, list) and len(v) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool)
-                                                         for a in v):
-            lc.prestress = (float(v[0]), float(v[1]))
+        elif isinstance(v, list) and len(v) == 2:
+            lc.prestress = tuple(pt.vector("normal_force", 2))
         else:
-            raise pt.error("normal_force", f"must be \"self\" or [N0, N1] (N(x) = N0 + N1 x), got {v!r}")
+            raise pt.error("normal_force", f"must be \"self\" or [N0, N1] (N(x) = N0 + N1 x), got {show(v)}")
         bal = pt.raw("balance_lateral", [])
-        if not (isinstance(bal, list) and all(isinstance(b, (str, int)) for b in bal) and len(bal) in (0, 2)):
-            raise pt.error("balance_lateral", f"must be a list of two node labels, got {bal!r}")
+        if not (isinstance(bal, list) and all(isinstance(b, (str, int)) and not isinstance(b, bool)
+                                              and _usable(b) for b in bal) and len(bal) in (0, 2)):
+            raise pt.error("balance_lateral", f"must be a list of two node labels, got {show(bal)}")
         lc.balance_lateral = [str(b) for b in bal]
         pt.finish()
     top.finish()
@@ -152,11 +155,19 @@ def _array(top: Table, key: str) -> list:
     v = top.raw(key, [])
     if not isinstance(v, list):
         raise top.error(key, f"must be an array of tables ([[{key}]]), got {type(v).__name__}")
+    if len(v) > 10_000:
+        raise top.error(key, f"has {len(v)} entries, more than 10000")
     return v
 
 
 def _label(t: Table) -> str:
     v = t.raw("node")
-    if isinstance(v, bool) or not isinstance(v, (str, int)):
-        raise t.error("node", f"must be a node label, got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, (str, int)) or not _usable(v):
+        raise t.error("node", f"must be a node label, got {show(v)}")
     return str(v)
+
+
+def _usable(v) -> bool:
+    """A node label: a non-empty printable string (or int) of at most 200 characters."""
+    s = str(v)
+    return 0 < len(s) <= 200 and s.isprintable()

@@ -36,7 +36,8 @@ from pathlib import Path
 
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
-from flexsid.schema import Table, load_toml
+from flexsid.limits import check_count, check_memory
+from flexsid.schema import Table, read_toml, show
 
 FRAMES = ("tangent", "chord", "buckens")
 SUPPORTS = ("free", "cantilever", "simply-supported", "pinned")
@@ -146,16 +147,43 @@ def _label(t: Table, key: str, default=None):
     v = t.raw(key, default)
     if v is None:
         return None
-    if isinstance(v, bool) or not isinstance(v, (str, int)):
-        raise t.error(key, f"must be a node label (string), got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, (str, int)) or not _printable(v):
+        raise t.error(key, f"must be a node label (string), got {show(v)}")
     return str(v)
+
+
+def _name(t: Table, key: str, default: str) -> str:
+    """A set or group name: a printable string of at most 200 characters."""
+    v = t.string(key, default)
+    if not _printable(v):
+        raise t.error(key, f"must be a printable name of 1 to 200 characters, got {show(v)}")
+    return v
+
+
+def check_against_model(ms: "ModeSet", model) -> None:
+    """Refuse a mode set that asks for more eigenmodes than the model has DOFs, or whose shapes
+    (ndof x count, float64, a few copies while they are solved and orthogonalised) would not fit
+    the memory budget; before anything is solved."""
+    ndof = int(model.ndof)
+    for g in ms.eigen:
+        if g.count > ndof:
+            raise InputError(f"asks for {g.count} eigenmodes, but the model {model.name} has only {ndof} DOFs",
+                             file=ms.file, field=g.field + ".count")
+    k = sum(g.count for g in ms.eigen) + 4 * len(ms.static) + 10
+    check_memory(8.0 * 8 * ndof * k, f"{k} shape functions of {ndof} DOFs", file=ms.file)
+
+
+def _printable(v) -> bool:
+    """A label that can be a node label: a non-empty printable string (or an int) of <= 200 characters."""
+    s = str(v)
+    return 0 < len(s) <= 200 and s.isprintable()
 
 
 def _labels(t: Table, key: str) -> list[str]:
     v = t.raw(key)
     items = v if isinstance(v, list) else [v]
-    if not items or any(isinstance(a, bool) or not isinstance(a, (str, int)) for a in items):
-        raise t.error(key, f"must be a node label, a list of labels or \"*\", got {v!r}")
+    if not items or any(isinstance(a, bool) or not isinstance(a, (str, int)) or not _printable(a) for a in items):
+        raise t.error(key, f"must be a node label, a list of labels or \"*\", got {show(v)}")
     return [str(a) for a in items]
 
 
@@ -164,7 +192,7 @@ def _directions(t: Table, key: str, default) -> list[str]:
     items = ["x", "y"] if v == "*" else (v if isinstance(v, list) else [v])
     bad = [a for a in items if a not in ("x", "y")]
     if not items or bad:
-        raise t.error(key, f"must be \"x\", \"y\", a list of them or \"*\", got {v!r}")
+        raise t.error(key, f"must be \"x\", \"y\", a list of them or \"*\", got {show(v)}")
     return list(dict.fromkeys(items))
 
 
@@ -173,7 +201,7 @@ def _parse_static(t: Table, i: int, defaults: dict) -> StaticGroup:
     fld = t.path
     support = t.string("support", choices=SUPPORTS)
     load = t.string("load", choices=STATIC_LOADS)
-    name = t.string("name", f"static {i + 1}")
+    name = _name(t, "name", f"static {i + 1}")
     root, tip = _label(t, "root", defaults["root"]), _label(t, "tip", defaults["tip"])
     params: dict = {}
     nodes = directions = None
@@ -211,22 +239,22 @@ def _parse_damping(top: Table) -> Damping:
     v = top.raw("damping")
     if isinstance(v, str):
         if v != "none":
-            raise top.error("damping", f"as a string must be \"none\"; use a [damping] table for {v!r}")
+            raise top.error("damping", f"as a string must be \"none\"; use a [damping] table for {show(v)}")
         return Damping()
     t = Table(v, top.file, "damping")
     _known(t, DAMPING_KEYS)
     kind = t.string("kind", choices=DAMPING)
     d = Damping(kind)
     if kind == "rayleigh":
-        d.alpha = t.number("alpha", 0.0, nonnegative=True)
-        d.beta = t.number("beta", 0.0, nonnegative=True)
+        d.alpha = t.number("alpha", 0.0, nonnegative=True, within=(0.0, 1e6), unit="1/s")
+        d.beta = t.number("beta", 0.0, nonnegative=True, within=(0.0, 1e3), unit="s")
     elif kind == "modal":
         if "ratio" in t:
-            d.ratios = [t.number("ratio", nonnegative=True)]
+            d.ratios = [t.number("ratio", nonnegative=True, within=(0.0, 100.0))]
         else:
             d.ratios = t.vector("ratios")
-            if not d.ratios or any(r < 0 for r in d.ratios):
-                raise t.error("ratios", f"must be a non-empty list of ratios >= 0, got {d.ratios!r}")
+            if not d.ratios or any(r < 0 or r > 100 for r in d.ratios) or len(d.ratios) > 2000:
+                raise t.error("ratios", f"must be a non-empty list of ratios in [0, 100], got {show(d.ratios)}")
     t.finish()
     return d
 
@@ -240,21 +268,21 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
         known = sorted(q.stem for q in (data_dir() / "modesets").glob("*.toml"))
         raise InputError(f"is neither a mode-set file nor a shipped mode set ({', '.join(known)})",
                          file=str(name_or_path))
-    raw = load_toml(p, "mode-set file")
+    raw, data = read_toml(p, "mode-set file")
     file = str(p)
-    text = p.read_text(encoding="utf-8")
+    text = data.decode("utf-8")
     top = Table(raw, file)
     _known(top, TOP_KEYS)
-    name = top.string("name", p.stem.removesuffix(".modeset"))
+    name = _name(top, "name", p.stem.removesuffix(".modeset"))
     description = top.string("description", "")
     frame = top.string("frame", choices=FRAMES)
     o = top.raw("origin", "root")
     if isinstance(o, list):
         origin = top.vector("origin", 2)
-    elif isinstance(o, (str, int)) and not isinstance(o, bool):
+    elif isinstance(o, (str, int)) and not isinstance(o, bool) and _printable(o):
         origin = str(o)
     else:
-        raise top.error("origin", f"must be \"root\", \"cm\", a node label or [x, y], got {o!r}")
+        raise top.error("origin", f"must be \"root\", \"cm\", a node label or [x, y], got {show(o)}")
     defaults = {"root": _label(top, "root"), "tip": _label(top, "tip")}
     orth = top.raw("orthonormalise", False)
     if orth is True:
@@ -262,7 +290,7 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
     elif orth is False:
         orth = None
     elif not (isinstance(orth, str) and orth in ORTHONORMALISE):
-        raise top.error("orthonormalise", f"must be true, false, \"ritz\" or \"gram-schmidt\", got {orth!r}")
+        raise top.error("orthonormalise", f"must be true, false, \"ritz\" or \"gram-schmidt\", got {show(orth)}")
     damping = _parse_damping(top)
 
     eigen = []
@@ -274,8 +302,9 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
         _known(t, EIGEN_KEYS)
         support = t.string("support", choices=SUPPORTS)
         direction = t.string("direction", "any", choices=DIRECTIONS)
-        count = t.number("count", integer=True, positive=True)
-        gname = t.string("name", f"{support} {direction}")
+        count = check_count(t.number("count", integer=True, positive=True), "modes", file=file,
+                            field=t.field("count"))
+        gname = _name(t, "name", f"{support} {direction}")
         eigen.append(EigenGroup(gname, support, direction, count, t.path,
                                 _label(t, "root", defaults["root"]), _label(t, "tip", defaults["tip"])))
         t.finish()
@@ -303,7 +332,7 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
             for a in apply_to:
                 if a not in group_names:
                     known = ", ".join(map(repr, group_names))
-                    raise t.error("apply_to", f"names no group: {a!r}; the groups are {known}")
+                    raise t.error("apply_to", f"names no group: {show(a)}; the groups are {known}")
         if kind == "chord_correction" and frame != "chord":
             raise t.error("kind", f"chord_correction makes shapes meet the chord frame, but frame is {frame!r}")
         transforms.append(Transform(kind, apply_to, t.path))
@@ -312,7 +341,7 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
         raise InputError("defines no shape functions: give [[eigenmodes]] and/or [[static]] entries", file=file)
     if len(set(group_names)) != len(group_names):
         dup = next(n for n in group_names if group_names.count(n) > 1)
-        raise InputError(f"two groups share the name {dup!r}; give each a distinct name", file=file, field="name")
+        raise InputError(f"two groups share the name {show(dup)}; give each a distinct name", file=file, field="name")
     top.finish()
     return ModeSet(name, file, text, hashlib.sha256(text.encode("utf-8")).hexdigest(), description, frame, origin,
                    defaults["root"], defaults["tip"], orth, damping, eigen, static, transforms)
