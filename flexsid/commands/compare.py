@@ -17,7 +17,21 @@ def add_arguments(p):
     p.add_argument("--json", metavar="OUT", help="write every number to JSON")
     p.add_argument("--plot", metavar="PNG", help="internal forces per set, paper Figures 9-11 style")
     p.add_argument("--csv", metavar="OUT", help="internal forces along the beam as CSV")
-    p.add_argument("--stations", type=int, default=201, help="stations along 1D beams (default 201)")
+    p.add_argument("--stations", default="201", help="stations along 1D beams, a positive integer (default 201)")
+
+
+def stations_arg(text) -> int:
+    """``--stations``: a positive integer within the "stations" cap; else a one-line usage error (exit 2)
+    or, above the cap, an input error naming the limit and how to raise it."""
+    from flexsid.limits import check_count
+
+    try:
+        n = int(str(text).strip())
+    except ValueError:
+        raise UsageError(f"--stations must be a positive integer, got {str(text)[:40]!r}") from None
+    if n < 1:
+        raise UsageError(f"--stations must be a positive integer, got {n}")
+    return check_count(n, "stations", field="--stations")
 
 
 def _tolist(v):
@@ -42,9 +56,10 @@ def run(args) -> int:
         raise UsageError("--modesets needs at least one mode set")
     if (args.plot or args.csv) and not args.load:
         raise UsageError("--plot and --csv show internal forces: give a static load case with --load")
+    nstations = stations_arg(args.stations)
     model = load_model(args.model)
     lc = read_loadcase(args.load) if args.load else None
-    comp = compare(model, names, lc, nstations=args.stations)
+    comp = compare(model, names, lc, nstations=nstations)
 
     print(f"{model.name}: {model.family}, {model.ndof} DOFs; {len(comp.sets)} mode sets in {comp.timing_s:.2f} s")
     print(f"{'set':>6} {'frame':>8} {'nq':>3}  {'f1 [Hz]':>10} {'FE f1':>10}  {'max |df/f|':>10}  {'min MAC':>7}"

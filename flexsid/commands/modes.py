@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 from flexsid.atomic import write_json
 from flexsid.errors import UsageError
+from flexsid.limits import check_count, check_memory
 
 BCS = ("free", "cantilever", "simply-supported", "pinned")
 
@@ -31,10 +33,18 @@ def run(args) -> int:
         args.count = 6
     if args.count is not None and args.count < 1:
         raise UsageError(f"--count must be >= 1, got {args.count}")
-    if args.fmax is not None and not args.fmax > 0:
-        raise UsageError(f"--fmax must be > 0, got {args.fmax}")
+    if args.fmax is not None and not 0 < args.fmax < math.inf:
+        raise UsageError(f"--fmax must be a finite frequency > 0 [Hz], got {args.fmax}")
+    if args.count is not None:
+        check_count(args.count, "modes", field="--count")
     t0 = time.perf_counter()
     model = load_model(args.model)
+    if args.count is not None:
+        if args.count > model.ndof:
+            raise UsageError(f"--count asks for {args.count} modes, but {model.name} has only {model.ndof} DOFs")
+        # the solver holds a few blocks of (ndof x count) float64 vectors
+        check_memory(6 * 8.0 * model.ndof * args.count, f"{args.count} mode shapes of {model.ndof} DOFs",
+                     field="--count")
     support = make_support(model, args.bc, root=args.root, tip=args.tip)
     for label, _ in support.holds:
         model.node(label, field="--root/--tip")

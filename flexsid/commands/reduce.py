@@ -25,16 +25,21 @@ def _overrides(items: list[str]) -> dict:
         if "=" not in it:
             raise UsageError(f"--param needs KEY=VALUE, got {it!r}")
         k, v = it.split("=", 1)
+        if len(v) > 10_000:
+            raise UsageError(f"--param {k.strip()[:40]}: the value has {len(v)} characters, more than 10000")
         try:
             out[k.strip()] = json.loads(v)
         except json.JSONDecodeError:
             out[k.strip()] = v
+        except (ValueError, RecursionError):  # integers beyond Python's digit limit, deep nesting
+            raise UsageError(f"--param {k.strip()[:40]}: the value is not a usable number or JSON value") from None
     return out
 
 
 def run(args) -> int:
     from preprocess.model_file import load_model
     from reducer.basis import BasisWarning
+    from reducer.modeset import check_against_model, load_modeset
     from reducer.reduce import reduce_to_file
 
     t0 = time.perf_counter()
@@ -42,9 +47,11 @@ def run(args) -> int:
     model = load_model(args.model, overrides or None)
     if overrides:
         model.meta["overrides"] = overrides
+    modeset = load_modeset(args.modeset)
+    check_against_model(modeset, model)
     with warnings.catch_warnings():  # the reducer's warnings are printed below as notes, one line each
         warnings.simplefilter("ignore", BasisWarning)
-        sid = reduce_to_file(model, args.modeset, args.output, fields=not args.no_fields)
+        sid = reduce_to_file(model, modeset, args.output, fields=not args.no_fields)
     wall = time.perf_counter() - t0
     f = ", ".join(f"{x:.4g}" for x in sid.frequencies_hz)
     print(f"{args.output}: {sid.provenance['modeset_name']} on {model.name}, {sid.frame_type} frame, "
