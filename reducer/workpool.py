@@ -145,6 +145,9 @@ def run_pool(payloads, workers: int, finished, target=None, retries: int = 1) ->
     clean = False
     try:
         while queue or any(w.payload is not None for w in pool):
+            for w in [w for w in pool if w.payload is None and not w.proc.is_alive()]:
+                pool.remove(w)  # died between two tasks: no task to blame
+                w.join(0)
             while queue and len(pool) < workers:
                 pool.append(_Worker(ctx, target))
             for w in pool:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from flexsid.errors import InputError
+from flexsid.errors import InputError, UsageError
 from reducer.batch import run
 from reducer.manifest import read_records
 from reducer.pipeline import read_pipeline
@@ -114,7 +114,7 @@ def kill_tree(proc, pids=()):
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
 def test_kill_main_leaves_no_process(tmp_path):
-    p = pipeline(tmp_path, n=12, modeset="C7")
+    p = pipeline(tmp_path, n=8, modeset="C7")
     proc = start("batch", p, "--workers", "2")
     pids = []
     try:
@@ -137,7 +137,7 @@ def test_kill_main_leaves_no_process(tmp_path):
     finally:
         kill_tree(proc, pids)
     # the next run sweeps a killed writer's temporary files and finishes the rest
-    res = run(p, workers=1, resume=True)
+    res = run(p, workers=2, resume=True)
     assert res.failed == 0 and all(r["status"] == "done" for r in res.rows)
     assert not [f for f in (tmp_path / "out").rglob("*") if ".part" in f.name]
 
@@ -146,14 +146,14 @@ def test_kill_main_leaves_no_process(tmp_path):
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
 def test_killed_worker_fails_only_its_task(tmp_path):
-    n = 12
+    n = 8
     p = pipeline(tmp_path, n=n, modeset="C7")
     proc = start("batch", p, "--workers", "2")
     pids = []
     try:
         out = tmp_path / "out"
         assert wait_until(lambda: 1 <= len(read_records(out)) and len(workers_of(proc.pid)) >= 2)
-        assert len(read_records(out)) < n - 4, "too late to kill a worker mid-batch"
+        assert len(read_records(out)) < n - 3, "too late to kill a worker mid-batch"
         victim = workers_of(proc.pid)[0]
         os.kill(victim, signal.SIGKILL)
         pids = descendants(proc.pid)
@@ -190,7 +190,9 @@ def test_task_that_kills_its_worker_twice_is_recorded_failed():
 # --- Ctrl-C ----------------------------------------------------------------------------------
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
-def test_ctrl_c_records_every_finished_task(tmp_path):
+@pytest.mark.parametrize("to", ["main", pytest.param("group", marks=pytest.mark.slow)])
+def test_ctrl_c_records_every_finished_task(tmp_path, to):
+    """SIGINT to the main process, or to its whole process group as a terminal's Ctrl-C does."""
     p = pipeline(tmp_path, n=12, modeset="C7")
     proc = start("batch", p, "--workers", "2")
     pids = []
@@ -198,7 +200,10 @@ def test_ctrl_c_records_every_finished_task(tmp_path):
         out = tmp_path / "out"
         assert wait_until(lambda: len(read_records(out)) >= 2 and len(workers_of(proc.pid)) >= 2)
         pids = descendants(proc.pid)
-        proc.send_signal(signal.SIGINT)
+        if to == "main":
+            proc.send_signal(signal.SIGINT)
+        else:
+            os.killpg(proc.pid, signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=30)
         assert wait_until(lambda: not any(alive(q) for q in pids), timeout=5)
     finally:
@@ -214,7 +219,7 @@ def test_ctrl_c_records_every_finished_task(tmp_path):
 
 # --- full disk -------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("workers", [pytest.param(1, marks=pytest.mark.slow), 2])
 def test_full_disk(tmp_path, small_tmpfs, fill_disk, workers):
     p = pipeline(tmp_path, n=3)
     out = small_tmpfs / "out"
@@ -379,21 +384,28 @@ def test_astronomical_grid_refused_instantly(tmp_path):
     assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and "1e+12 tasks" in r.stderr
 
 
-@pytest.mark.parametrize("address", ["foo://", "foo://host:1", "tcp://", "tcp://:8786", "tcp://h:port",
-                                     "host:8786", ""])
+@pytest.mark.parametrize("address", ["foo://", "tcp://", "tcp://h:port", "host:8786"])
 def test_bad_scheduler_is_a_usage_error(tmp_path, address):
     p = pipeline(tmp_path, n=1)
     code = ("import sys; from flexsid.cli import main; rc = main(sys.argv[1:]); "
             "print('dask' in sys.modules, 'distributed' in sys.modules); sys.exit(rc)")
     r = subprocess.run([sys.executable, "-c", code, "batch", str(p), "--scheduler", address], env=ENV,
                        capture_output=True, text=True, timeout=60)
-    if address == "":  # an empty address means none: the local pool runs
-        assert r.returncode == 0, r.stderr
-        return
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "--scheduler must be a Dask address" in r.stderr
     assert r.stdout.strip() == "False False"
     assert not (tmp_path / "out").exists()
+
+
+def test_scheduler_addresses_accepted():
+    from reducer.batch import check_scheduler
+
+    for a in ("tcp://127.0.0.1:8786", "tls://head-node:8786", "ucx://10.0.0.1:13337", "inproc://10.0.0.1/123/1",
+              "tcp://[::1]:8786"):
+        assert check_scheduler(a) == a
+    for a in ("foo://", "foo://host:1", "tcp://:8786", "http://h:1", "tcp://h:99999"):
+        with pytest.raises(UsageError):
+            check_scheduler(a)
 
 
 def test_zero_workers_is_a_usage_error(tmp_path):

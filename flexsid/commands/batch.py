@@ -32,7 +32,7 @@ def run(args) -> int:
         return 0
     done = sum(r["status"] == "done" for r in res.rows)
     print(f"{pl.name}: {len(pl.tasks)} tasks: {done} done, {res.failed} failed now, {res.skipped} already finished; "
-          f"{res.wall_s:.1f} s; manifest {res.manifest}")
+          f"{res.wall_s:.1f} s; manifest {'not written' if res.manifest_error else res.manifest}")
     for r in res.rows:
         if r["status"] == "failed":
             print(f"  failed {r['name']}: {r['error']}")
