@@ -108,9 +108,16 @@ def _open_through(target: Path) -> int:
     return os.open(target, os.O_WRONLY | getattr(os, "O_CLOEXEC", 0))
 
 
-def _prepare_folder(target: Path, folder: Path) -> None:
+def _prepare_folder(target: Path, folder: Path) -> list[Path]:
+    """Make ``folder`` (and missing parents); returns the folders made, deepest first."""
+    made = []
+    for up in (folder, *folder.parents):
+        if os.path.lexists(up):
+            break
+        made.append(up)
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        return made
     except (FileExistsError, NotADirectoryError):
         for up in (folder, *folder.parents):
             if up.exists() and not up.is_dir():
@@ -211,7 +218,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
     target = Path(target)
     sfx = suffix if suffix is not None else "".join(target.suffixes) or ".tmp"
     kind, real = _classify(target)
-    tmp = None
+    tmp, made = None, []
     try:
         if kind == "through":  # build the data aside, then stream it into the sink
             tmp = _temp_in(Path(tempfile.gettempdir()), target.name or "out", sfx)
@@ -221,7 +228,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
                 shutil.copyfileobj(src, out, 1 << 20)
             return
         folder = real.parent
-        _prepare_folder(target, folder)
+        made = _prepare_folder(target, folder)
         _sweep_now(folder)
         try:
             st = os.stat(real)
@@ -236,7 +243,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
             with contextlib.suppress(OSError):
                 os.chown(tmp, *owner)
         os.replace(tmp, real)
-        tmp = None
+        tmp, made = None, []
         _fsync_dir(folder)
     except (FlexsidError, BrokenPipeError):  # a closed pipe stays a BrokenPipeError: the reader left, quietly
         raise
@@ -246,6 +253,9 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
         if tmp is not None:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
+        for d in made:  # folders made for a write that failed (only while empty)
+            with contextlib.suppress(OSError):
+                os.rmdir(d)
 
 
 @contextlib.contextmanager

@@ -276,6 +276,8 @@ def test_full_disk_png_vtu_and_bytes(small_tmpfs, fill_disk, capsys):
     assert "m.vtu: cannot write: No space left on device" in one_line(capsys.readouterr().err)
     with pytest.raises(InputError, match=r"^b\.sid\.h5: cannot write: No space left on device$"):
         write_bytes(full / "b.sid.h5", b"\1" * 400_000)
+    with pytest.raises(InputError, match=r"^m\.json: cannot write: No space left on device$"):
+        write_text(full / "new" / "deeper" / "m.json", "x" * 400_000)
     assert (full / "b.sid.h5").read_bytes() == b"old"
     assert sorted(p.name for p in full.iterdir()) == ["b.sid.h5", "filler.bin"]
 
