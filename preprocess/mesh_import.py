@@ -176,8 +176,8 @@ def _checked_arrays(mio, solid, file, field_name):
     bad = ~np.isfinite(pts).all(axis=1)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"point {i} (0-based) has a coordinate that is not finite: {pts[i].tolist()}; "
-                         f"{int(bad.sum())} such points", file=file, field=field_name)
+        raise InputError(f"point {i} (0-based) has a coordinate that is not finite: {pts[i].tolist()} "
+                         f"({int(bad.sum())} of {len(pts)} points)", file=file, field=field_name)
     lo, hi = RANGES["position"][0]
     far = (np.abs(pts) > hi).any(axis=1)
     if far.any():

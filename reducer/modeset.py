@@ -270,7 +270,7 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
                          file=str(name_or_path))
     raw, data = read_toml(p, "mode-set file")
     file = str(p)
-    text = data.decode("utf-8")
+    text = data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # as read_text's universal newlines
     top = Table(raw, file)
     _known(top, TOP_KEYS)
     name = _name(top, "name", p.stem.removesuffix(".modeset"))
