@@ -66,7 +66,9 @@ def read_input_bytes(path: str | Path, what: str = "file", limit: int | None = N
         with open(p, "rb") as fh:
             if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # replaced since the stat
                 raise InputError(f"{what} is not a regular file", file=str(p))
-            data = fh.read(limit + 1)
+            data = fh.read(st.st_size + 1)  # (read(n) reserves n bytes: not the limit)
+            if len(data) > st.st_size:  # grown since the stat
+                data += fh.read(limit + 1 - len(data))
     except OSError as exc:
         raise InputError(f"{what} cannot be read: {exc.strerror}", file=str(p)) from None
     if len(data) > limit:
