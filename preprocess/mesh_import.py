@@ -255,6 +255,8 @@ def build_from_mesh(spec) -> "FEModel":  # noqa: F821
     element = mt.string("element", None, choices=tuple(ELEMENTS))
     mt.finish()
     spec.discretisation.finish()
+    if not fname or "\0" in fname or len(fname) > 4096:
+        raise mt.error("file", "must be a file name (not empty, no NUL byte, at most 4096 characters)")
     path = Path(fname)
     if not path.is_absolute():
         path = Path(spec.file).parent / path

@@ -230,6 +230,8 @@ CASES = [
     ("mesh-index-negative", mesh_case(negative_index), 1, ["strip.vtu", "element 0", "refers to point -3"]),
     ("mesh-is-directory", mesh_case(file="<dir>"), 1, ["meshdir.vtu", "is a directory"]),
     ("mesh-is-dev-zero", mesh_case(file="/dev/zero"), 1, ["zero", "character device"]),
+    ("mesh-name-nul", mesh_case(file="strip\\u0000.vtu"), 1, ["m.toml", "mesh.file", "NUL"]),
+    ("mesh-missing", mesh_case(file="nowhere.vtu"), 1, ["m.toml", "mesh.file", "not found"]),
     ("mesh-elements-cap", mesh_case(env={"FLEXSID_MAX_ELEMENTS": "3"}), 1,
      ["strip.vtu", "mesh.file", "8 elements", "FLEXSID_MAX_ELEMENTS"]),
     ("mesh-read-memory", mesh_case(env={"FLEXSID_MAX_MEMORY": "1K"}), 1,
