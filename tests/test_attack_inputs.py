@@ -204,6 +204,9 @@ CASES = [
      ["set.toml", "static[1].node", "node label"]),
     ("modeset-name-newline", modeset_case('name = "a\\nb"\nframe = "chord"\n[[eigenmodes]]\nsupport = "free"\n'
                                           'count = 2\n'), 1, ["set.toml", "name", "printable"]),
+    ("modeset-unknown-node", modeset_case('frame = "chord"\n[[static]]\nsupport = "simply-supported"\n'
+                                          'load = "node_force"\nnode = "9"\n'), 1,
+     ["set.toml", "static[1].node", "unknown node '9'"]),
     ("modeset-deep", modeset_case('frame = "chord"\nx = ' + "[" * 5000 + "]" * 5000 + "\n"), 1,
      ["set.toml", "nests"]),
     # load cases
@@ -221,6 +224,8 @@ CASES = [
      ["load.toml", "node_torques", "did you mean 'node_torque'"]),
     ("load-node-empty", loadcase_case(sub(LOAD, 'node = "1"', 'node = ""')), 1,
      ["load.toml", "node_force[0].node", "node label"]),
+    ("load-unknown-node", loadcase_case(sub(LOAD, 'node = "1"', 'node = "7"')), 1,
+     ["load.toml", "node_force[0].node", "unknown node '7'"]),
     ("load-int-5000", loadcase_case(sub(LOAD, "fx = -157.3795", "fx = " + "1" * 5000)), 1,
      ["load.toml", "too many digits"]),
     # meshes
