@@ -36,6 +36,8 @@ CONVENTIONS = {
     "j_convention": "3x3 inertia tensor about the body frame origin, off-diagonals -int x_a x_b dm",
     "gyroscopic_blocks": "Gr, Ge: columns 3k..3k+2 (0-based k) multiply qdot_k",
 }
+# the datasets of the side group section_forces (stations x nq each, x: the stations [m])
+SECTION_FORCE_KEYS = ("x", "N_left", "N_right", "Q_left", "Q_right", "M_left", "M_right")
 # structure codes of a taylor object's M0 (shared/docs/sid.md section 2)
 STRUCTURE_ZERO, STRUCTURE_DIAGONAL, STRUCTURE_SYMMETRIC, STRUCTURE_FULL, STRUCTURE_UNIT = 0, 1, 2, 3, 4
 
@@ -310,6 +312,9 @@ def _side_group_problems(sid: SID) -> list[tuple[str, str]]:
         ns = np.shape(sf["x"])[0] if "x" in sf and np.ndim(sf["x"]) == 1 else None
         if ns is None:
             out.append(("section_forces/x", "is missing or not a list of stations"))
+        lacking = [k for k in SECTION_FORCE_KEYS if k not in sf]
+        if lacking:
+            out.append(("section_forces", f"lacks {', '.join(lacking)}"))
         for key, v in sf.items():
             if ns is None or isinstance(v, str) or key == "x":
                 continue

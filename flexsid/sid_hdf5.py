@@ -71,42 +71,39 @@ def _put_value(h, v) -> None:
         _put(h, b"n", a.tobytes())
 
 
-def _put_attrs(h, obj, skip: str | None = None) -> None:
-    for key in sorted(obj.attrs):
-        if key == skip:
-            continue
-        _put(h, b"a", key.encode("utf-8", "surrogatepass"))
-        _put_value(h, obj.attrs[key])
-
-
-def file_digest(f, values: dict | None = None) -> str:
-    """SHA-256 (hex) over every group's and dataset's name and attributes and every dataset's
-    data type, shape and values, in name order; the root attribute ``sha256`` is left out.
-
-    ``values`` maps dataset paths to arrays already read (read here where missing).
-    """
+def _digest(objects: dict, attrs: dict, values: dict) -> str:
+    """SHA-256 (hex) over every group's and dataset's path and attributes and every dataset's data
+    type, shape and values, in path order (components compared in turn); the root attribute
+    ``sha256`` is left out. ``objects``: path -> h5py object ("" the root); ``attrs``: path ->
+    {name: value}; ``values``: dataset path -> array."""
     import h5py
 
     h = hashlib.sha256()
     h.update(b"flexsid SID digest 1")
-    stack = [("", f)]
-    while stack:
-        path, g = stack.pop()
-        _put(h, b"G", path.encode("utf-8", "surrogatepass"))
-        _put_attrs(h, g, DIGEST_ATTR if path == "" else None)
-        subgroups = []
-        for name in sorted(g):
-            p = f"{path}/{name}" if path else name
-            obj = g[name]
-            if isinstance(obj, h5py.Group):
-                subgroups.append((p, obj))
-                continue
-            _put(h, b"D", p.encode("utf-8", "surrogatepass"))
+    for path in sorted(objects, key=lambda q: q.split("/") if q else []):
+        obj = objects[path]
+        is_group = isinstance(obj, h5py.Group)
+        _put(h, b"G" if is_group else b"D", path.encode("utf-8", "surrogatepass"))
+        if not is_group:
             _put(h, b"T", obj.dtype.str.encode())
-            _put_value(h, values[p] if values is not None and p in values else obj[()])
-            _put_attrs(h, obj)
-        stack.extend(reversed(subgroups))
+            _put_value(h, values[path])
+        for key in sorted(attrs[path]):
+            if path == "" and key == DIGEST_ATTR:
+                continue
+            _put(h, b"a", key.encode("utf-8", "surrogatepass"))
+            _put_value(h, attrs[path][key])
     return h.hexdigest()
+
+
+def file_digest(f) -> str:
+    """The digest (:func:`_digest`) of an open, trusted h5py file: what the writer stores as ``sha256``."""
+    import h5py
+
+    objects = {"": f}
+    f.visititems(lambda name, obj: objects.__setitem__(name, obj))
+    attrs = {p: {k: o.attrs[k] for k in o.attrs} for p, o in objects.items()}
+    values = {p: o[()] for p, o in objects.items() if isinstance(o, h5py.Dataset)}
+    return _digest(objects, attrs, values)
 
 
 # ------------------------------------------------------------------------------------------
@@ -246,7 +243,9 @@ class _Reader:
         self.path = path
         self.datasets: dict = {}  # path -> h5py.Dataset, every dataset of the file
         self.checked: set = set()  # datasets whose declared shape and type the schema checked
-        self.values: dict = {}
+        self.values: dict = {}  # dataset path -> array read
+        self.objects: dict = {"": f}  # path -> h5py object
+        self.attrs: dict = {}  # path -> {name: value}
 
     def fail(self, where: str | None, message: str):
         raise InputError(message, file=self.path, field=None if where is None else printable(where, 200))
@@ -262,7 +261,7 @@ class _Reader:
         stack = [("", self.f, 0)]
         while stack:
             path, g, depth = stack.pop()
-            self._attr_types(g, path or "/")
+            self._attr_types(g, path)
             if depth >= MAX_DEPTH:
                 self.fail(path, f"is nested more than {MAX_DEPTH} groups deep")
             for name in g:
@@ -280,6 +279,7 @@ class _Reader:
                 obj = g[name]
                 if h5o.get_info(obj.id).rc != 1:
                     self.fail(p, "is linked more than once; a SID file holds every object once")
+                self.objects[p] = obj
                 if isinstance(obj, h5py.Group):
                     stack.append((p, obj, depth + 1))
                     continue
@@ -311,13 +311,20 @@ class _Reader:
             self.fail(p, "stores its data in an external file; a SID file is data, never a pointer")
 
     def _attr_types(self, obj, p: str) -> None:
+        """Check every attribute's data type and space, then read it (attributes live in the file)."""
+        out = {}
         for key in obj.attrs:
             aid = obj.attrs.get_id(key)
             if _dtype_class(aid.dtype) is None:
-                self.fail(p, f"attribute {_shown(key)} has the data type {_shown(str(aid.dtype))}, "
-                             "which a SID file never uses")
+                self.fail(p or "/", f"attribute {_shown(key)} has the data type {_shown(str(aid.dtype))}, "
+                                    "which a SID file never uses")
             if aid.shape is None:
-                self.fail(p, f"attribute {_shown(key)} has no data space")
+                self.fail(p or "/", f"attribute {_shown(key)} has no data space")
+            try:
+                out[key] = obj.attrs[key]
+            except (OSError, RuntimeError, ValueError, TypeError) as exc:
+                self.fail(p or "/", f"attribute {_shown(key)} cannot be read (damaged file): {printable(str(exc), 120)}")
+        self.attrs[p] = out
 
     # step 2 helpers: attributes and declared shapes
     def group(self, name: str):
@@ -330,13 +337,15 @@ class _Reader:
             self.fail(name, "must be a group")
         return obj
 
+    def attrs_of(self, obj) -> dict:
+        """The attributes of an inspected object, as read in step 1."""
+        return self.attrs[obj.name.lstrip("/")]
+
     def attr(self, g, key: str, where: str):
-        if key not in g.attrs:
+        a = self.attrs_of(g)
+        if key not in a:
             self.fail(where, f"lacks the attribute {key!r}")
-        try:
-            return g.attrs[key]
-        except (OSError, RuntimeError, ValueError, TypeError) as exc:
-            self.fail(where, f"attribute {key!r} cannot be read (damaged file): {printable(str(exc), 120)}")
+        return a[key]
 
     def attr_int(self, g, key: str, where: str, lo: int = 0, hi: int | None = None) -> int:
         v = self.attr(g, key, where)
@@ -424,7 +433,7 @@ class _Reader:
             if self.datasets[m1].shape != (*shape, ints["nq"]):
                 self.fail(where, f"M1 has shape {self.datasets[m1].shape}, expected {(*shape, ints['nq'])}")
             self.expect(m1, (*shape, ints["nq"]), "num")
-            order = self.datasets[m1].attrs.get("index_order", None)
+            order = self.attrs_of(self.datasets[m1]).get("index_order", None)
             if order is not None and self.text(order, m1, 200) != M1_INDEX_ORDER:
                 self.fail(m1, f"has index order {_shown(order)}; this reader needs {M1_INDEX_ORDER!r}")
         ints["where"] = where
@@ -440,13 +449,13 @@ class _Reader:
 
     def digest_problem(self) -> str | None:
         """None when the stored digest matches, else what is wrong."""
-        if DIGEST_ATTR not in self.f.attrs:
+        if DIGEST_ATTR not in self.attrs[""]:
             return ("has no checksum (root attribute 'sha256'): it was not written by this flexsid, "
                     "or by one older than the checksum")
-        stored = self.f.attrs[DIGEST_ATTR]
+        stored = self.attrs[""][DIGEST_ATTR]
         if not isinstance(stored, str) or len(stored) != 64:
             return "checksum mismatch: the file was changed or damaged after it was written"
-        if file_digest(self.f, self.values) != stored:
+        if _digest(self.objects, self.attrs, self.values) != stored:
             return "checksum mismatch: the file was changed or damaged after it was written"
         return None
 
@@ -527,17 +536,18 @@ def _declared(r: _Reader) -> dict:
         r.fail(None, f"is not a flexsid SID file: root attribute 'format' is {_shown(fmt)}, "
                      f"expected {SCHEMA_FORMAT!r}")
     r.inspect()
-    if "schema_version" not in f.attrs:
+    root = r.attrs[""]
+    if "schema_version" not in root:
         r.fail(None, "has no root attribute 'schema_version'")
-    version = f.attrs["schema_version"]
+    version = root["schema_version"]
     shown = version.item() if isinstance(version, np.generic) else version
     if (not isinstance(shown, (int, float)) or isinstance(shown, bool) or not np.isfinite(shown)
             or shown != SCHEMA_VERSION):
         r.fail(None, f"has SID schema version {_shown(shown)}; this flexsid reads version {SCHEMA_VERSION}")
     conventions = {}
-    for k in f.attrs:
+    for k, v in root.items():
         if k not in ("format", "schema_version", DIGEST_ATTR):
-            conventions[str(k)] = r.text(f.attrs[k], f"attribute {k}")
+            conventions[str(k)] = r.text(v, f"attribute {k}")
     for k in REQUIRED_CONVENTIONS:
         if k not in conventions:
             r.fail(None, f"lacks the root attribute {k!r}")
@@ -560,8 +570,8 @@ def _declared(r: _Reader) -> dict:
     r.expect("refmod/ielastq", (nq,), "str")
 
     fr = r.group("frame")
-    if "node_order" in fr.attrs:
-        order = r.text_list(fr.attrs["node_order"], "frame/node_order")
+    if "node_order" in r.attrs_of(fr):
+        order = r.text_list(r.attrs_of(fr)["node_order"], "frame/node_order")
     else:
         order = [str(k) for k in fr]
     check_count(len(order), "nodes", file=r.path, field="frame/node_order")
@@ -574,8 +584,9 @@ def _declared(r: _Reader) -> dict:
         if label not in fr:
             r.fail(where, "is listed in node_order but missing")
         ng = r.group(where)
-        spec = {"label": r.text(ng.attrs.get("label", label), f"{where}.label", NAME_LIMIT),
-                "rframe": r.text(ng.attrs.get("rframe", "body ref"), f"{where}.rframe", NAME_LIMIT), "objects": {}}
+        na = r.attrs_of(ng)
+        spec = {"label": r.text(na.get("label", label), f"{where}.label", NAME_LIMIT),
+                "rframe": r.text(na.get("rframe", "body ref"), f"{where}.rframe", NAME_LIMIT), "objects": {}}
         for oname in NODE_OBJECTS:
             if oname in ng:
                 r.group(f"{where}/{oname}")
@@ -599,7 +610,7 @@ def _declared(r: _Reader) -> dict:
     provenance = {}
     if "provenance" in f:
         pg = r.group("provenance")
-        provenance = {str(k): r.text(pg.attrs[k], f"provenance.{k}") for k in pg.attrs}
+        provenance = {str(k): r.text(v, f"provenance.{k}") for k, v in r.attrs_of(pg).items()}
 
     npoints = None
     cells = []
@@ -632,7 +643,7 @@ def _declared(r: _Reader) -> dict:
     groups = {g: {"datasets": {}, "attrs": {}} for g in SIDE_GROUPS if g in f}
     for gname, spec in groups.items():
         gg = r.group(gname)
-        spec["attrs"] = {str(k): r.text(gg.attrs[k], f"{gname}.{k}") for k in gg.attrs}
+        spec["attrs"] = {str(k): r.text(v, f"{gname}.{k}") for k, v in r.attrs_of(gg).items()}
         ns = None
         if gname == "section_forces":
             if "section_forces/x" in r.datasets:

@@ -1,6 +1,8 @@
 """Fuzzing the SID reader with damaged real files: bit flips, truncations, overwritten bytes, and
-structural edits (deleted objects, changed types, shapes and attributes). Every failure must be a
-flexsid error with a message naming the file, never an uncaught exception."""
+structural edits (deleted objects, changed types, shapes and attributes, with the digest
+recomputed so that the checks behind the checksum are fuzzed too). Every failure must be a
+flexsid error with a message naming the file, never an uncaught exception; no single bit flip
+that changes a number may pass the reader and validate."""
 
 import shutil
 from pathlib import Path
@@ -12,7 +14,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexsid.errors import FlexsidError
-from flexsid.sid import read_sid_hdf5, write_sid_hdf5
+from flexsid.sid import check_identities, read_sid_hdf5, write_sid_hdf5
+from flexsid.sid_hdf5 import file_digest
 
 
 @pytest.fixture(scope="module")
@@ -72,8 +75,8 @@ EDITS = ("delete", "to_string", "reshape", "nan", "attr_delete", "attr_string", 
 
 
 @settings(**SETTINGS)
-@given(st.data())
-def test_structural_edits(tmp_path, good, data):
+@given(st.data(), st.booleans())
+def test_structural_edits(tmp_path, good, data, reseal):
     p = tmp_path / "edited.sid.h5"
     shutil.copy(good, p)
     names = _datasets(good)
@@ -106,6 +109,8 @@ def test_structural_edits(tmp_path, good, data):
                     obj.attrs[key] = "garbage"
                 else:
                     obj.attrs[key] = -3
+        if reseal:
+            f.attrs["sha256"] = file_digest(f)
     _read(p)
 
 
@@ -117,3 +122,91 @@ def test_a_foreign_hdf5_and_a_text_file(tmp_path):
     t = tmp_path / "text.sid.h5"
     t.write_text("not hdf5 at all")
     assert _read(t) == "refused"
+
+
+# ------------------------------------------------------------------------------------------
+# the bit-flip experiment: single flips at random positions of a real file
+# ------------------------------------------------------------------------------------------
+
+def _raw(path: Path) -> dict | None:
+    """Every dataset and attribute as h5py reads it, without the SID reader's checks (None: unreadable)."""
+    out = {}
+    try:
+        with h5py.File(path, "r") as f:
+            def visit(name, obj):
+                if isinstance(obj, h5py.Dataset):
+                    out[name] = obj[()]
+                for k in obj.attrs:
+                    out[f"{name}@{k}"] = obj.attrs[k]
+            f.visititems(visit)
+            for k in f.attrs:
+                out[f"@{k}"] = f.attrs[k]
+    except Exception:  # noqa: BLE001 - a damaged file may fail anywhere inside h5py
+        return None
+    return out
+
+
+def _same(a, b) -> bool:
+    if a.keys() != b.keys():
+        return False
+    for k in a:
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        if x.shape != y.shape or x.dtype != y.dtype:
+            return False
+        if x.dtype.kind in "fc":
+            if not np.array_equal(x, y, equal_nan=True):
+                return False
+        elif not np.array_equal(x, y):
+            return False
+    return True
+
+
+def flip_experiment(good: Path, tmp: Path, flips: int, seed: int, classify_all: bool = True) -> dict:
+    """Flip one bit at ``flips`` random positions of ``good``, one file each; count what happens.
+
+    ``changed``: flips after which h5py itself reads different numbers, text or attributes (or
+    cannot read the file; counted for every flip only with ``classify_all``, else for the flips
+    that pass); ``passed_changed``: flips that change something and still pass read_sid_hdf5 and
+    every identity of validate (must be 0).
+    """
+    rng = np.random.default_rng(seed)
+    data = good.read_bytes()
+    base = _raw(good)
+    counts = {"tried": 0, "changed": 0, "refused": 0, "passed_unchanged": 0, "passed_changed": 0}
+    p = tmp / "flip.sid.h5"
+    for pos, bit in zip(rng.integers(0, len(data), flips), rng.integers(0, 8, flips)):
+        b = bytearray(data)
+        b[pos] ^= 1 << int(bit)
+        p.write_bytes(bytes(b))
+        counts["tried"] += 1
+        try:
+            sid = read_sid_hdf5(p)
+            ok = all(c[1] for c in check_identities(sid))
+        except FlexsidError as exc:
+            assert p.name in str(exc) and "\n" not in str(exc)
+            ok = False
+        changed = False
+        if ok or classify_all:
+            raw = _raw(p)
+            changed = raw is None or not _same(raw, base)
+        counts["changed"] += changed
+        if not ok:
+            counts["refused"] += 1
+        elif changed:
+            counts["passed_changed"] += 1
+        else:
+            counts["passed_unchanged"] += 1
+    return counts
+
+
+def test_single_bit_flips_that_change_numbers_never_pass(good, tmp_path):
+    counts = flip_experiment(good, tmp_path, 40, seed=13, classify_all=False)
+    assert counts["passed_changed"] == 0, counts
+    assert counts["refused"] > 0
+
+
+@pytest.mark.slow
+def test_single_bit_flips_300(good, tmp_path):
+    counts = flip_experiment(good, tmp_path, 300, seed=2026)
+    print(counts)
+    assert counts["passed_changed"] == 0, counts
