@@ -6,38 +6,25 @@ was running: the task is retried once on a fresh worker, and recorded failed ("w
 (signal 9) twice") if that worker dies too. The other tasks go on.
 
 If the main process dies, its end of every alive pipe closes: each worker's watchdog thread sees
-that, stops the task (SIGTERM, so a temporary file is removed) and exits within a second or so.
-On Linux the worker also asks the kernel (``PR_SET_PDEATHSIG``) for SIGTERM when its parent, the
-forkserver, ends; the forkserver ends when its own pipe from the main process closes, and the
-resource tracker when the last process holding its pipe is gone.
+that and stops the task (SIGTERM, so a temporary file is removed). On Linux the forkserver ends
+1.5 s after the main process (:mod:`reducer.forkserver_guard`) and each worker has asked the
+kernel (``PR_SET_PDEATHSIG``) for SIGKILL when the forkserver ends, so a worker stuck in a long C
+call ends too. The resource tracker ends when the last process holding its pipe is gone.
 """
 
 from __future__ import annotations
 
 import os
 import signal
-import sys
 import threading
 import time
 from collections import deque
 
-PRELOAD = ["reducer.batch_task", "preprocess.model_file", "reducer.reduce", "flexsid.sid",
-           "h5py", "scipy.sparse.linalg", "skfem"]
+from .forkserver_guard import set_pdeathsig
+
+PRELOAD = ["reducer.forkserver_guard", "reducer.batch_task", "preprocess.model_file", "reducer.reduce",
+           "flexsid.sid", "h5py", "scipy.sparse.linalg", "skfem"]
 GRACE_S = 1.0  # after the main process is gone: time for a clean stop before a hard exit
-PR_SET_PDEATHSIG = 1
-
-
-def _set_pdeathsig(sig: int) -> None:
-    """Ask Linux to send ``sig`` to this process when its parent ends (a no-op elsewhere)."""
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
 
 
 def _stop(signum, frame):
@@ -48,9 +35,7 @@ def _watchdog(alive) -> None:
     """Block on the alive pipe; when the main process is gone, stop this worker."""
     try:
         alive.recv()
-    except (EOFError, OSError):
-        pass
-    except Exception:
+    except Exception:  # EOFError: the main process is gone
         pass
     os.kill(os.getpid(), signal.SIGTERM)  # a clean stop between two bytecodes ...
     time.sleep(GRACE_S)
@@ -60,7 +45,8 @@ def _watchdog(alive) -> None:
 def worker_main(conn, alive, target) -> None:
     """A worker: run ``target(payload)`` for each payload received until None or EOF."""
     ppid = os.getppid()
-    _set_pdeathsig(signal.SIGTERM)
+    set_pdeathsig(signal.SIGKILL)  # when the forkserver ends (soon after the main process), so do we
+    signal.signal(signal.SIGUSR2, signal.SIG_DFL)  # the forkserver's own handler, inherited
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     if os.getppid() != ppid:  # the parent ended before the kernel was asked

@@ -77,13 +77,16 @@ def cmdline(pid):
         return ""
 
 
+def state(pid):
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return "X"
+
+
 def alive(pid):
     """Running (a zombie, dead but not reaped by a container's init, counts as gone)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    return state(pid) not in ("Z", "X")
 
 
 def workers_of(pid):
@@ -142,6 +145,40 @@ def test_kill_main_leaves_no_process(tmp_path):
     assert not [f for f in (tmp_path / "out").rglob("*") if ".part" in f.name]
 
 
+HUNG = """
+import sys
+from reducer.workpool import run_pool
+
+def stuck(payload):
+    return sum(range(10 ** 12))  # one long C call: no bytecode, so no Python signal handler runs
+
+if __name__ == "__main__":
+    run_pool([{"task_id": str(i), "name": str(i), "output": ""} for i in range(2)], 2, print, target=stuck)
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
+def test_kill_main_while_workers_are_inside_c(tmp_path):
+    """The watchdog's hard exit: workers stuck in C still end soon after the main process."""
+    script = tmp_path / "hung.py"
+    script.write_text(HUNG)
+    proc = subprocess.Popen([sys.executable, str(script)], env=ENV, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    pids = []
+    try:
+        assert wait_until(lambda: len(workers_of(proc.pid)) >= 2)
+        time.sleep(0.5)  # both inside sum()
+        pids = descendants(proc.pid)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+        t0 = time.time()
+        assert wait_until(lambda: not any(alive(q) for q in pids), timeout=5), \
+            f"still running: {[cmdline(q) for q in pids if alive(q)]}"
+        print(f"stuck workers gone {time.time() - t0:.2f} s after kill -9")
+    finally:
+        kill_tree(proc, pids)
+
+
 # --- kill -9 of a worker ---------------------------------------------------------------------
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
@@ -152,9 +189,15 @@ def test_killed_worker_fails_only_its_task(tmp_path):
     pids = []
     try:
         out = tmp_path / "out"
-        assert wait_until(lambda: 1 <= len(read_records(out)) and len(workers_of(proc.pid)) >= 2)
+        busy = []  # a worker that is running (state R), so inside a task
+
+        def found():
+            busy[:] = [w for w in workers_of(proc.pid) if state(w) == "R"]
+            return read_records(out) and busy
+
+        assert wait_until(found)
         assert len(read_records(out)) < n - 3, "too late to kill a worker mid-batch"
-        victim = workers_of(proc.pid)[0]
+        victim = busy[0]
         os.kill(victim, signal.SIGKILL)
         pids = descendants(proc.pid)
         stdout, stderr = proc.communicate(timeout=120)
@@ -163,7 +206,7 @@ def test_killed_worker_fails_only_its_task(tmp_path):
     assert proc.returncode == 0, stdout + stderr
     rows = json.loads((out / "manifest.json").read_text())["tasks"]
     assert len(rows) == n and all(r["status"] == "done" for r in rows)
-    assert [r["attempts"] for r in rows].count(2) == 1  # the victim's task, retried once
+    assert [r["attempts"] for r in rows].count(2) == 1, rows  # the victim's task, retried once
     assert not alive(victim)
 
 
