@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexsid.errors import InputError, NumericalError
+from flexsid.limits import check_count
 
 INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45", "generalized-alpha")
 
@@ -86,12 +87,17 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
     """Integrate from (t0, x0, u0) to t_end; samples at ``output_times`` or every ``output_step``.
 
     ``stop(t, x, u) -> bool`` ends the run early (e.g. at rest). ``progress``: a tqdm bar
-    (default: when stderr is a terminal).
+    (default: when stderr is a terminal). A Ctrl-C (KeyboardInterrupt, also SIGTERM as raised by
+    the command line) propagates with ``exc.partial``: the samples up to there, as for
+    :class:`IntegrationFailed`. The sample count is checked against ``flexsid.limits``.
     """
     x0 = system.x0() if x0 is None else np.asarray(x0, dtype=float)
     u0 = system.u0() if u0 is None else np.asarray(u0, dtype=float)
     if output_times is None:
         dt_out = output_step if output_step else (t_end - t0) / 200.0
+        if not dt_out > 0:
+            raise InputError(f"t_end = {t_end!r} s is below the time resolution at t0 = {t0!r} s", field="t_end")
+        check_count((t_end - t0) / dt_out + 2, "output_samples", field="output_step")
         n = int(np.floor((t_end - t0) / dt_out + 1e-9))
         output_times = t0 + dt_out * np.arange(n + 1)
         if output_times[-1] < t_end - 1e-12 * max(1.0, abs(t_end)):
@@ -111,7 +117,6 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
         except ImportError:  # tqdm is optional
             bar = None
     T, X, U, L, V = [], [], [], [], []
-    k = 0
     wall0 = time.perf_counter()
 
     def sample(t, x, u, raw_violation):
@@ -138,57 +143,70 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
         return float(np.abs(system.evaluate(t, system.normalize(x), np.zeros(system.nv), jacobian=False,
                                             jets=False, forces=False)["g"]).max(initial=0.0))
 
-    while k < len(ts_out) and ts_out[k] <= t0 + 1e-14:
-        sample(t0, x0, u0, violation(t0, x0))
-        k += 1
-    t_prev = t0
-    stopped = False
     def partial():
-        return DynamicResult(np.array(T), np.array(X), np.array(U), np.array(L).reshape(len(T), -1),
-                             integ.stats(), time.perf_counter() - wall0, np.array(V))
+        n = min(len(T), len(X), len(U), len(L), len(V))  # an interrupt may fall between the appends
+        st = integ.stats()
+        st["simulated_s"] = float(T[n - 1] - t0) if n else 0.0
+        st["wall_s"] = time.perf_counter() - wall0
+        return DynamicResult(np.array(T[:n], dtype=float), np.array(X[:n], dtype=float).reshape(n, len(x0)),
+                             np.array(U[:n], dtype=float).reshape(n, len(u0)),
+                             np.array(L[:n], dtype=float).reshape(n, system.m), st, st["wall_s"],
+                             np.array(V[:n], dtype=float))
 
-    while integ.t < t_end - 1e-14 * max(1.0, abs(t_end)) and not stopped:
-        try:
-            msg = integ.step()
-        except NumericalError as exc:  # e.g. a singular mass/constraint matrix in a right-hand side
-            msg = exc.message
-        if msg is None:
-            xr, ur = integ.state()
-            if not (np.all(np.isfinite(xr)) and np.all(np.isfinite(ur))):
-                msg = "the state is no longer finite"
-        if msg is not None:
+    try:
+        k = 0
+        while k < len(ts_out) and ts_out[k] <= t0 + 1e-14:
+            sample(t0, x0, u0, violation(t0, x0))
+            k += 1
+        t_prev = t0
+        stopped = False
+        while integ.t < t_end - 1e-14 * max(1.0, abs(t_end)) and not stopped:
+            try:
+                msg = integ.step()
+            except NumericalError as exc:  # e.g. a singular mass/constraint matrix in a right-hand side
+                msg = exc.message
+            if msg is None:
+                xr, ur = integ.state()
+                if not (np.all(np.isfinite(xr)) and np.all(np.isfinite(ur))):
+                    msg = "the state is no longer finite"
+            if msg is not None:
+                if bar:
+                    bar.close()
+                x, u = integ.state()
+                raise IntegrationFailed(
+                    f"system {system.name}: integration failed at t = {integ.t:.6g} s ({msg}); state there: "
+                    f"{_largest_state(system, x, u)}; the {len(T)} samples up to t = {T[-1] if T else t0:.6g} s are kept; "
+                    "try a smaller rtol/atol or max_step, or another integrator", partial())
+            t_now = integ.t
+            if k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
+                dense = integ.dense()
+                xr, ur = integ.state()
+                viol = violation(t_now, xr)
+                while k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
+                    tk = ts_out[k]
+                    if abs(tk - t_now) <= 1e-14 * max(1.0, abs(t_now)):
+                        xk, uk = xr, ur
+                    else:
+                        xk, uk = dense(tk)
+                    sample(tk, xk, uk, viol)
+                    k += 1
+                    if stop is not None and stop(T[-1], X[-1], U[-1]):
+                        stopped = True
+                        break
             if bar:
-                bar.close()
-            x, u = integ.state()
-            raise IntegrationFailed(
-                f"system {system.name}: integration failed at t = {integ.t:.6g} s ({msg}); state there: "
-                f"{_largest_state(system, x, u)}; the {len(T)} samples up to t = {T[-1] if T else t0:.6g} s are kept; "
-                "try a smaller rtol/atol or max_step, or another integrator", partial())
-        t_now = integ.t
-        if k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
-            dense = integ.dense()
-            xr, ur = integ.state()
-            viol = violation(t_now, xr)
-            while k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
-                tk = ts_out[k]
-                if abs(tk - t_now) <= 1e-14 * max(1.0, abs(t_now)):
-                    xk, uk = xr, ur
-                else:
-                    xk, uk = dense(tk)
-                sample(tk, xk, uk, viol)
-                k += 1
-                if stop is not None and stop(T[-1], X[-1], U[-1]):
-                    stopped = True
-                    break
+                bar.update(t_now - t_prev)
+            t_prev = t_now
         if bar:
-            bar.update(t_now - t_prev)
-        t_prev = t_now
-    if bar:
-        bar.close()
-    wall = time.perf_counter() - wall0
-    st = integ.stats()
-    st["simulated_s"] = float(T[-1] - t0) if T else 0.0
-    st["wall_s"] = wall
-    st["wall_per_simulated_s"] = wall / max(st["simulated_s"], 1e-300)
-    return DynamicResult(np.array(T), np.array(X), np.array(U), np.array(L).reshape(len(T), -1), st, wall,
-                         np.array(V))
+            bar.close()
+        wall = time.perf_counter() - wall0
+        st = integ.stats()
+        st["simulated_s"] = float(T[-1] - t0) if T else 0.0
+        st["wall_s"] = wall
+        st["wall_per_simulated_s"] = wall / max(st["simulated_s"], 1e-300)
+        return DynamicResult(np.array(T), np.array(X), np.array(U), np.array(L).reshape(len(T), -1), st, wall,
+                             np.array(V))
+    except KeyboardInterrupt as exc:
+        if bar:
+            bar.close()
+        exc.partial = partial()
+        raise

@@ -11,6 +11,11 @@ Parameters may themselves be expressions of parameters defined before them. ``--
 overrides a parameter before anything refers to it (VALUE is read as TOML: ``k=300``,
 ``flag=true``, ``axis=[0,0,1]``, ``name="x"``; anything else is taken as a string). Unknown names
 are errors that name the file and the field.
+
+An expression is data, never code: at most :data:`MAX_EXPRESSION_CHARS` characters,
+:data:`MAX_EXPRESSION_NODES` syntax nodes and :data:`MAX_EXPRESSION_DEPTH` levels of nesting;
+every intermediate value must be a finite number (``exp(1000)``, ``1e300 * 1e300``, ``1 / 0``,
+``sqrt(-1)`` are input errors naming the file and the field).
 """
 
 from __future__ import annotations
@@ -26,6 +31,30 @@ _FUNCS = {name: getattr(math, name) for name in ("sin", "cos", "tan", "asin", "a
                                                  "log", "radians", "degrees")}
 _FUNCS["abs"] = abs
 _CONSTS = {"pi": math.pi}
+MAX_EXPRESSION_CHARS = 1000  # longest "${...}" expression [characters]
+MAX_EXPRESSION_NODES = 400  # most syntax nodes (numbers, names, operators, calls) of one expression
+MAX_EXPRESSION_DEPTH = 50  # deepest nesting of operators and calls
+MAX_OVERRIDE_DEPTH = 32  # deepest nesting of lists and tables in a --param value
+
+
+def short(v, width: int = 60) -> str:
+    """``repr(v)`` cut to ``width`` characters, so that a hostile value stays a short line."""
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 100:
+        return f"an integer of about {int(v.bit_length() * 0.30103)} digits"
+    r = repr(v)
+    return r if len(r) <= width else r[: width - 3] + "..."
+
+
+def is_finite_number(v) -> bool:
+    """True for an int or float (not bool) whose float value is finite."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int beyond the float range
+        return False
+
+
 def _pow(a, b):
     """a ** b in floating point: an integer power like 9**9**9 would run for ever; a float one
     overflows at once (OverflowError, reported as an input error)."""
@@ -39,45 +68,93 @@ _BIN = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, as
         ast.Pow: _pow, ast.Mod: operator.mod}
 
 
+def _shape(tree) -> tuple[int, int]:
+    """(node count, depth) of a syntax tree, without recursion."""
+    count, deepest, stack = 0, 0, [(tree, 1)]
+    while stack:
+        node, d = stack.pop()
+        count += 1
+        deepest = max(deepest, d)
+        if count > MAX_EXPRESSION_NODES or deepest > MAX_EXPRESSION_DEPTH:
+            break
+        stack.extend((c, d + 1) for c in ast.iter_child_nodes(node))
+    return count, deepest
+
+
 def evaluate_expression(text: str, params: dict, *, file: str, field: str):
-    """The value of an arithmetic expression with parameter names (no other Python)."""
+    """The value of an arithmetic expression with parameter names (no other Python): a finite
+    int or float."""
+    shown = short(text)
+    if len(text) > MAX_EXPRESSION_CHARS:
+        raise InputError(f"has an expression of {len(text)} characters, more than the {MAX_EXPRESSION_CHARS} "
+                         f"allowed: {shown}", file=file, field=field)
     try:
         tree = ast.parse(text.strip(), mode="eval")
-    except SyntaxError:
-        raise InputError(f"has an expression that cannot be read: {text!r}", file=file, field=field) from None
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        raise InputError(f"has an expression that cannot be read: {shown}", file=file, field=field) from None
+    count, depth = _shape(tree)
+    if count > MAX_EXPRESSION_NODES or depth > MAX_EXPRESSION_DEPTH:
+        raise InputError(f"has an expression too complex to evaluate (more than {MAX_EXPRESSION_NODES} terms or "
+                         f"{MAX_EXPRESSION_DEPTH} levels of nesting): {shown}", file=file, field=field)
+
+    def fail(why):
+        return InputError(f"expression {shown} cannot be evaluated: {why}", file=file, field=field)
+
+    def finite(v):
+        if not is_finite_number(v):
+            raise fail("the result is not a finite number" + (f" ({short(v, 30)})" if isinstance(v, float) else ""))
+        return v
 
     def ev(node):
         if isinstance(node, ast.Expression):
             return ev(node.body)
         if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
-            return node.value
+            return finite(node.value)
         if isinstance(node, ast.Name):
             if node.id in params:
                 v = params[node.id]
                 if isinstance(v, bool) or not isinstance(v, (int, float)):
-                    raise InputError(f"uses parameter {node.id!r} in an expression, but it is not a number ({v!r})",
-                                     file=file, field=field)
+                    raise InputError(f"uses parameter {node.id!r} in an expression, but it is not a number "
+                                     f"({short(v)})", file=file, field=field)
+                if not is_finite_number(v):
+                    raise fail(f"parameter {node.id!r} is not finite ({short(v, 30)})")
                 return v
             if node.id in _CONSTS:
                 return _CONSTS[node.id]
-            raise InputError(f"refers to unknown parameter {node.id!r} in {text!r}", file=file, field=field)
+            raise InputError(f"refers to unknown parameter {short(node.id, 40)} in {shown}", file=file, field=field)
         if isinstance(node, ast.BinOp) and type(node.op) in _BIN:
+            a, b = ev(node.left), ev(node.right)
             try:
-                return _BIN[type(node.op)](ev(node.left), ev(node.right))
-            except (ZeroDivisionError, OverflowError, ValueError) as exc:
-                raise InputError(f"expression {text!r} cannot be evaluated: {exc}", file=file, field=field) from None
+                return finite(_BIN[type(node.op)](a, b))
+            except (ZeroDivisionError, OverflowError, ValueError, TypeError) as exc:
+                raise fail(str(exc) or type(exc).__name__) from None
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             v = ev(node.operand)
             return -v if isinstance(node.op, ast.USub) else v
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCS and not node.keywords:
+            args = [ev(a) for a in node.args]
             try:
-                return _FUNCS[node.func.id](*[ev(a) for a in node.args])
-            except (TypeError, ValueError) as exc:
-                raise InputError(f"expression {text!r} cannot be evaluated: {exc}", file=file, field=field) from None
+                return finite(_FUNCS[node.func.id](*args))
+            except (TypeError, ValueError, OverflowError, ZeroDivisionError) as exc:
+                raise fail(str(exc) or type(exc).__name__) from None
         raise InputError(f"has an expression with something other than numbers, parameters and the functions "
-                         f"{', '.join(sorted(_FUNCS))}: {text!r}", file=file, field=field)
+                         f"{', '.join(sorted(_FUNCS))}: {shown}", file=file, field=field)
 
     return ev(tree)
+
+
+def _nesting(v) -> int:
+    deepest, stack = 0, [(v, 0)]
+    while stack:
+        o, d = stack.pop()
+        deepest = max(deepest, d)
+        if deepest > MAX_OVERRIDE_DEPTH:
+            break
+        if isinstance(o, dict):
+            stack.extend((a, d + 1) for a in o.values())
+        elif isinstance(o, list):
+            stack.extend((a, d + 1) for a in o)
+    return deepest
 
 
 def parse_overrides(items: list[str] | None) -> dict:
@@ -94,6 +171,12 @@ def parse_overrides(items: list[str] | None) -> dict:
             out[name] = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError:
             out[name] = text
+        except RecursionError:
+            raise UsageError(f"--param {name}: the value nests lists or tables too deeply") from None
+        except ValueError as exc:  # e.g. an integer of more digits than Python converts
+            raise UsageError(f"--param {name}: the value cannot be read ({str(exc).split(':')[0]})") from None
+        if _nesting(out[name]) > MAX_OVERRIDE_DEPTH:
+            raise UsageError(f"--param {name}: the value nests lists or tables more than {MAX_OVERRIDE_DEPTH} deep")
     return out
 
 

@@ -15,12 +15,18 @@ import time
 
 import numpy as np
 
-from flexsid.errors import InputError
+from flexsid.errors import FlexsidError, InputError, NumericalError
+from flexsid.limits import check_memory
 
-from .dynamics import IntegrationFailed, simulate
+from .dynamics import simulate
 from .outputs import evaluate_outputs, flatten
 from .statics import StaticSolver, assemble
 from .system_file import SystemDoc, build_system
+
+STATUSES = ("finished", "failed", "interrupted")
+# bytes per output sample and value kept: float64 state (twice while stacked) and, per column,
+# a Python float in a list, its JSON copy and text
+_BYTES_STATE, _BYTES_COLUMN = 16, 110
 
 
 def _chain(doc: SystemDoc, name: str) -> list[dict]:
@@ -33,18 +39,21 @@ def _chain(doc: SystemDoc, name: str) -> list[dict]:
     return out[::-1]
 
 
-def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | None = None,
-                 time_series: bool = True) -> dict:
-    """Run all analyses (or ``only`` one and those it starts from). Returns name -> result dict."""
+def analyses_to_run(doc: SystemDoc, only: str | None = None) -> list[str]:
+    """The names of the analyses :func:`run_analyses` runs, in order."""
     names = [a["name"] for a in doc.analyses]
     if only is not None and only not in names:
         raise InputError(f"--analysis {only!r} is not an analysis of this file (analyses: {', '.join(names)})",
                          file=str(doc.path))
-    todo = [a["name"] for a in _chain(doc, only)] if only else names
-    results: dict = {}
-    states: dict = {}
+    return [a["name"] for a in _chain(doc, only)] if only else names
+
+
+def _plan(doc: SystemDoc, todo: list[str]) -> list[tuple]:
+    """Every analysis to run with its changes and its system, built (and so checked) before anything
+    runs: (analysis, index in the file, effective remove, effective set, BuiltSystem)."""
     effective: dict = {}
-    for a in doc.analyses:
+    plan = []
+    for k, a in enumerate(doc.analyses):
         if a["name"] not in todo:
             continue
         src = a["from"]
@@ -53,76 +62,181 @@ def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | No
         remove += [r for r in a["remove"] if r not in remove]
         setv.update(a["set"])
         effective[a["name"]] = {"remove": remove, "set": setv}
-        k = next(i for i, b in enumerate(doc.analyses) if b["name"] == a["name"])
         built = build_system(doc, remove=remove, set_values=setv, field=f"analyses[{k}].set")
-        sysm = built.system
-        t0 = 0.0
-        if src:
-            st = states[src]
-            x0, u0 = st["x"], st["u"]
-            if doc_type(doc, src) == "dynamic" and a["type"] == "dynamic":
-                t0 = st["t"]
-        else:
-            x0, u0 = sysm.x0(), sysm.u0()
-        wall0 = time.perf_counter()
-        if a["type"] == "static":
-            u0 = np.zeros_like(u0)
-        x, u = assemble(sysm, t0, x0, u0)
-        res = {"type": a["type"], "from": src, "removed": remove, "set": setv,
-               "redundant_constraints": list(sysm.redundant_rows)}
-        if a["type"] == "static":
-            solver = StaticSolver(sysm, t0, tol=a["tol"], maxiter=a["maxiter"])
-            sr = solver.solve(x, None, load_steps=a["load_steps"], label=f"analysis {a['name']!r}")
-            x, lam, u = sr.x, sr.lam, np.zeros(sysm.nv)
-            res["newton"] = {"iterations": sr.iterations, "load_steps": sr.load_steps, "residual": sr.residual,
-                             "history": sr.history}
-            t_end = t0
-        else:
-            stop = None
-            if a["until_rest"] is not None:
-                thr = a["until_rest"]
+        if a["type"] == "dynamic":
+            _check_time_series_memory(doc, a, k, built)
+        if not src:
+            _check_finite_start(built, 0.0, built.system.x0(), built.system.u0(), a["name"])
+        plan.append((a, k, remove, setv, built))
+    return plan
 
-                def stop(t, xx, uu, thr=thr, sysm=sysm):
-                    return t > 0.0 and sysm.energy(t, xx, uu)["kinetic"] < thr
 
+def _check_time_series_memory(doc: SystemDoc, a: dict, k: int, built) -> None:
+    """Refuse (InputError) a dynamic analysis whose samples would not fit the memory budget."""
+    sysm = built.system
+    dt = a["output_step"] or a["t_end"] / 200.0
+    n = a["t_end"] / dt + 1
+    try:
+        with np.errstate(all="ignore"):
+            x, u = sysm.x0(), sysm.u0()
+            vals = evaluate_outputs(built, 0.0, x, u, np.zeros(sysm.m), doc.outputs, full=False)
+            ncol = len(flatten(vals)) if doc.outputs else 6
+    except (FlexsidError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+        ncol = 6 * max(1, len(doc.outputs))  # the outputs are checked where the analysis runs
+    per_sample = _BYTES_STATE * (len(x) + len(u) + sysm.m_all + 2) + _BYTES_COLUMN * (ncol + 2)
+    check_memory(n * per_sample, f"{n:.0f} output samples of {ncol} columns (t_end / output_step)",
+                 file=str(doc.path), field=f"analyses[{k}].output_step")
+
+
+def _check_finite_start(built, t: float, x, u, analysis: str) -> None:
+    """Refuse (InputError) an initial state whose masses, forces, marker positions or energy are not
+    finite: numbers so large that their products overflow."""
+    sysm = built.system
+    file = str(built.doc.path)
+    where = f"at the start of analysis {analysis!r}"
+    tail = "not finite (values too large: their products overflow)"
+    with np.errstate(all="ignore"):
+        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        try:
+            ev = sysm.evaluate(t, x, u, jacobian=False, jets=False)
+            energy = sysm.energy(t, x, u)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+            raise InputError(f"the initial state cannot be evaluated {where}: {tail}", file=file) from None
+        for b, name in enumerate(sysm.body_names):
+            iv = sysm.iv[b]
+            ok = (np.all(np.isfinite(x[sysm.ix[b]])) and np.all(np.isfinite(u[iv]))
+                  and np.all(np.isfinite(ev["M"][iv])) and np.all(np.isfinite(ev["Qbody"][iv])))
+            if not ok:
+                raise InputError(f"({name}): its mass matrix, weight or inertia forces {where} are {tail}",
+                                 file=file, field=f"bodies[{built.body_index[name]}]")
+        if not np.all(np.isfinite(ev["Q"])):
+            raise InputError(f"give forces {where} that are {tail}", file=file, field="forces")
+        for i, mk in enumerate(sysm.marker_list):
+            if not np.all(np.isfinite(ev["ms"].p[i])):
+                raise InputError(f"the position of marker {mk.name!r} {where} is {tail}", file=file)
+        if not np.all(np.isfinite(ev["g"])):
+            raise InputError(f"the joint equations {where} are {tail}", file=file, field="joints")
+        bad = [kk for kk, v in energy.items() if not np.isfinite(v)]
+        if bad:
+            raise InputError(f"the energy ({', '.join(bad)}) {where} is {tail}", file=file)
+
+
+def _stopped(exc: BaseException) -> str:
+    if isinstance(exc, KeyboardInterrupt):
+        return f"interrupted ({str(exc) or 'SIGINT'})"
+    return str(exc) or type(exc).__name__
+
+
+def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | None = None,
+                 time_series: bool = True, on_done=None) -> dict:
+    """Run all analyses (or ``only`` one and those it starts from). Returns name -> result dict, each
+    with ``status`` "finished". ``on_done(name, result)`` is called as each one finishes.
+
+    Every system is built and checked before the first analysis runs. When an analysis fails
+    (FlexsidError, numerical trouble) or is interrupted (Ctrl-C, SIGTERM), the exception is
+    raised with ``exc.results``: the finished analyses and the stopped one (``status`` "failed"
+    or "interrupted", ``error``, and the samples a dynamic run had reached)."""
+    todo = analyses_to_run(doc, only)
+    plan = _plan(doc, todo)
+    results: dict = {}
+    states: dict = {}
+    for a, k, remove, setv, built in plan:
+        res = {"type": a["type"], "from": a["from"], "removed": remove, "set": setv,
+               "redundant_constraints": [], "status": "running"}
+        try:
             try:
-                dr = simulate(sysm, t0 + a["t_end"], t0=t0, x0=x, u0=u, output_step=a["output_step"],
-                              method=a["method"], rtol=a["rtol"], atol=a["atol"], max_step=a["max_step"],
-                              step=a.get("step"), spectral_radius=a.get("spectral_radius"),
-                              project=a["project"], progress=progress, stop=stop)
-            except IntegrationFailed as exc:
-                # keep what was computed: the samples so far become this analysis's (failed) result
-                dr = exc.partial
-                res["status"] = "failed"
-                res["error"] = str(exc)
-                if len(dr.t) and time_series:
-                    res["time_series"] = _series(built, doc, sysm, dr)
-                res["integrator"] = dr.stats
-                res["_built"] = built
-                res["_dynamic"] = dr
-                results[a["name"]] = res
-                exc.results = results
-                raise
-            x, u, lam = dr.x[-1], dr.u[-1], dr.lam[-1]
-            t_end = float(dr.t[-1])
-            res["integrator"] = dr.stats
-            res["_dynamic"] = dr  # the samples with their multipliers (DynamicResult)
-            res["constraint_violation_max"] = float(np.max(dr.constraint_violation)) if len(dr.t) else 0.0
-            if time_series:
-                res["time_series"] = _series(built, doc, sysm, dr)
-            if a["final_static"]:
-                solver = StaticSolver(sysm, t_end)
-                sr = solver.solve(x, lam, label=f"analysis {a['name']!r} (final static)")
-                x, lam, u = sr.x, sr.lam, np.zeros(sysm.nv)
-                res["final_static"] = {"iterations": sr.iterations, "residual": sr.residual}
-        res["t"] = t_end
-        res["final"] = evaluate_outputs(built, t_end, x, u, lam, doc.outputs)
-        res["wall_s"] = time.perf_counter() - wall0
-        res["_built"] = built
-        res["_state"] = {"t": t_end, "x": x, "u": u, "lam": lam}
-        states[a["name"]] = {"t": t_end, "x": x, "u": u}
+                _run_one(doc, a, k, built, states, res, progress=progress, time_series=time_series)
+            except (ArithmeticError, np.linalg.LinAlgError) as exc:  # numerics that no check caught
+                raise NumericalError(f"analysis {a['name']!r}: {type(exc).__name__}: {exc}") from None
+        except (FlexsidError, KeyboardInterrupt, MemoryError, RecursionError) as exc:
+            res["status"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+            res["error"] = _stopped(exc)
+            _keep_samples(built, doc, res, getattr(exc, "partial", None), time_series)
+            results[a["name"]] = res
+            exc.results = results
+            raise
+        res["status"] = "finished"
         results[a["name"]] = res
+        if on_done is not None:
+            on_done(a["name"], res)
     return results
+
+
+def _keep_samples(built, doc, res: dict, dr, time_series: bool) -> None:
+    """The samples a stopped dynamic run had reached become part of its result."""
+    if dr is None:
+        dr = res.get("_dynamic")
+    if dr is None:
+        return
+    res["_dynamic"] = dr
+    res["_built"] = built
+    res["integrator"] = dr.stats
+    res["samples"] = len(dr.t)
+    if len(dr.t) and time_series and "time_series" not in res:
+        try:
+            res["time_series"] = _series(built, doc, built.system, dr)
+        except (FlexsidError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            res["time_series_error"] = str(exc)
+
+
+def _run_one(doc: SystemDoc, a: dict, k: int, built, states: dict, res: dict, *, progress, time_series) -> None:
+    """Run one analysis into ``res``; its final state goes to ``states``."""
+    sysm = built.system
+    src = a["from"]
+    t0 = 0.0
+    if src:
+        st = states[src]
+        x0, u0 = st["x"], st["u"]
+        if doc_type(doc, src) == "dynamic" and a["type"] == "dynamic":
+            t0 = st["t"]
+        _check_finite_start(built, t0, x0, u0, a["name"])
+    else:
+        x0, u0 = sysm.x0(), sysm.u0()
+    if a["type"] == "dynamic" and not (t0 + a["t_end"] > t0 and ((t0 + a["t_end"]) - t0) / 200.0 > 0):
+        raise InputError(f"is below the time resolution at the start time {t0:g} s", file=str(doc.path),
+                         field=f"analyses[{k}].t_end")
+    wall0 = time.perf_counter()
+    if a["type"] == "static":
+        u0 = np.zeros_like(u0)
+    x, u = assemble(sysm, t0, x0, u0)
+    res["redundant_constraints"] = list(sysm.redundant_rows)
+    res["_built"] = built
+    if a["type"] == "static":
+        solver = StaticSolver(sysm, t0, tol=a["tol"], maxiter=a["maxiter"])
+        sr = solver.solve(x, None, load_steps=a["load_steps"], label=f"analysis {a['name']!r}")
+        x, lam, u = sr.x, sr.lam, np.zeros(sysm.nv)
+        res["newton"] = {"iterations": sr.iterations, "load_steps": sr.load_steps, "residual": sr.residual,
+                         "history": sr.history}
+        t_end = t0
+    else:
+        stop = None
+        if a["until_rest"] is not None:
+            thr = a["until_rest"]
+
+            def stop(t, xx, uu, thr=thr, sysm=sysm):
+                return t > 0.0 and sysm.energy(t, xx, uu)["kinetic"] < thr
+
+        dr = simulate(sysm, t0 + a["t_end"], t0=t0, x0=x, u0=u, output_step=a["output_step"],
+                      method=a["method"], rtol=a["rtol"], atol=a["atol"], max_step=a["max_step"],
+                      step=a.get("step"), spectral_radius=a.get("spectral_radius"),
+                      project=a["project"], progress=progress, stop=stop)
+        res["_dynamic"] = dr  # the samples with their multipliers (DynamicResult)
+        x, u, lam = dr.x[-1], dr.u[-1], dr.lam[-1]
+        t_end = float(dr.t[-1])
+        res["integrator"] = dr.stats
+        res["constraint_violation_max"] = float(np.max(dr.constraint_violation)) if len(dr.t) else 0.0
+        if time_series:
+            res["time_series"] = _series(built, doc, sysm, dr)
+        if a["final_static"]:
+            solver = StaticSolver(sysm, t_end)
+            sr = solver.solve(x, lam, label=f"analysis {a['name']!r} (final static)")
+            x, lam, u = sr.x, sr.lam, np.zeros(sysm.nv)
+            res["final_static"] = {"iterations": sr.iterations, "residual": sr.residual}
+    res["t"] = t_end
+    res["final"] = evaluate_outputs(built, t_end, x, u, lam, doc.outputs)
+    res["wall_s"] = time.perf_counter() - wall0
+    res["_state"] = {"t": t_end, "x": x, "u": u, "lam": lam}
+    states[a["name"]] = {"t": t_end, "x": x, "u": u}
 
 
 def _series(built, doc, sysm, dr) -> dict:
@@ -142,7 +256,7 @@ def doc_type(doc, name):
 
 
 def public(results: dict) -> dict:
-    """The results without the private objects, for JSON."""
+    """The results without the private objects, for JSON (every one with its ``status``)."""
     out = {}
     for name, r in results.items():
         d = {k: v for k, v in r.items() if not k.startswith("_")}

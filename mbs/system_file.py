@@ -8,6 +8,13 @@ are resolved first (``mbs.parameters``). SID paths are relative to the system fi
 :func:`load_system_file` reads and validates the document; :func:`build_system` makes a
 :class:`mbs.assembly.System` from it, optionally with force elements or joints removed (the
 "change of the system" of an analysis) or settings changed.
+
+A system file is hostile data until checked: names and labels (bodies, joints, forces, outputs,
+analyses, points, markers) are non-empty printable text of at most :data:`MAX_NAME_CHARS`
+characters without ``.``, ``/``, ``\\`` (they make marker references, CSV file names and column
+names); every number is finite; inertia, rotations and points are lists of numbers of the right
+shape; the body count and the output samples of a dynamic analysis (t_end / output_step) are
+checked against ``flexsid.limits`` before anything is allocated.
 """
 
 from __future__ import annotations
@@ -18,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from flexsid import schema
 from flexsid.errors import InputError
+from flexsid.limits import check_count
 from flexsid.schema import Table, load_toml
 
 from .assembly import BodyInSystem, System
@@ -27,7 +36,7 @@ from .body_flexible import NodeData
 from .forces import ForceElement
 from .joints import Drive, Joint
 from .markers import NODE_ROTATIONS, Marker
-from .parameters import resolve_parameters, substitute
+from .parameters import is_finite_number, resolve_parameters, short, substitute
 from .rotations import matrix_from_rotvec
 
 BODY_TYPES = ("rigid", "flexible")
@@ -38,6 +47,65 @@ OUTPUT_TYPES = ("position", "angle", "deformation", "reaction", "internal_forces
                 "force_element")
 ANALYSIS_TYPES = ("static", "dynamic")
 INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45", "generalized-alpha")
+MAX_NAME_CHARS = 100  # longest name or label
+MAX_ABS = getattr(schema, "MAX_ABS", 1e30)  # largest magnitude of a number read as a list (inertia, points)
+MAX_LOAD_STEPS = 100_000  # load steps of a static analysis
+MAX_NEWTON_ITERATIONS = 10_000  # Newton iterations per load step
+MIN_T_END = 1e-200  # shortest dynamic analysis [s]
+
+
+def name_problem(v, *, dots: bool = False) -> str | None:
+    """Why ``v`` cannot be a name or label (None when it can): empty, too long, not printable,
+    or holding ``/``, ``\\`` or (unless ``dots``) ``.``."""
+    if not isinstance(v, str):
+        return f"must be a string, got {short(v)}"
+    if not v:
+        return 'must not be empty ("")'
+    if len(v) > MAX_NAME_CHARS:
+        return f"must have at most {MAX_NAME_CHARS} characters, got {len(v)}"
+    if not v.isprintable():
+        return f"must be printable text (no control characters such as NUL or newline), got {short(v)}"
+    bad = [c for c in ("/", "\\") + (() if dots else (".",)) if c in v]
+    if bad:
+        return (f"must not hold {' or '.join(repr(c) for c in bad)} (names become marker references, "
+                f"file and column names), got {short(v)}")
+    if v.startswith("."):
+        return f"must not start with '.', got {short(v)}"
+    return None
+
+
+def _check_label(t: Table, key: str, v, *, dots: bool = False):
+    why = name_problem(v, dots=dots)
+    if why:
+        raise t.error(key, why)
+    return v
+
+
+def _labels(t: Table, key: str, table: dict) -> None:
+    """The keys of a table of labels (``points``, ``markers``) are names."""
+    for lab in table:
+        why = name_problem(lab)
+        if why:
+            raise t.error(key, f"label {short(lab, 40)} {why}")
+
+
+def number_array(v, shapes: tuple) -> np.ndarray | None:
+    """``v`` (lists of numbers) as a float array when its shape is one of ``shapes`` and every entry is
+    a finite number (no bool, no string) of magnitude <= MAX_ABS; else None."""
+    if not isinstance(v, list):
+        return None
+    rows = v if v and all(isinstance(r, list) for r in v) else [v]
+    if len({len(r) for r in rows}) != 1:
+        return None
+    if not all(is_finite_number(a) and abs(a) <= MAX_ABS for r in rows for a in r):
+        return None
+    a = np.array(v, dtype=float)
+    return a if a.shape in shapes else None
+
+
+def _listing(names, n: int = 8) -> str:
+    names = [short(x, 40) if not isinstance(x, str) or len(x) > 40 else x for x in names]
+    return ", ".join(names[:n]) + (f", ... ({len(names)} in all)" if len(names) > n else "") if names else "none"
 
 
 @dataclass
@@ -86,7 +154,11 @@ def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | 
     root.allow("parameters")
     root.raw("parameters", {})
     st = root.table("system")
-    name = st.string("name", p.stem.replace(".toml", ""))
+    name = st.string("name", None)
+    if name is None:
+        name = "".join(c if c.isprintable() and c not in "/\\" else "_" for c in p.stem.replace(".toml", ""))
+    else:
+        _check_label(st, "name", name, dots=True)
     description = st.string("description", "")
     gravity = np.array(st.vector("gravity", 3, [0.0, 0.0, 0.0]))
     stiff = st.boolean("geometric_stiffening", True)
@@ -112,6 +184,7 @@ def _names(root: Table, key: str) -> list[str]:
 
 def _check_structure(root: Table, doc: SystemDoc):
     seen = {}
+    check_count(len(_names(root, "bodies")), "bodies", file=str(doc.path), field="bodies")
     for key in ("bodies", "joints", "forces", "outputs", "analyses"):
         items = _names(root, key)
         names = set()
@@ -120,8 +193,9 @@ def _check_structure(root: Table, doc: SystemDoc):
             nm = t.string("name", None if key != "outputs" else f"output_{k}")
             if nm is None:
                 raise t.error("name", "is required")
+            _check_label(t, "name", nm)
             if nm in names:
-                raise t.error("name", f"{nm!r} is used twice in [[{key}]]")
+                raise t.error("name", f"{short(nm)} is used twice in [[{key}]]")
             if key == "bodies" and nm == "ground":
                 raise t.error("name", "'ground' is reserved for the inertial frame")
             names.add(nm)
@@ -141,14 +215,14 @@ def _check_structure(root: Table, doc: SystemDoc):
         typ = t.string("type", choices=ANALYSIS_TYPES)
         frm = t.string("from", None)
         if frm is not None and frm not in done:
-            raise t.error("from", f"must name an earlier analysis, got {frm!r}" +
-                          (f" (earlier: {', '.join(sorted(done))})" if done else ""))
+            raise t.error("from", f"must name an earlier analysis, got {short(frm)}" +
+                          (f" (earlier: {_listing(sorted(done))})" if done else ""))
         rem = t.raw("remove", [])
         if not isinstance(rem, list) or not all(isinstance(r, str) for r in rem):
-            raise t.error("remove", f"must be a list of force element or joint names, got {rem!r}")
+            raise t.error("remove", f"must be a list of force element or joint names, got {short(rem)}")
         for r in rem:
             if r not in seen["forces"] and r not in seen["joints"]:
-                raise t.error("remove", f"names no force element or joint: {r!r}")
+                raise t.error("remove", f"names no force element or joint: {short(r)}")
         setv = t.raw("set", {})
         if not isinstance(setv, dict):
             raise t.error("set", "must be a table of dotted fields, e.g. {\"joints.A.drive.angle\" = 1.0}")
@@ -157,9 +231,17 @@ def _check_structure(root: Table, doc: SystemDoc):
             out["load_steps"] = t.number("load_steps", 1, integer=True, positive=True)
             out["tol"] = t.number("tol", 1e-10, positive=True)
             out["maxiter"] = t.number("maxiter", 40, integer=True, positive=True)
+            for key, cap in (("load_steps", MAX_LOAD_STEPS), ("maxiter", MAX_NEWTON_ITERATIONS)):
+                if out[key] > cap:
+                    raise t.error(key, f"must be at most {cap}, got {short(out[key])}")
         else:
             out["t_end"] = t.number("t_end", positive=True)
+            if out["t_end"] < MIN_T_END:
+                raise t.error("t_end", f"must be at least {MIN_T_END:g} s, got {out['t_end']!r}")
             out["output_step"] = t.number("output_step", None, positive=True)
+            dt = out["output_step"] or out["t_end"] / 200.0
+            check_count(out["t_end"] / dt + 1, "output_samples", file=str(doc.path),
+                        field=t.field("output_step" if out["output_step"] else "t_end"))
             out["method"] = t.string("method", "BDF", choices=INTEGRATORS)
             out["rtol"] = t.number("rtol", 1e-6, positive=True)
             out["atol"] = t.number("atol", 1e-8, positive=True)
@@ -194,16 +276,16 @@ def _apply_set(data: dict, setv: dict, file: str, field: str):
     for dotted, value in setv.items():
         parts = dotted.split(".")
         if len(parts) < 3 or parts[0] not in ("bodies", "joints", "forces"):
-            raise InputError(f"key {dotted!r} must look like 'joints.NAME.field' (bodies, joints or forces)",
+            raise InputError(f"key {short(dotted)} must look like 'joints.NAME.field' (bodies, joints or forces)",
                              file=file, field=field)
         items = data.get(parts[0], [])
         tgt = next((it for it in items if it.get("name") == parts[1]), None)
         if tgt is None:
-            raise InputError(f"key {dotted!r}: no {parts[0][:-1]} named {parts[1]!r}", file=file, field=field)
+            raise InputError(f"key {short(dotted)}: no {parts[0][:-1]} named {parts[1]!r}", file=file, field=field)
         for p in parts[2:-1]:
             tgt = tgt.setdefault(p, {})
             if not isinstance(tgt, dict):
-                raise InputError(f"key {dotted!r}: {p!r} is not a table", file=file, field=field)
+                raise InputError(f"key {short(dotted)}: {p!r} is not a table", file=file, field=field)
         tgt[parts[-1]] = value
 
 
@@ -215,14 +297,17 @@ def _rotation(t: Table, prefix: str = "") -> np.ndarray:
         raise t.error(keys[1], f"conflicts with {keys[0]}: give one of rotation, angle, angle_deg")
     if "rotation" in t:
         v = t.raw("rotation")
-        a = np.asarray(v, dtype=float) if isinstance(v, list) else None
+        a = number_array(v, ((3,), (3, 3)))
         if a is not None and a.shape == (3,):
+            if not np.isfinite(np.linalg.norm(a)):
+                raise t.error("rotation", f"must be a rotation vector of finite length [rad], got {short(v)}")
             return matrix_from_rotvec(a)
         if a is not None and a.shape == (3, 3):
-            if np.abs(a.T @ a - np.eye(3)).max() > 1e-9 or np.linalg.det(a) < 0:
+            if not np.abs(a.T @ a - np.eye(3)).max() <= 1e-9 or not np.linalg.det(a) > 0:
                 raise t.error("rotation", "must be a rotation matrix (orthonormal, det +1)")
             return a
-        raise t.error("rotation", f"must be a rotation vector [rx, ry, rz] or a 3x3 matrix, got {v!r}")
+        raise t.error("rotation", f"must be a rotation vector [rx, ry, rz] [rad] or a 3x3 matrix of finite numbers "
+                                  f"of magnitude at most {MAX_ABS:g}, got {short(v)}")
     if "angle" in t:
         return matrix_from_rotvec([0.0, 0.0, t.number("angle")])
     if "angle_deg" in t:
@@ -247,20 +332,32 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         if typ == "rigid":
             mass = t.number("mass", positive=True)
             com = t.vector("com", 3, [0.0, 0.0, 0.0])
-            try:
-                inertia = inertia_matrix(t.raw("inertia"))
-            except (ValueError, TypeError) as exc:
-                raise t.error("inertia", str(exc)) from None
+            iv = t.raw("inertia")
+            ia = number_array(iv, ((3,), (6,), (3, 3)))
+            if ia is None:
+                raise t.error("inertia", "must be 3 principal values, 6 values [xx, yy, zz, xy, yz, zx] or a 3x3 "
+                                         f"list of finite numbers of magnitude at most {MAX_ABS:g} [kg m^2], "
+                                         f"got {short(iv)}")
+            inertia = inertia_matrix(ia)
             about = t.string("inertia_about", "com", choices=("com", "origin"))
             pts = t.raw("points", {})
             if not isinstance(pts, dict):
                 raise t.error("points", "must be a table label = [x, y, z]")
+            check_count(len(pts), "nodes", file=file, field=t.field("points"))
+            _labels(t, "points", pts)
+            if "origin" in pts:
+                raise t.error("points", "label 'origin' is reserved for the body frame origin")
             points = {}
             for lab, pv in pts.items():
-                if not (isinstance(pv, list) and len(pv) == 3):
-                    raise t.error(f"points.{lab}", f"must be [x, y, z], got {pv!r}")
-                points[str(lab)] = np.asarray(pv, dtype=float)
+                pa = number_array(pv, ((3,),))
+                if pa is None:
+                    raise t.error(f"points.{lab}", f"must be [x, y, z] of finite numbers of magnitude at most "
+                                                   f"{MAX_ABS:g} [m], got {short(pv)}")
+                points[lab] = pa
             bd = rigid_body_data(name, mass, com, inertia, about=about, nodes=points)
+            if not (np.all(np.isfinite(bd.J0)) and np.all(np.isfinite(bd.S0))):
+                raise t.error(None, "mass, com and inertia give a non-finite inertia about the body origin "
+                                    "(values too large: the products overflow)")
             if np.linalg.eigvalsh(bd.J0).min() < -1e-12 * max(1.0, np.abs(bd.J0).max()):
                 raise t.error("inertia", "is not positive semi-definite")
         else:
@@ -296,6 +393,7 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         mk = t.raw("markers", {})
         if not isinstance(mk, dict):
             raise t.error("markers", "must be a table label = { node = ... }")
+        _labels(t, "markers", mk)
         markers_decl[name] = (mk, f"bodies[{k}].markers", bd)
         t.finish()
         body_index[name] = len(bodies)
@@ -303,14 +401,15 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
     gt = Table(data.get("ground", {}), file, "ground")
     gmk = gt.raw("markers", {})
     if not isinstance(gmk, dict):
-        raise gt.error("markers", f"must be a table of named markers, got {gmk!r}")
+        raise gt.error("markers", f"must be a table of named markers, got {short(gmk)}")
+    _labels(gt, "markers", gmk)
     gt.finish()
     markers: list[Marker] = []
     marker_index: dict = {}
 
     def marker(ref, fieldname):
-        if not isinstance(ref, str) or "." not in ref:
-            raise InputError(f"must name a marker as 'body.marker' (or 'ground.marker'), got {ref!r}", file=file,
+        if not isinstance(ref, str) or "." not in ref or not ref.isprintable() or len(ref) > 2 * MAX_NAME_CHARS + 1:
+            raise InputError(f"must name a marker as 'body.marker' (or 'ground.marker'), got {short(ref)}", file=file,
                              field=fieldname)
         if ref in marker_index:
             return marker_index[ref]
@@ -318,8 +417,8 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         if bname == "ground":
             decl = gmk.get(mname)
             if decl is None:
-                raise InputError(f"names ground marker {mname!r}, which [ground.markers] does not define "
-                                 f"(defined: {', '.join(gmk) or 'none'})", file=file, field=fieldname)
+                raise InputError(f"names ground marker {short(mname, 40)}, which [ground.markers] does not define "
+                                 f"(defined: {_listing(list(gmk))})", file=file, field=fieldname)
             mt = Table(decl, file, f"ground.markers.{mname}")
             node = NodeData.rigid(mname, mt.vector("position", 3, [0.0, 0.0, 0.0]))
             rot = _rotation(mt)
@@ -327,8 +426,8 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
             body = -1
         else:
             if bname not in body_index:
-                raise InputError(f"names body {bname!r}, which is not defined (bodies: {', '.join(body_index)})",
-                                 file=file, field=fieldname)
+                raise InputError(f"names body {short(bname, 40)}, which is not defined "
+                                 f"(bodies: {_listing(list(body_index))})", file=file, field=fieldname)
             body = body_index[bname]
             mk, mfield, bd = markers_decl[bname]
             if mname in mk:
@@ -340,7 +439,10 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
                         raise mt.error("position", "a marker on a flexible body must sit at a SID node (node = ...)")
                     node = NodeData.rigid(mname, mt.vector("position", 3))
                 else:
-                    lab = str(mt.raw("node"))
+                    lab = mt.raw("node")
+                    if isinstance(lab, bool) or not isinstance(lab, (str, int)):
+                        raise mt.error("node", f"must be a node label, got {short(lab)}")
+                    lab = str(lab)
                     node = _node(bd, lab, file, f"{mfield}.{mname}.node")
                 rot = _rotation(mt)
                 mt.finish()
@@ -355,7 +457,7 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         """The two markers named by ``t``'s ``markers`` entry."""
         mlist = t.raw("markers")
         if not (isinstance(mlist, list) and len(mlist) == 2):
-            raise t.error("markers", f"must be {what}, got {mlist!r}")
+            raise t.error("markers", f"must be {what}, got {short(mlist)}")
         return marker(mlist[0], t.field("markers") + "[0]"), marker(mlist[1], t.field("markers") + "[1]")
 
     joints, joint_index = [], {}
@@ -369,8 +471,8 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         if markers[i].body == markers[jj].body:
             raise t.error("markers", "joins a body to itself")
         axis = np.array(t.vector("axis", 3, [1.0, 0.0, 0.0] if typ == "prismatic" else [0.0, 0.0, 1.0]))
-        if np.linalg.norm(axis) == 0:
-            raise t.error("axis", "must not be zero")
+        if not np.linalg.norm(axis) > 0 or not np.isfinite(np.linalg.norm(axis)):
+            raise t.error("axis", f"must be a non-zero vector of finite length, got {short(list(axis))}")
         drive = None
         if "drive" in t:
             if typ != "revolute":
@@ -408,7 +510,7 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         elif typ in ("rotational_spring_damper", "friction"):
             jn = t.string("joint")
             if jn not in joint_index:
-                raise t.error("joint", f"names no joint of the system: {jn!r}" + (" (removed)" if jn in remove else ""))
+                raise t.error("joint", f"names no joint of the system: {short(jn)}" + (" (removed)" if jn in remove else ""))
             jt = joints[joint_index[jn]]
             want = "revolute" if typ == "rotational_spring_damper" else "prismatic"
             if jt.type != want:
@@ -450,6 +552,5 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
 def _node(bd, label, file, fieldname):
     if label in bd.nodes:
         return bd.nodes[label]
-    have = ", ".join(bd.nodes)
-    raise InputError(f"names node {label!r} of body {bd.name!r}, which has none such (nodes: {have})",
-                     file=file, field=fieldname)
+    raise InputError(f"names node {short(label, 40)} of body {bd.name!r}, which has none such "
+                     f"(nodes: {_listing(list(bd.nodes))})", file=file, field=fieldname)

@@ -58,7 +58,7 @@ markers = ["ground.O", "rod.origin"]
 name = "spring"
 type = "spring_damper"
 markers = ["ground.P", "rod.tip"]
-stiffness = 1.0e300
+stiffness = 1.0e30
 length = 0.0
 
 [[outputs]]
@@ -70,7 +70,7 @@ name = "swing"
 type = "dynamic"
 t_end = 1.0
 output_step = 0.01
-method = "RK45"
+method = "generalized-alpha"
 """
     r = run(tmp_path, ROD.format(name="blowup", extra=extra), "--json", str(tmp_path / "out.json"))
     assert r.returncode == 3
@@ -78,6 +78,6 @@ method = "RK45"
     assert "integration failed at t =" in msg and "state there" in msg and "samples" in msg, msg
     out = json.loads((tmp_path / "out.json").read_text())
     a = out["analyses"]["swing"]
-    assert a["status"] == "failed" and "integration failed" in a["error"]
+    assert a["status"] == "failed" and "integration failed" in a["error"] and out["status"] == "failed"
     assert len(a["time_series"]["t"]) >= 1
     assert (tmp_path / "out_swing.csv").is_file()

@@ -6,10 +6,16 @@ data/systems (schema: docs/mbs.md). Prints a summary per analysis; --json writes
 --csv one file per dynamic analysis (time series; beside the JSON file when --csv is not given),
 --plot the configurations (PNG) and, when there are dynamic analyses, their time histories
 (PNG_history.png).
+
+Finished work is kept: when an analysis fails (exit 1 or 3) or the run is interrupted (Ctrl-C,
+exit 130; SIGTERM, 143), the JSON and CSV files are still written, with the analyses that
+finished, the stopped one (its samples so far) and a ``status`` per analysis (``finished``,
+``failed``, ``interrupted``); ``not_run`` lists the rest.
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 
@@ -27,60 +33,80 @@ def add_arguments(p):
 
 
 def _write_csv(path: Path, ts: dict) -> None:
-    from flexsid.atomic import write_text
+    """One dynamic analysis's time series as CSV (csv module: names with commas or quotes are quoted)."""
+    from flexsid import atomic
 
     cols = list(ts["columns"])
-    lines = [",".join(["t"] + cols)]
-    for k, t in enumerate(ts["t"]):
-        lines.append(",".join([repr(float(t))] + [repr(float(ts["columns"][c][k])) for c in cols]))
-    write_text(path, "\n".join(lines) + "\n")
+    header = ["t"] + cols
+    rows = ([float(t)] + [float(ts["columns"][c][k]) for c in cols] for k, t in enumerate(ts["t"]))
+    if hasattr(atomic, "write_csv"):
+        atomic.write_csv(path, header, rows)
+        return
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([repr(v) for v in row] for row in rows)
+    atomic.write_text(path, buf.getvalue())
+
+
+def _print_result(name: str, r: dict) -> None:
+    """The summary lines of one analysis (stdout, flushed: a long run shows each as it finishes)."""
+    if r.get("status") in ("failed", "interrupted"):
+        n = len(r.get("time_series", {}).get("t", []))
+        kept = f", {n} samples kept" if r["type"] == "dynamic" else ""
+        print(f"  {name} ({r['type']}): {r['status'].upper()}{kept}", flush=True)
+        return
+    fin = r["final"]
+    line = f"  {name} ({r['type']}"
+    if r["type"] == "static":
+        line += f", {r['newton']['iterations']} Newton iterations, residual {r['newton']['residual']:.2e}"
+    else:
+        st = r["integrator"]
+        line += (f", t = {r['t']:.6g} s, {st['steps']} steps, {st['wall_s']:.2f} s wall, "
+                 f"max constraint violation {r['constraint_violation_max']:.1e}")
+    line += f"): energy {fin['energy']['total']:.6g} J"
+    print(line)
+    if r["redundant_constraints"]:
+        print(f"    redundant constraint rows switched off: {', '.join(r['redundant_constraints'])}")
+    for oname, val in fin["outputs"].items():
+        print(f"    {oname}: {_short(val)}")
+    sys.stdout.flush()
 
 
 def run(args) -> int:
     import time
 
     from flexsid.atomic import write_json
+    from flexsid.errors import FlexsidError
     from flexsid.paths import resolve_data_file
     from mbs.parameters import parse_overrides
-    from mbs.runner import public, run_analyses
+    from mbs.runner import analyses_to_run, public, run_analyses
     from mbs.system_file import load_system_file
 
     t0 = time.perf_counter()
     path = resolve_data_file(args.system, "systems")
     doc = load_system_file(path, parse_overrides(args.param),
                            stiffening=False if args.no_geometric_stiffening else None)
+    todo = analyses_to_run(doc, args.analysis)
     progress = None if not args.no_progress else False
-    from flexsid.errors import NumericalError
-
+    print(f"{doc.name}: {len(todo)} analysis(es), geometric stiffening {'on' if doc.stiffening else 'off'}",
+          flush=True)
     failure = None
     try:
-        results = run_analyses(doc, args.analysis, progress=progress)
-    except NumericalError as exc:
-        if not hasattr(exc, "results"):
+        results = run_analyses(doc, args.analysis, progress=progress, on_done=_print_result)
+    except (FlexsidError, KeyboardInterrupt, MemoryError, RecursionError) as exc:
+        if not hasattr(exc, "results"):  # stopped before any analysis ran: nothing to keep
             raise
-        failure, results = exc, exc.results  # a dynamic run that blew up: keep and write what it computed
-    print(f"{doc.name}: {len(results)} analysis(es), geometric stiffening {'on' if doc.stiffening else 'off'}")
-    for name, r in results.items():
-        if r.get("status") == "failed":
-            n = len(r.get("time_series", {}).get("t", []))
-            print(f"  {name} ({r['type']}): FAILED, {n} samples kept")
-            continue
-        fin = r["final"]
-        line = f"  {name} ({r['type']}"
-        if r["type"] == "static":
-            line += f", {r['newton']['iterations']} Newton iterations, residual {r['newton']['residual']:.2e}"
-        else:
-            st = r["integrator"]
-            line += (f", t = {r['t']:.6g} s, {st['steps']} steps, {st['wall_s']:.2f} s wall, "
-                     f"max constraint violation {r['constraint_violation_max']:.1e}")
-        line += f"): energy {fin['energy']['total']:.6g} J"
-        print(line)
-        if r["redundant_constraints"]:
-            print(f"    redundant constraint rows switched off: {', '.join(r['redundant_constraints'])}")
-        for oname, val in fin["outputs"].items():
-            print(f"    {oname}: {_short(val)}")
+        failure, results = exc, exc.results  # keep and write what was finished (and the stopped run's samples)
+        stopped = list(results)[-1]
+        _print_result(stopped, results[stopped])
+    status = "finished" if failure is None else results[list(results)[-1]]["status"]
     out = {"system": doc.name, "system_file": str(path), "parameters": doc.params,
-           "geometric_stiffening": doc.stiffening, "analyses": public(results),
+           "geometric_stiffening": doc.stiffening, "status": status,
+           "not_run": [n for n in todo if n not in results], "analyses": public(results),
            "wall_time_s": time.perf_counter() - t0}
     if args.json:
         write_json(args.json, out)
@@ -90,7 +116,7 @@ def run(args) -> int:
         for name, r in results.items():
             if "time_series" in r:
                 _write_csv(csv_dir / f"{stem}_{name}.csv", r["time_series"])
-    if args.plot:
+    if args.plot and not isinstance(failure, KeyboardInterrupt):
         from mbs.plots import plot_configurations, plot_histories
 
         plot_configurations(results, args.plot, title=doc.name)
