@@ -242,7 +242,6 @@ class _Reader:
         self.f = f
         self.path = path
         self.datasets: dict = {}  # path -> h5py.Dataset, every dataset of the file
-        self.checked: set = set()  # datasets whose declared shape and type the schema checked
         self.values: dict = {}  # dataset path -> array read
         self.objects: dict = {"": f}  # path -> h5py object
         self.attrs: dict = {}  # path -> {name: value}
@@ -323,7 +322,8 @@ class _Reader:
             try:
                 out[key] = obj.attrs[key]
             except (OSError, RuntimeError, ValueError, TypeError) as exc:
-                self.fail(p or "/", f"attribute {_shown(key)} cannot be read (damaged file): {printable(str(exc), 120)}")
+                self.fail(p or "/", f"attribute {_shown(key)} cannot be read (damaged file): "
+                                    f"{printable(str(exc), 120)}")
         self.attrs[p] = out
 
     # step 2 helpers: attributes and declared shapes
@@ -405,7 +405,6 @@ class _Reader:
         if len(ds.shape) != len(shape) or any(s is not None and s != d for s, d in zip(shape, ds.shape)):
             shown = tuple("n" if s is None else s for s in shape)
             self.fail(where or path, f"has shape {ds.shape}, expected {shown}".replace("'", ""))
-        self.checked.add(path)
 
     def taylor_spec(self, g, where: str, shape: tuple[int, int], nq: int) -> dict:
         ints = {k: self.attr_int(g, k, where, 0, 2**31) for k in TAYLOR_KEYS}

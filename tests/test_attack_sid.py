@@ -225,7 +225,8 @@ def test_hostile_attributes(good, tmp_path, obj, key, value, fragment):
 
 
 @pytest.mark.parametrize("labels,fragment", [(["1", "1", "3"], "twice"), (["1", "2/origin", "3"], "not a node label"),
-                                             (["1", "", "3"], "not a node label"), (["1", ".", "3"], "not a node label")])
+                                             (["1", "", "3"], "not a node label"),
+                                             (["1", ".", "3"], "not a node label")])
 def test_node_labels(good, tmp_path, labels, fragment):
     refused(crafted(good, tmp_path, lambda f: f["frame"].attrs.__setitem__("node_order", labels)),
             "frame/node_order", fragment)
