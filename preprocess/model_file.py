@@ -145,6 +145,9 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     mesh = top.table("mesh", required=family == "mesh")
 
     nodes_t = top.table("nodes")
+    from flexsid.limits import check_count
+
+    check_count(len(nodes_t.keys()), "nodes", file=file, field="nodes")
     nodes: list[NodeSpec] = []
     for label in list(nodes_t.keys()):
         v = nodes_t.raw(label)

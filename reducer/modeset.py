@@ -337,6 +337,7 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
             raise t.error("kind", f"chord_correction makes shapes meet the chord frame, but frame is {frame!r}")
         transforms.append(Transform(kind, apply_to, t.path))
         t.finish()
+    check_count(sum(g.count for g in eigen) + len(static), "modes", file=file, field="eigenmodes and static")
     if not eigen and not static:
         raise InputError("defines no shape functions: give [[eigenmodes]] and/or [[static]] entries", file=file)
     if len(set(group_names)) != len(group_names):

@@ -166,6 +166,8 @@ CASES = [
      ["discretisation.elements", "1e+12 elements", "FLEXSID_MAX_ELEMENTS"]),
     ("elements-above-set-cap", model_case(BEAM, env={"FLEXSID_MAX_ELEMENTS": "10"}), 1,
      ["discretisation.elements", "above the limit of 10"]),
+    ("named-nodes-cap", model_case(BEAM, env={"FLEXSID_MAX_NODES": "2"}), 1,
+     ["beam.toml", "nodes asks for 3 nodes", "FLEXSID_MAX_NODES"]),
     ("plane2d-elements", model_case(sub(sub(BEAM2D, "elements_x = 200", "elements_x = 1000000000"),
                                         "elements_y = 2 ", "elements_y = 1000000 ")), 1,
      ["discretisation.elements_x", "elements", "FLEXSID_MAX_ELEMENTS"]),
@@ -179,6 +181,8 @@ CASES = [
      1, ["set.toml", "eigenmodes[1].count", "integer"]),
     ("modeset-count-1e9", modeset_case('frame = "chord"\n[[eigenmodes]]\nsupport = "free"\ncount = 1000000000\n'),
      1, ["set.toml", "eigenmodes[1].count", "FLEXSID_MAX_MODES"]),
+    ("modeset-many-groups", modeset_case('frame = "chord"\n' + '[[eigenmodes]]\nsupport = "free"\ncount = 1000\n' * 3),
+     1, ["set.toml", "eigenmodes and static asks for 3000 modes", "FLEXSID_MAX_MODES"]),
     ("modeset-count-above-dofs", modeset_case('frame = "chord"\n[[eigenmodes]]\nsupport = "free"\ncount = 500\n'),
      1, ["set.toml", "eigenmodes[1].count", "only 123 DOFs"]),
     ("modeset-count-huge-int", modeset_case('frame = "chord"\n[[eigenmodes]]\nsupport = "free"\ncount = '
@@ -269,7 +273,7 @@ CASES = [
 
 
 LIMIT_ENV = ("FLEXSID_MAX_MEMORY", "FLEXSID_MAX_ELEMENTS", "FLEXSID_MAX_TOML_BYTES", "FLEXSID_MAX_MODES",
-             "FLEXSID_MAX_STATIONS")
+             "FLEXSID_MAX_STATIONS", "FLEXSID_MAX_NODES")
 
 
 def run_cli(argv, env=None):
