@@ -57,13 +57,16 @@ def read_input_bytes(path: str | Path, what: str = "file", limit: int | None = N
         raise InputError(f"{what} not found: {p}", file=str(p)) from None
     except OSError as exc:
         raise InputError(f"{what} cannot be read: {exc.strerror}", file=str(p)) from None
+    except ValueError:  # a NUL byte in the path
+        raise InputError(f"{what} name holds a NUL byte", file=repr(str(p))[1:-1]) from None
     if not stat.S_ISREG(st.st_mode):
         raise InputError(f"{what} is {file_kind(st.st_mode)}, not a regular file", file=str(p))
     if st.st_size > limit:
         raise InputError(f"{what} has {st.st_size} bytes, above the limit of {limit} "
                          f"(raise it with {ENV_MAX_BYTES}=<bytes>)", file=str(p))
     try:
-        with open(p, "rb") as fh:
+        # non-blocking open: a FIFO swapped in since the stat must not hang the read
+        with os.fdopen(os.open(p, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC), "rb") as fh:
             if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # replaced since the stat
                 raise InputError(f"{what} is not a regular file", file=str(p))
             data = fh.read(st.st_size + 1)  # (read(n) reserves n bytes: not the limit)
