@@ -18,6 +18,21 @@ def cached_sid(model_file: Path, modeset_file: Path, overrides: dict, folder: Pa
                  repr(sorted(overrides.items(), key=str))):
         h.update(part.encode())
     out = Path(folder) / f"{stem}_{h.hexdigest()[:16]}.sid.h5"
-    if not out.exists():  # written atomically: a crash never leaves a half file in the cache
+    if not _usable(out):  # written atomically: a crash never leaves a half file in the cache
         reduce_to_file(load_model(model_file, overrides), modeset_file, out)
     return out
+
+
+def _usable(path: Path) -> bool:
+    """True for a cached SID that reads back (checksum and schema): a damaged, edited or older
+    file (one written before SID files carried their checksum) is made again."""
+    from flexsid.errors import InputError
+    from flexsid.sid import read_sid_hdf5
+
+    if not path.is_file():
+        return False
+    try:
+        read_sid_hdf5(path)
+    except InputError:
+        return False
+    return True
