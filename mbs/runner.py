@@ -20,8 +20,9 @@ from flexsid.limits import check_memory
 
 from .dynamics import simulate
 from .outputs import evaluate_outputs, flatten
+from .parameters import short
 from .statics import StaticSolver, assemble
-from .system_file import SystemDoc, build_system
+from .system_file import SystemDoc, _listing, build_system
 
 STATUSES = ("finished", "failed", "interrupted")
 # bytes per output sample and value kept: float64 state (twice while stacked) and, per column,
@@ -43,7 +44,7 @@ def analyses_to_run(doc: SystemDoc, only: str | None = None) -> list[str]:
     """The names of the analyses :func:`run_analyses` runs, in order."""
     names = [a["name"] for a in doc.analyses]
     if only is not None and only not in names:
-        raise InputError(f"--analysis {only!r} is not an analysis of this file (analyses: {', '.join(names)})",
+        raise InputError(f"--analysis {short(only)} is not an analysis of this file (analyses: {_listing(names)})",
                          file=str(doc.path))
     return [a["name"] for a in _chain(doc, only)] if only else names
 

@@ -52,6 +52,9 @@ MAX_ABS = getattr(schema, "MAX_ABS", 1e30)  # largest magnitude of a number read
 MAX_LOAD_STEPS = 100_000  # load steps of a static analysis
 MAX_NEWTON_ITERATIONS = 10_000  # Newton iterations per load step
 MIN_T_END = 1e-200  # shortest dynamic analysis [s]
+MAX_STEPS = 1e9  # most integration steps that t_end / max_step or t_end / step may ask for
+# most entries of [[joints]], [[forces]], [[outputs]] and [[analyses]] (bodies: flexsid.limits "bodies")
+MAX_ENTRIES = {"joints": 10_000, "forces": 10_000, "outputs": 10_000, "analyses": 200}
 
 
 def name_problem(v, *, dots: bool = False) -> str | None:
@@ -187,6 +190,8 @@ def _check_structure(root: Table, doc: SystemDoc):
     check_count(len(_names(root, "bodies")), "bodies", file=str(doc.path), field="bodies")
     for key in ("bodies", "joints", "forces", "outputs", "analyses"):
         items = _names(root, key)
+        if len(items) > MAX_ENTRIES.get(key, len(items)):
+            raise root.error(key, f"has {len(items)} entries, more than the {MAX_ENTRIES[key]} allowed")
         names = set()
         for k, it in enumerate(items):
             t = Table(it, doc.path, f"{key}[{k}]")
@@ -247,6 +252,10 @@ def _check_structure(root: Table, doc: SystemDoc):
             out["atol"] = t.number("atol", 1e-8, positive=True)
             out["max_step"] = t.number("max_step", None, positive=True) or float("inf")
             out["step"] = t.number("step", None, positive=True)
+            for key in ("max_step", "step"):
+                if out[key] is not None and not out["t_end"] / out[key] <= MAX_STEPS:
+                    raise t.error(key, f"asks for {out['t_end'] / out[key]:.3g} integration steps (t_end / {key}), "
+                                       f"more than {MAX_STEPS:g}")
             out["spectral_radius"] = t.number("spectral_radius", None)
             if out["method"] != "generalized-alpha" and (out["step"] is not None or out["spectral_radius"] is not None):
                 raise t.error("step" if out["step"] is not None else "spectral_radius",
@@ -264,9 +273,37 @@ def _check_structure(root: Table, doc: SystemDoc):
         t = Table(o, doc.path, f"outputs[{k}]")
         t.string("name", None)
         typ = t.string("type", choices=OUTPUT_TYPES)
+        _check_output(t, typ, seen)
         for key in ("marker", "markers", "joint", "body", "node", "force", "nodes"):
             t.raw(key, None)
         t.finish()
+
+
+# what each output type needs: key -> the [[...]] whose names it refers to (None: a marker or node)
+_OUTPUT_KEYS = {"position": {}, "angle": {"marker": None}, "deformation": {"body": "bodies", "node": None},
+                "reaction": {"joint": "joints"}, "internal_forces": {"body": "bodies"}, "energy": {},
+                "coordinates": {"body": "bodies"}, "force_element": {"force": "forces"}}
+
+
+def _check_output(t: Table, typ: str, seen: dict) -> None:
+    """The references of an [[outputs]] entry have the right type and name what the file defines."""
+    if typ == "position":
+        mk, mks = t.raw("marker", None), t.raw("markers", None)
+        if (mk is None) == (mks is None):
+            raise t.error("marker", "a position output needs marker = \"body.marker\" or markers = [...] (one of them)")
+        if mk is not None:
+            t.string("marker")
+        elif not (isinstance(mks, list) and mks and all(isinstance(m, str) for m in mks)):
+            raise t.error("markers", f"must be a non-empty list of marker names 'body.marker', got {short(mks)}")
+    for key, section in _OUTPUT_KEYS[typ].items():
+        v = t.raw(key, None)
+        if v is None:
+            raise t.error(key, f"is required for an output of type {typ}")
+        if key == "node" and isinstance(v, int) and not isinstance(v, bool):
+            continue
+        t.string(key)
+        if section is not None and v not in seen[section]:
+            raise t.error(key, f"names no entry of [[{section}]]: {short(v)} (defined: {_listing(sorted(seen[section]))})")
 
 
 # ------------------------------------------------------------------------------------------

@@ -176,6 +176,17 @@ CASES = [
      "analyses[1].load_steps"),
     ("maxiter_huge", [('type = "static"', 'type = "static"\nmaxiter = 1000000000')], [], 1, "analyses[1].maxiter"),
     ("bodies_too_many", [], [], 1, "bodies", _bodies(1001)),
+    ("analyses_too_many", [], [], 1, "analyses has 201 entries",
+     "".join(f'\n[[analyses]]\nname = "s{k}"\ntype = "static"\n' for k in range(199))),
+    ("max_step_tiny", [(STEP, STEP + "\nmax_step = 1e-300")], [], 1, "analyses[0].max_step"),
+    ("fixed_step_tiny", [('method = "DOP853"', 'method = "generalized-alpha"\nstep = 1e-300'),
+                         ("rtol = 1e-9\natol = 1e-10", "")], [], 1, "analyses[0].step"),
+    # outputs
+    ("output_markers_int", [('marker = "rod.tip"', "markers = 5")], [], 1, "outputs[0].markers"),
+    ("output_joint_list", [('joint = "pivot"', 'joint = ["pivot"]')], [], 1, "outputs[2].joint"),
+    ("output_joint_unknown", [('joint = "pivot"', 'joint = "nope"')], [], 1, "outputs[2].joint"),
+    ("output_angle_no_marker", [('type = "angle"\nmarker = "rod.origin"', 'type = "angle"')], [], 1,
+     "outputs[1].marker"),
 ]
 
 
