@@ -55,7 +55,7 @@ def run_task(task: dict) -> dict:
     """Reduce one model with one mode set to its SID file; return the task's record."""
     from flexsid.errors import FlexsidError
 
-    from .manifest import content_hash
+    from .manifest import _clear_special, content_hash
 
     rec = {"task_id": task["task_id"], "name": task["name"], "output": task["output"], "status": "failed"}
     t0 = time.perf_counter()
@@ -65,6 +65,7 @@ def run_task(task: dict) -> dict:
 
             from .reduce import reduce_to_file
 
+            _clear_special(task["output"])  # a FIFO or device planted at our name would block or swallow the SID
             model = load_model(task["model"], task["overrides"] or None)
             sid = reduce_to_file(model, task["modeset"], task["output"])
             rec["status"] = "done"

@@ -11,16 +11,19 @@ process dies, so a killed run never leaves a stale lock.
 from __future__ import annotations
 
 import csv
+import errno
 import fcntl
 import hashlib
 import io
 import json
 import os
+import stat
 from pathlib import Path
 
 from flexsid.atomic import write_json, write_text
 from flexsid.errors import InputError
 
+MAX_RECORD = 2**20  # bytes; a record is under 1 KB
 MANIFEST_COLUMNS = ["task_id", "name", "status", "model", "modeset", "parameters", "mesh", "output",
                     "content_sha256", "wall_s", "peak_rss_mb", "mass_kg", "nq", "frequencies_hz", "error", "attempts"]
 
@@ -33,12 +36,24 @@ class FolderLock:
         self._fh = None
 
     def __enter__(self):
+        folder = str(self.path.parent.parent)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            fh = open(self.path, "a+")
+            if not stat.S_ISDIR(os.lstat(self.path.parent).st_mode):  # a symlink would send records elsewhere
+                raise InputError(f"{self.path.parent.name} is not a folder (a link?); remove it", file=folder,
+                                 field="pipeline.output")
+            # never through a link or onto a device: the lock is truncated for the holder's name
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_NONBLOCK
+                         | os.O_CLOEXEC, 0o644)
         except OSError as exc:
-            raise InputError(f"cannot create the lock {self.path}: {exc.strerror}",
-                             file=str(self.path.parent.parent), field="pipeline.output") from None
+            why = "it is a link; remove it" if exc.errno == errno.ELOOP else exc.strerror
+            raise InputError(f"cannot create the lock {self.path}: {why}", file=folder,
+                             field="pipeline.output") from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise InputError(f"{self.path.name} in {self.path.parent.name} is not a regular file; remove it",
+                             file=folder, field="pipeline.output")
+        fh = os.fdopen(fd, "a+")
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -66,14 +81,26 @@ def records_dir(folder: Path) -> Path:
     return Path(folder) / ".flexsid" / "tasks"
 
 
+def _clear_special(path: str | Path) -> None:
+    """Remove a FIFO, device, socket or link to one in our place: a write would block or go astray."""
+    try:
+        if os.path.lexists(path) and not stat.S_ISREG(os.stat(path).st_mode):
+            os.unlink(path)
+    except FileNotFoundError:  # a dangling link
+        os.unlink(path)
+
+
 def write_record(folder: Path, record: dict) -> None:
     d = records_dir(folder)
     d.mkdir(parents=True, exist_ok=True)
-    write_json(d / f"{record['task_id']}.json", record)
+    target = d / f"{record['task_id']}.json"
+    _clear_special(target)
+    write_json(target, record)
 
 
 def read_records(folder: Path) -> dict[str, dict]:
-    """Valid records by task id; unreadable ones (never expected: they are atomic) are ignored."""
+    """Valid records by task id; unreadable or foreign ones (never written by a run: records are
+    atomic) are ignored."""
     out = {}
     d = records_dir(folder)
     if not d.is_dir():
@@ -81,10 +108,14 @@ def read_records(folder: Path) -> dict[str, dict]:
     for f in sorted(d.glob("*.json")):
         if f.name.startswith("."):  # a record being written (its temporary file)
             continue
-        try:
-            rec = json.loads(f.read_text())
-            out[rec["task_id"]] = rec
-        except (OSError, ValueError, KeyError):
+        try:  # not through a link, not a FIFO (it would block) nor a device (it would never end)
+            with os.fdopen(os.open(f, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC), "rb") as fh:
+                if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                    continue
+                rec = json.loads(fh.read(MAX_RECORD + 1))
+            if isinstance(rec, dict) and rec.get("task_id") == f.stem:  # a record under another name is not one
+                out[f.stem] = rec
+        except (OSError, ValueError, RecursionError):
             continue
     return out
 
@@ -134,12 +165,15 @@ def read_manifest_owner(folder: Path) -> tuple[str, str | None] | None:
     """(pipeline name, pipeline file) of the manifest in ``folder``; None without one;
     ("?", None) for a manifest.json that is not a batch manifest."""
     f = Path(folder) / "manifest.json"
-    if not f.exists():
+    if not os.path.lexists(f):
         return None
     try:
-        m = json.loads(f.read_text())
+        with os.fdopen(os.open(f, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC), "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                return "?", None
+            m = json.loads(fh.read())
         return str(m["pipeline"]), (None if m.get("file") is None else str(m["file"]))
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
         return "?", None
 
 
@@ -163,6 +197,8 @@ def write_manifest(folder: Path, pipeline_name: str, tasks, records: dict[str, d
     """manifest.json (every number) and manifest.csv (one row per task), both atomically."""
     rows = manifest_rows(tasks, records)
     head = {"pipeline": pipeline_name} if pipeline_file is None else {"pipeline": pipeline_name, "file": pipeline_file}
+    for name in ("manifest.json", "manifest.csv"):
+        _clear_special(Path(folder) / name)
     write_json(Path(folder) / "manifest.json", {**head, "tasks": rows})
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=MANIFEST_COLUMNS)

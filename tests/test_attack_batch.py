@@ -454,3 +454,74 @@ def test_scheduler_addresses_accepted():
 def test_zero_workers_is_a_usage_error(tmp_path):
     r = cli("batch", pipeline(tmp_path, n=1), "--workers", "0")
     assert r.returncode == 2 and "--workers must be >= 1" in r.stderr
+
+
+# --- a hostile output folder -----------------------------------------------------------------
+
+def test_lock_through_a_link_or_a_linked_folder_is_refused(tmp_path):
+    p = pipeline(tmp_path, n=1)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    (tmp_path / "out" / ".flexsid").mkdir(parents=True)
+    (tmp_path / "out" / ".flexsid" / "lock").symlink_to(victim)
+    r = cli("batch", p)
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and "link" in r.stderr, r.stderr
+    assert victim.read_text() == "precious\n"
+    (tmp_path / "out" / ".flexsid" / "lock").unlink()
+    os.mkfifo(tmp_path / "out" / ".flexsid" / "lock")
+    r = cli("batch", p, timeout=30)
+    assert r.returncode == 1 and "not a regular file" in r.stderr, r.stderr
+    # .flexsid itself a link: records would land elsewhere
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (tmp_path / "out" / ".flexsid" / "lock").unlink()
+    (tmp_path / "out" / ".flexsid").rmdir()
+    (tmp_path / "out" / ".flexsid").symlink_to(elsewhere, target_is_directory=True)
+    r = cli("batch", p)
+    assert r.returncode == 1 and "not a folder" in r.stderr and not list(elsewhere.iterdir()), r.stderr
+
+
+def test_hostile_records_and_manifest_neither_hang_nor_count(tmp_path):
+    p = pipeline(tmp_path, n=2)
+    res = run(p, workers=1)
+    out = tmp_path / "out"
+    tasks = out / ".flexsid" / "tasks"
+    ids = [r["task_id"] for r in res.rows]
+    (tasks / f"{ids[0]}.json").unlink()
+    os.mkfifo(tasks / f"{ids[0]}.json")  # would block a reader
+    rec1 = json.loads((tasks / f"{ids[1]}.json").read_text())
+    (tasks / f"{ids[1]}.json").write_text("[" * 5000 + "]" * 5000)  # nesting beyond the parser
+    (tasks / "feedfacefeedface.json").write_text(json.dumps({**rec1, "task_id": ids[0]}))  # under another name
+    (out / "manifest.json").unlink()
+    os.mkfifo(out / "manifest.json")
+    r = cli("batch", p, "--resume", timeout=60)
+    assert r.returncode == 1 and "not a batch manifest" in r.stderr, r.stdout + r.stderr
+    (out / "manifest.json").unlink()
+    r = cli("batch", p, "--resume", timeout=60)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stdout + r.stderr
+    assert "2 done, 0 failed now, 0 already finished" in r.stdout  # neither record counted: both redone
+
+
+def test_fifo_planted_at_an_output_name(tmp_path):
+    p = pipeline(tmp_path, n=2)
+    outs = [t.output for t in read_pipeline(p).tasks]
+    (tmp_path / "out").mkdir()
+    os.mkfifo(outs[0])
+    os.mkfifo(outs[1])
+    r = cli("batch", p, "--workers", "2", timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    from flexsid.sid import read_sid_hdf5
+
+    assert all(Path(o).is_file() and read_sid_hdf5(o) for o in outs)
+    # a link at an output name that leads out of the folder: the pipeline is refused, nothing written
+    os.unlink(outs[1])
+    os.symlink("/dev/null", outs[1])
+    r = cli("batch", p)
+    assert r.returncode == 1 and "would leave the output folder" in r.stderr, r.stderr
+
+
+def test_output_folder_under_a_file(tmp_path):
+    p = pipeline(tmp_path, n=1)
+    (tmp_path / "afile").write_text("x")
+    r = cli("batch", p, "--output", tmp_path / "afile" / "out")
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, r.stderr
