@@ -35,7 +35,9 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import re
+import stat
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -86,10 +88,17 @@ def _resolve(name: str, base: Path, subdir: str) -> Path:
 
 
 def _file_digest(path: Path) -> str:
+    """SHA-256 of a regular file, read in blocks (never a FIFO or device: they would block or not end)."""
+    h = hashlib.sha256()
     try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()
+        with os.fdopen(os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC), "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise InputError("is not a regular file", file=str(path))
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc.strerror}", file=str(path)) from None
+    return h.hexdigest()
 
 
 def task_id(model_text_hash: str, overrides: dict, modeset_hash: str, mesh_hash: str = "", name: str = "") -> str:
@@ -179,6 +188,7 @@ def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipelin
 
     if not isinstance(ms_raw, list) or not ms_raw or not all(isinstance(m, str) for m in ms_raw):
         raise pt.error("modesets", f"must be a non-empty list of mode-set names or files, got {ms_raw!r}")
+    check_count(len(ms_raw), "tasks", file=file, field="pipeline.modesets")  # each one is a task at least
     modesets = []
     for m in ms_raw:
         f = _resolve(m, p.parent, "modesets")
@@ -233,7 +243,7 @@ def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipelin
     def digest(path: Path) -> str:
         path = Path(path)
         if path not in digests:
-            digests[path] = _file_digest(path) if path.is_file() else "missing"
+            digests[path] = "missing" if not path.exists() else _file_digest(path)
         return digests[path]
 
     for inp, name_tpl, sources in inputs:
@@ -244,7 +254,10 @@ def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipelin
             for over in variants:
                 overrides = {**base_over, **over}
                 mesh_file = _model_mesh(raw_model, mf, overrides)  # the mesh this variant reads, if any
-                meshhash = digest(mesh_file) if mesh_file is not None else ""
+                try:
+                    meshhash = digest(mesh_file) if mesh_file is not None else ""
+                except InputError:  # a FIFO or unreadable mesh: that task fails with the mesh reader's message
+                    meshhash = "unreadable"
                 mesh_col = mesh or (str(mesh_file) if mesh_file is not None else None)
                 for ms_name, ms_file, ms_hash in modesets:
                     values = {"model": label, "modeset": ms_name, **over}

@@ -327,6 +327,10 @@ def test_changed_mesh_changes_the_task(tmp_path):
     p.write_text(p.read_text().replace('name = "m"', 'name = "m"\nname_template = "{model}_{mesh.file}"')
                  + '[inputs.grid]\n"mesh.file" = ["part.msh", "other.msh"]\n')
     t1 = read_pipeline(p).tasks
+    (tmp_path / "other.msh").unlink()
+    os.mkfifo(tmp_path / "other.msh")  # would block a reader: hashed as unreadable, not read
+    assert read_pipeline(p).tasks[1].task_id != t1[1].task_id
+    (tmp_path / "other.msh").unlink()
     (tmp_path / "other.msh").write_text("changed\n")
     t2 = read_pipeline(p).tasks
     assert [x.mesh for x in t2] == [str(tmp_path / "part.msh"), str(tmp_path / "other.msh")]
