@@ -180,6 +180,14 @@ def run_pool(payloads, workers: int, finished, target=None, retries: int = 1) ->
                 w.join(5)
                 pool.remove(w)
         clean = True
+    except BaseException:  # Ctrl-C, SIGTERM: first record the results already sent
+        for w in pool:
+            try:
+                if w.payload is not None and w.conn.poll(0):
+                    finished(w.conn.recv())
+            except Exception:
+                pass
+        raise
     finally:
         how = "stop" if clean else "term"
         for w in pool:
