@@ -29,6 +29,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 
+from .parameters import short
 from .rotations import planar_angle, rotvec_from_matrix
 
 
@@ -165,7 +166,8 @@ def evaluate_outputs(built, t: float, x: np.ndarray, u: np.ndarray, lam: np.ndar
         elif typ == "reaction":
             jn = o.get("joint")
             if jn not in rx:
-                raise InputError(f"names no joint of the system: {jn!r}", file=str(built.doc.path), field=f"{where}.joint")
+                raise InputError(f"names no joint of the system: {short(jn)}", file=str(built.doc.path),
+                                 field=f"{where}.joint")
             res[name] = rx[jn]
         elif typ == "internal_forces":
             b = _body(built, o, where)
@@ -180,7 +182,7 @@ def evaluate_outputs(built, t: float, x: np.ndarray, u: np.ndarray, lam: np.ndar
         elif typ == "force_element":
             fn = o.get("force")
             if fn not in built.force_index:
-                raise InputError(f"names no force element of the system: {fn!r}", file=str(built.doc.path),
+                raise InputError(f"names no force element of the system: {short(fn)}", file=str(built.doc.path),
                                  field=f"{where}.force")
             _, info = sysm.forces.evaluate(ms, sysm.nv, lam=sysm._full_lam(lam), values=True)
             res[name] = info[fn]
@@ -205,8 +207,12 @@ def _orth(A):
 def _body(built, o, where):
     bn = o.get("body")
     if bn not in built.body_index:
-        raise InputError(f"names no body of the system: {bn!r}", file=str(built.doc.path), field=f"{where}.body")
+        raise InputError(f"names no body of the system: {short(bn)}", file=str(built.doc.path), field=f"{where}.body")
     return built.body_index[bn]
+
+
+def _listing(names, n: int = 8) -> str:
+    return ", ".join(names[:n]) + (f", ... ({len(names)} in all)" if len(names) > n else "")
 
 
 def _body_node(built, o, where):
@@ -214,7 +220,8 @@ def _body_node(built, o, where):
     bd = built.system.bodies[b].data
     lab = str(o.get("node"))
     if lab not in bd.nodes:
-        raise InputError(f"names node {lab!r}, which body {bd.name!r} has not (nodes: {', '.join(bd.nodes)})",
+        raise InputError(f"names node {short(lab, 40)}, which body {bd.name!r} has not "
+                         f"(nodes: {_listing(list(bd.nodes))})",
                          file=str(built.doc.path), field=f"{where}.node")
     return b, bd.nodes[lab]
 

@@ -303,7 +303,8 @@ def _check_output(t: Table, typ: str, seen: dict) -> None:
             continue
         t.string(key)
         if section is not None and v not in seen[section]:
-            raise t.error(key, f"names no entry of [[{section}]]: {short(v)} (defined: {_listing(sorted(seen[section]))})")
+            raise t.error(key, f"names no entry of [[{section}]]: {short(v)} "
+                               f"(defined: {_listing(sorted(seen[section]))})")
 
 
 # ------------------------------------------------------------------------------------------
@@ -547,7 +548,8 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
         elif typ in ("rotational_spring_damper", "friction"):
             jn = t.string("joint")
             if jn not in joint_index:
-                raise t.error("joint", f"names no joint of the system: {short(jn)}" + (" (removed)" if jn in remove else ""))
+                raise t.error("joint", f"names no joint of the system: {short(jn)}"
+                              + (" (removed)" if jn in remove else ""))
             jt = joints[joint_index[jn]]
             want = "revolute" if typ == "rotational_spring_damper" else "prismatic"
             if jt.type != want:

@@ -128,7 +128,8 @@ CASES = [
     ("points_nan", [(POINTS, "points = { tip = [nan, 0.0, 0.0] }")], [], 1, "bodies[0].points.tip"),
     ("points_string_entry", [(POINTS, 'points = { tip = ["far", 0.0, 0.0] }')], [], 1, "bodies[0].points.tip"),
     ("points_two_values", [(POINTS, "points = { tip = [1.0, 0.0] }")], [], 1, "bodies[0].points.tip"),
-    ("points_huge_position_overflows", [(POINTS, "points = { tip = [1.7e308, 1.7e308, 0.0] }")], [], 1, "bodies[0].points.tip"),
+    ("points_huge_position_overflows", [(POINTS, "points = { tip = [1.7e308, 1.7e308, 0.0] }")], [], 1,
+     "bodies[0].points.tip"),
     ("position_nan", [(ANGLE, ANGLE + "\nposition = [nan, 0.0, 0.0]")], [], 1, "bodies[0].position"),
     ("velocity_string", [(ANGLE, ANGLE + '\nvelocity = [0.0, "fast", 0.0]')], [], 1, "bodies[0].velocity"),
     ("angular_velocity_four", [(ANGLE, ANGLE + "\nangular_velocity = [0.0, 0.0, 1.0, 0.0]")], [], 1,
@@ -276,7 +277,8 @@ def cantilever_sid():
 FLEX = [
     ("q_wrong_length", [('damping_ratio = "$damping_ratio"', 'damping_ratio = "$damping_ratio"\nq = [0.0, 0.0]')],
      "bodies[0].q"),
-    ("qdot_nan", [('damping_ratio = "$damping_ratio"', 'damping_ratio = "$damping_ratio"\nqdot = [nan, 0, 0, 0, 0, 0]')],
+    ("qdot_nan", [('damping_ratio = "$damping_ratio"',
+                   'damping_ratio = "$damping_ratio"\nqdot = [nan, 0, 0, 0, 0, 0]')],
      "bodies[0].qdot"),
     ("damping_ratio_string", [('damping_ratio = 0.0', 'damping_ratio = "some"')], "bodies[0].damping_ratio"),
     ("rayleigh_inf", [('damping_ratio = "$damping_ratio"', 'rayleigh = [0.0, inf]')], "bodies[0].rayleigh"),
@@ -314,9 +316,11 @@ def _strict_json(path):
     return json.loads(path.read_text(), parse_constant=no_constant)
 
 
-def test_ctrl_c_keeps_finished_analyses(tmp_path):
-    """SIGINT while a long second analysis runs: exit 130, the first analysis's results and the
-    samples of the interrupted one in the JSON and CSV files."""
+@pytest.mark.parametrize("sig, code, line", [(signal.SIGINT, 130, "flexsid run: interrupted"),
+                                             (signal.SIGTERM, 143, "flexsid run: terminated by SIGTERM")])
+def test_ctrl_c_keeps_finished_analyses(tmp_path, sig, code, line):
+    """SIGINT (Ctrl-C) or SIGTERM while a long second analysis runs: exit 130 / 143, the first
+    analysis's results and the samples of the interrupted one in the JSON and CSV files."""
     text = HEAD + """
 [[analyses]]
 name = "hanging"
@@ -344,21 +348,21 @@ method = "DOP853"
                 time.sleep(0.1)
             time.sleep(1.0)  # some samples of the second one
             assert proc.poll() is None, proc.stderr.read()
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(sig)
             err = proc.communicate(timeout=60)[1]
         finally:
             if proc.poll() is None:
                 proc.kill()
                 proc.communicate()
-    assert proc.returncode == 130, err
-    assert err.strip().splitlines() == ["flexsid run: interrupted"], err
+    assert proc.returncode == code, err
+    assert len(err.strip().splitlines()) == 1 and err.startswith(line), err
     d = _strict_json(tmp_path / "out.json")
     assert d["status"] == "interrupted" and d["not_run"] == []
     hang = d["analyses"]["hanging"]
     assert hang["status"] == "finished"
     assert hang["final"]["outputs"]["tip"][1] == pytest.approx(-1.0, abs=1e-9)
     swing = d["analyses"]["long_swing"]
-    assert swing["status"] == "interrupted" and "SIGINT" in swing["error"]
+    assert swing["status"] == "interrupted" and signal.Signals(sig).name in swing["error"]
     n = len(swing["time_series"]["t"])
     assert n >= 1 and swing["samples"] == n and swing["time_series"]["t"][-1] < 1000.0
     rows = list(csv.reader((tmp_path / "out_long_swing.csv").open()))
