@@ -26,8 +26,9 @@ from .system_file import SystemDoc, _listing, build_system
 
 STATUSES = ("finished", "failed", "interrupted")
 # bytes per output sample and value kept: float64 state (twice while stacked) and, per column,
-# a Python float in a list, its JSON copy and text
-_BYTES_STATE, _BYTES_COLUMN = 16, 110
+# a Python float in a list, its JSON copy and text (measured: 10001 samples of 47 columns, traced peak
+# 81 MiB with the JSON written; this estimate 83 MiB)
+_BYTES_STATE, _BYTES_COLUMN = 16, 170
 
 
 def _chain(doc: SystemDoc, name: str) -> list[dict]:
