@@ -7,6 +7,11 @@ carry over. Static analyses run Newton with load stepping (``mbs.statics``); dyn
 integrate (``mbs.dynamics``), optionally until the kinetic energy falls below ``until_rest`` [J]
 and optionally end with a static Newton polish (``final_static``): the two routes to the
 equilibrium after a change of the system.
+
+Before the first analysis runs, every system is built (so every field checked), the memory of each
+dynamic analysis's time series is estimated against ``flexsid.limits`` and the initial state is
+checked to be finite. Each result has a ``status`` (:data:`STATUSES`); an analysis that fails or is
+interrupted raises with ``exc.results``, the finished ones and itself with the samples it reached.
 """
 
 from __future__ import annotations
