@@ -441,3 +441,46 @@ def test_csv_writer_quotes_newlines(tmp_path):
     _write_csv(tmp_path / "a.csv", {"t": [0.0, 0.5], "columns": {"a\nb": [1.0, 2.0], "c,d": [3.0, float("nan")]}})
     rows = list(csv.reader((tmp_path / "a.csv").open(newline="")))
     assert rows[0] == ["t", "a\nb", "c,d"] and rows[1] == ["0.0", "1.0", "3.0"] and len(rows) == 3
+
+
+# --------------------------------------------------------------------------------------------
+# fuzzing with hostile values: any line's value swapped, loaded, built and checked before running
+
+HOSTILE = ["nan", "inf", "-inf", "1e308", "-1e308", "5e-324", "0", "-1", '"x"', '""', '"a/b"', '"a.b"', '"\\u0000"',
+           '"' + "n" * 300 + '"', "[]", "{}", "[nan, 0.0, 0.0]", "[1e308, 1e308, 1e308]", "[[1.0, 0.0], [0.0]]",
+           "[true, 1.0, 1.0]", '"${exp(1000)}"', '"${1e300 * 1e300}"', '"${' + "+".join(["1"] * 600) + '}"',
+           '"$nosuch"', '"${1 / 0}"', "99999999999999999999999", "[" * 20 + "]" * 20]
+
+
+def test_fuzzed_hostile_values_give_one_line_errors(tmp_path):
+    """Any value of the pendulum swapped for a hostile one: loading, building and the checks before
+    running either pass or raise a one-line flexsid error naming the file."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from flexsid.errors import FlexsidError
+    from mbs.runner import _plan, analyses_to_run
+    from mbs.system_file import load_system_file
+
+    import re
+
+    kv = re.compile(r"^(\s*[\"A-Za-z0-9_.]+\s*=\s*)(.+)$")
+    lines = PENDULUM.splitlines()
+    slots = [i for i, ln in enumerate(lines) if kv.match(ln)]
+
+    @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+    @given(st.lists(st.tuples(st.sampled_from(slots), st.sampled_from(HOSTILE)), min_size=1, max_size=3))
+    def one(swaps):
+        out = list(lines)
+        for i, val in swaps:
+            out[i] = kv.match(out[i]).group(1) + val
+        p = tmp_path / "fuzz_attack.toml"
+        p.write_text("\n".join(out) + "\n")
+        try:
+            doc = load_system_file(p, {})
+            _plan(doc, analyses_to_run(doc))
+        except FlexsidError as exc:
+            msg = str(exc)
+            assert msg.startswith("fuzz_attack.toml") and "\n" not in msg and len(msg) < 600, msg
+
+    one()
