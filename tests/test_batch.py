@@ -155,6 +155,7 @@ def dask_cluster(tmp_path):
             pr.kill()
 
 
+@pytest.mark.slow  # 13 s with the cluster's start and stop
 def test_real_dask_cluster(tmp_path, dask_cluster):
     res = run(pipeline(tmp_path), scheduler=dask_cluster)
     assert res.failed == 0 and res.ran == 4

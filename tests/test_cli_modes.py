@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from flexsid.cli import main
 from preprocess.closed_form import bending_frequencies
@@ -50,6 +51,7 @@ def test_usage_error_exits_2():
     assert r.returncode == 2 and "invalid choice" in r.stderr
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_demo_runs(capsys):
     assert main(["demo"]) == 0
     out = capsys.readouterr().out

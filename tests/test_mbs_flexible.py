@@ -65,6 +65,7 @@ count = 3
 """
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_cantilever_free_vibration_at_first_sid_frequency():
     sid = sid_file(BENDING3)
     from flexsid.sid import read_sid_hdf5

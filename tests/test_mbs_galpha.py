@@ -38,6 +38,7 @@ def _period(step: float) -> float:
     return float(np.mean(np.diff(tc)))
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_period_error_is_second_order_and_of_the_trapezoidal_size():
     m, l, th0 = 2.0, 1.0, 0.01
     T0 = 2 * np.pi * np.sqrt((m * l**2 / 3) / (m * G * l / 2))
@@ -52,6 +53,7 @@ def test_period_error_is_second_order_and_of_the_trapezoidal_size():
     assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.1)
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_energy_of_an_undamped_large_swing_is_bounded():
     text = _galpha(PENDULUM, step=2e-3, spectral_radius=1.0).replace("output_step = 0.002", "output_step = 0.02")
     p = write_system(text, "galpha_swing")
@@ -81,6 +83,7 @@ def test_flexible_cantilever_frequency():
     assert "generalized-alpha" in res["integrator"]["integrator"]
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_step_control_matches_a_tight_reference():
     ref = run_file(write_system(PENDULUM, "dop_swing"), {"angle0": 0.0, "t_end": 4.0, "rtol": 1e-11})["swing"]
     ga = run_file(write_system(_galpha(PENDULUM), "galpha_ctrl"), {"angle0": 0.0, "t_end": 4.0, "rtol": 1e-7})["swing"]

@@ -49,6 +49,7 @@ atol = "$rtol"
 """
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_small_amplitude_period():
     m, l, th0 = 2.0, 1.0, 0.01
     d, I = l / 2, m * l**2 / 3
@@ -225,6 +226,7 @@ atol = 1e-8
 """
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_constraint_drift_spatial_triple_pendulum():
     """A chaotic spatial chain (revolute + two spherical joints, out-of-plane start): the raw
     integrator state stays on the constraints at the projection tolerance over the whole run."""

@@ -3,6 +3,7 @@ of a cantilever beam. With the terms the tip deflection stays bounded; without t
 spun faster than its first bending frequency, diverges (centrifugal softening only)."""
 
 import numpy as np
+import pytest
 
 from test_mbs_helpers import KANE_MODEL, run_file, sid_file, write_system
 
@@ -61,6 +62,7 @@ def _run(stiffening: bool, t_end: float):
     return run_file(p, {"sid": str(sid), "t_end": t_end}, stiffening=stiffening)["spinup"]
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_spinup_bounded_with_stiffening_divergent_without():
     on = _run(True, 14.0)
     off = _run(False, 14.0)

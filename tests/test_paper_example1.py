@@ -78,6 +78,7 @@ def test_eq8_C1_configuration_I():
         assert abs(v[k] - p[k]) < 0.2, (k, v[k], p[k])
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_configuration_II_C7():
     c = case("C7", "II")
     assert c.route == "dynamic"

@@ -142,6 +142,7 @@ def test_coupler_length_reaches_the_sids_and_the_guide():
         ex.run_case("A", "I", {"coupler_length": 0.5})
 
 
+@pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow
 def test_motion_of_a_nearly_rigid_mechanism_against_closed_forms():
     """One crank revolution (spin-up in 2 s to 0.2 rad/s) with dry friction, beams 1000x stiffer: the slider
     follows the rigid slider-crank x = l1 cos b + sqrt(l2^2 - l1^2 sin^2 b) to the residual sag (0.1 mm); the
