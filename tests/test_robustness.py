@@ -55,6 +55,15 @@ def test_exit_codes(tmp_path):
     assert r.returncode == 1 and "missing.sid.h5" in r.stderr
 
 
+@pytest.mark.parametrize("count", ["-5", "0", "100000"])
+def test_demo_count_out_of_range_is_a_usage_error(count, capsys):
+    from flexsid.cli import main
+
+    assert main(["demo", "--count", count, "--no-example"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"flexsid demo: error: --count must be an integer from 1 to 20, got {count}"]
+
+
 def test_disconnected_mesh_names_the_loose_part(tmp_path):
     from preprocess.model_file import load_model
     from preprocess.statics import StaticSolver

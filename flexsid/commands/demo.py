@@ -4,11 +4,14 @@ the models C7 and ref against the paper's Table 1 and eqs. (10)-(11)."""
 
 from __future__ import annotations
 
+from flexsid.errors import UsageError
+
+MAX_COUNT = 20  # the closed forms and the table are read by a person: a screenful of modes
 
 
 def add_arguments(p):
     p.add_argument("--model", default="paper_beam", help="model file or shipped model name (default: paper_beam)")
-    p.add_argument("--count", type=int, default=4, help="bending modes per support (default 4)")
+    p.add_argument("--count", type=int, default=4, help=f"bending modes per support, 1 to {MAX_COUNT} (default 4)")
     p.add_argument("--no-example", action="store_true", help="skip the example-1 chain (frequencies only)")
 
 
@@ -17,6 +20,8 @@ def run(args) -> int:
     from preprocess.eigen import solve_modes
     from preprocess.model_file import load_model
 
+    if not 1 <= args.count <= MAX_COUNT:
+        raise UsageError(f"--count must be an integer from 1 to {MAX_COUNT}, got {args.count}")
     model = load_model(args.model)
     s, m = model.section, model.material
     L = model.length
