@@ -24,11 +24,14 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
+import stat
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
+from .schema import file_kind
 from .sid import (BODY_OBJECTS, CONVENTIONS, M1_INDEX_ORDER, NODE_OBJECTS, OE_COLUMNS, REQUIRED_CONVENTIONS,
                   SCHEMA_FORMAT, SCHEMA_VERSION, SID, Refmod, SIDNode, SIDSchemaError, Taylor, printable)
 
@@ -475,6 +478,16 @@ def _node_label(r: _Reader, label: str) -> str:
     return label
 
 
+def _regular_file(path: str) -> None:
+    """Refuse a SID path that is missing or not a regular file (a folder, device, FIFO)."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        raise InputError("SID file not found", file=path) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"SID file is {file_kind(st.st_mode)}, not a regular file", file=path)
+
+
 def read_sid_hdf5(path) -> SID:
     """Read and validate a SID file; a damaged, truncated, foreign, hostile or wrong-version file
     raises :class:`flexsid.errors.InputError` naming the file and what is wrong."""
@@ -490,8 +503,7 @@ def read_sid_hdf5_checked(path) -> tuple[SID, str | None]:
     import h5py
 
     path = str(path)
-    if not Path(path).is_file():
-        raise InputError("SID file not found", file=path)
+    _regular_file(path)
     try:
         f = h5py.File(path, "r")
     except (OSError, RuntimeError, ValueError) as exc:

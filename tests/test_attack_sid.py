@@ -378,3 +378,13 @@ def test_full_disk(small_tmpfs, fill_disk, tmp_path):
     one_line_failure(r, "x.sid.h5")
     assert target.read_bytes() == previous
     assert sorted(p.name for p in small_tmpfs.iterdir()) == ["filler.bin", "x.sid.h5"]
+
+
+def test_a_sid_path_that_is_not_a_regular_file(tmp_path):
+    """A folder, a FIFO (which would block a reader) and /dev/zero are named for what they are."""
+    fifo = tmp_path / "pipe.sid.h5"
+    os.mkfifo(fifo)
+    folder = tmp_path / "folder.sid.h5"
+    folder.mkdir()
+    for p, kind in ((fifo, "a FIFO"), (folder, "a directory"), (Path("/dev/zero"), "a character device")):
+        refused(p, f"SID file is {kind}, not a regular file")
