@@ -128,7 +128,8 @@ def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None
     try:
         pl.output_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"cannot create the output folder: {exc.strerror}", file=str(pl.output_dir),
+        reason = "it exists and is not a folder" if pl.output_dir.exists() else exc.strerror
+        raise InputError(f"cannot create the output folder: {reason}", file=str(pl.output_dir),
                          field="pipeline.output") from None
     with FolderLock(pl.output_dir):
         check_owner(pl, force)
