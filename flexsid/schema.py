@@ -163,6 +163,12 @@ def show(v: Any, width: int = 40) -> str:
     return r if len(r) <= width else r[: width - 3] + "..."
 
 
+def is_label(v, max_chars: int = 200) -> bool:
+    """A usable node label or name: a non-empty printable string (or int) of at most ``max_chars``."""
+    s = str(v)
+    return 0 < len(s) <= max_chars and s.isprintable()
+
+
 def clean_key(key: Any, width: int = 40) -> str:
     """A TOML key as it may stand in a one-line message: printable, at most ``width`` characters."""
     k = str(key)

@@ -26,6 +26,7 @@ import operator
 import tomllib
 
 from flexsid.errors import InputError, UsageError
+from flexsid.schema import show
 
 _FUNCS = {name: getattr(math, name) for name in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "exp",
                                                  "log", "radians", "degrees")}
@@ -38,11 +39,8 @@ MAX_OVERRIDE_DEPTH = 32  # deepest nesting of lists and tables in a --param valu
 
 
 def short(v, width: int = 60) -> str:
-    """``repr(v)`` cut to ``width`` characters, so that a hostile value stays a short line."""
-    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 100:
-        return f"an integer of about {int(v.bit_length() * 0.30103)} digits"
-    r = repr(v)
-    return r if len(r) <= width else r[: width - 3] + "..."
+    """A value for a one-line message (:func:`flexsid.schema.show`, 60 characters wide)."""
+    return show(v, width)
 
 
 def is_finite_number(v) -> bool:

@@ -44,7 +44,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
-from flexsid.schema import Table, load_toml, show
+from flexsid.schema import Table, is_label, load_toml, show
 
 
 @dataclass
@@ -108,7 +108,7 @@ def read_loadcase(path: str | Path) -> LoadCase:
     top = Table(raw, file)
     lt = top.table("loadcase", required=False) or Table({}, file, "loadcase")
     name = lt.string("name", p.stem)
-    if not (0 < len(name) <= 200 and name.isprintable()):
+    if not is_label(name):
         raise lt.error("name", f"must be a printable name of 1 to 200 characters, got {show(name)}")
     lc = LoadCase(name=name, file=file, description=lt.string("description", ""))
     lt.finish()
@@ -141,7 +141,7 @@ def read_loadcase(path: str | Path) -> LoadCase:
             raise pt.error("normal_force", f"must be \"self\" or [N0, N1] (N(x) = N0 + N1 x), got {show(v)}")
         bal = pt.raw("balance_lateral", [])
         if not (isinstance(bal, list) and all(isinstance(b, (str, int)) and not isinstance(b, bool)
-                                              and _usable(b) for b in bal) and len(bal) in (0, 2)):
+                                              and is_label(b) for b in bal) and len(bal) in (0, 2)):
             raise pt.error("balance_lateral", f"must be a list of two node labels, got {show(bal)}")
         lc.balance_lateral = [str(b) for b in bal]
         pt.finish()
@@ -162,12 +162,6 @@ def _array(top: Table, key: str) -> list:
 
 def _label(t: Table) -> str:
     v = t.raw("node")
-    if isinstance(v, bool) or not isinstance(v, (str, int)) or not _usable(v):
+    if isinstance(v, bool) or not isinstance(v, (str, int)) or not is_label(v):
         raise t.error("node", f"must be a node label, got {show(v)}")
     return str(v)
-
-
-def _usable(v) -> bool:
-    """A node label: a non-empty printable string (or int) of at most 200 characters."""
-    s = str(v)
-    return 0 < len(s) <= 200 and s.isprintable()

@@ -37,7 +37,7 @@ from pathlib import Path
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
 from flexsid.limits import check_count, check_memory
-from flexsid.schema import Table, read_toml, show
+from flexsid.schema import Table, is_label, read_toml, show
 
 FRAMES = ("tangent", "chord", "buckens")
 SUPPORTS = ("free", "cantilever", "simply-supported", "pinned")
@@ -147,7 +147,7 @@ def _label(t: Table, key: str, default=None):
     v = t.raw(key, default)
     if v is None:
         return None
-    if isinstance(v, bool) or not isinstance(v, (str, int)) or not _printable(v):
+    if isinstance(v, bool) or not isinstance(v, (str, int)) or not is_label(v):
         raise t.error(key, f"must be a node label (string), got {show(v)}")
     return str(v)
 
@@ -155,7 +155,7 @@ def _label(t: Table, key: str, default=None):
 def _name(t: Table, key: str, default: str) -> str:
     """A set or group name: a printable string of at most 200 characters."""
     v = t.string(key, default)
-    if not _printable(v):
+    if not is_label(v):
         raise t.error(key, f"must be a printable name of 1 to 200 characters, got {show(v)}")
     return v
 
@@ -173,16 +173,10 @@ def check_against_model(ms: "ModeSet", model) -> None:
     check_memory(8.0 * 8 * ndof * k, f"{k} shape functions of {ndof} DOFs", file=ms.file)
 
 
-def _printable(v) -> bool:
-    """A label that can be a node label: a non-empty printable string (or an int) of <= 200 characters."""
-    s = str(v)
-    return 0 < len(s) <= 200 and s.isprintable()
-
-
 def _labels(t: Table, key: str) -> list[str]:
     v = t.raw(key)
     items = v if isinstance(v, list) else [v]
-    if not items or any(isinstance(a, bool) or not isinstance(a, (str, int)) or not _printable(a) for a in items):
+    if not items or any(isinstance(a, bool) or not isinstance(a, (str, int)) or not is_label(a) for a in items):
         raise t.error(key, f"must be a node label, a list of labels or \"*\", got {show(v)}")
     return [str(a) for a in items]
 
@@ -279,7 +273,7 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
     o = top.raw("origin", "root")
     if isinstance(o, list):
         origin = top.vector("origin", 2)
-    elif isinstance(o, (str, int)) and not isinstance(o, bool) and _printable(o):
+    elif isinstance(o, (str, int)) and not isinstance(o, bool) and is_label(o):
         origin = str(o)
     else:
         raise top.error("origin", f"must be \"root\", \"cm\", a node label or [x, y], got {show(o)}")
