@@ -3,7 +3,20 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+
 import pytest  # noqa: E402
+
+# the SID cache (flexsid.cache) of the whole run, commands run as subprocesses included, lies in a
+# temporary folder removed at the end: tests never write into the user's cache folder
+_CACHE = tempfile.mkdtemp(prefix="flexsid-test-cache-")
+os.environ["FLEXSID_CACHE_DIR"] = _CACHE
+os.environ.setdefault("FLEXSID_PROGRESS", "0")
+
+
+def pytest_unconfigure(config):
+    shutil.rmtree(_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

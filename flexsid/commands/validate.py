@@ -21,7 +21,6 @@ def add_arguments(p):
     p.add_argument("file", help="a SID file (.sid.h5)")
     p.add_argument("--rtol", type=_tolerance, default=1e-8,
                    help="relative tolerance of the identities, a finite number >= 0 (default 1e-8)")
-    p.add_argument("-v", "--verbose", action="store_true", help="list the checks that pass too")
 
 
 def run(args) -> int:

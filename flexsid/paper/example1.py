@@ -9,8 +9,8 @@ Models: C1..C7, T2, T7, B2, B7, B8 (one flexible body, the SID of data/models/pa
 data/modesets/<model>.toml; system file data/paper/example1/beam.toml) and ``ref`` (10 flexible bodies
 of one element each, tangent frames, the clamped element's static modes; data/paper/example1/ref.toml).
 The SID files are made here, with ``material.youngs_modulus`` overridden, and cached in a user cache
-folder (``$FLEXSID_CACHE_DIR``, else ``$XDG_CACHE_HOME/flexsid`` or ``~/.cache/flexsid``; a temporary
-folder when those cannot be written), never inside the data folder.
+folder (:mod:`flexsid.cache`: ``$FLEXSID_CACHE_DIR``, else the platform's user cache folder), never
+inside the data folder or the source tree.
 
 Routes to configuration II: ``dynamic`` (the damped motion from I for ``t_release`` s with Radau, then a
 static Newton polish: the paper's route, Figure 7) and ``static`` (Newton from I with the spring removed,
@@ -30,7 +30,6 @@ foreshortening it is not a stress (tens of kN here), see docs/example1.md.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -58,22 +57,10 @@ def system_path(model: str) -> Path:
 
 
 def cache_dir() -> Path:
-    """A writable cache folder outside the data folder."""
-    cands = []
-    if os.environ.get("FLEXSID_CACHE_DIR"):
-        cands.append(Path(os.environ["FLEXSID_CACHE_DIR"]))
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    cands.append(Path(base) / "flexsid")
-    cands.append(Path(tempfile.gettempdir()) / f"flexsid-cache-{os.getuid() if hasattr(os, 'getuid') else 'u'}")
-    for c in cands:
-        try:
-            d = c / "paper_example1"
-            d.mkdir(parents=True, exist_ok=True)
-            if os.access(d, os.W_OK):
-                return d
-        except OSError:
-            continue
-    raise InputError("no writable cache folder for the SID files (set FLEXSID_CACHE_DIR)")
+    """The cache folder of example 1's SID files (:func:`flexsid.cache.cache_dir`)."""
+    from flexsid.cache import cache_dir as user_cache
+
+    return user_cache("paper_example1")
 
 
 ROUTES = ("dynamic", "static", "hanging")

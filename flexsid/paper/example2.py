@@ -83,11 +83,10 @@ def system_path(model: str) -> Path:
 
 
 def cache_dir() -> Path:
-    from flexsid.paper.example1 import cache_dir as c1
+    """The cache folder of example 2's SID files (:func:`flexsid.cache.cache_dir`)."""
+    from flexsid.cache import cache_dir as user_cache
 
-    d = c1().parent / "paper_example2"
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+    return user_cache("paper_example2")
 
 
 def _check_model(model: str) -> None:

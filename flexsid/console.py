@@ -1,0 +1,116 @@
+"""What the command line tells its user besides the results: progress bars, notes, warnings, the paths
+it wrote, at the verbosity the user chose (``-q`` quiet, default, ``-v`` verbose, ``-vv`` debug).
+
+The library reports through :mod:`logging` (loggers named after their modules: ``preprocess.*``,
+``reducer.*``, ``mbs.*``, ``flexsid.*``) and Python warnings; :func:`configure` routes both to one
+line each on stderr and keeps third-party loggers (scikit-fem's "Transforming over 1000 elements")
+quiet unless ``-vv``. Progress bars are tqdm bars on stderr, shown only on a terminal and never
+with ``-q`` (or ``FLEXSID_PROGRESS=0``; ``FLEXSID_PROGRESS=1`` forces them, for tests).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import warnings
+
+QUIET, NORMAL, VERBOSE, DEBUG = -1, 0, 1, 2
+OWN_LOGGERS = ("flexsid", "preprocess", "reducer", "mbs")
+THIRD_PARTY_LOGGERS = ("skfem", "meshio", "h5py", "matplotlib", "distributed", "numba", "PIL", "filelock")
+
+_state = {"verbosity": NORMAL, "configured": False}
+
+
+def verbosity() -> int:
+    """The verbosity of this run: -1 quiet, 0 normal, 1 verbose, 2 debug."""
+    return _state["verbosity"]
+
+
+def quiet() -> bool:
+    return _state["verbosity"] <= QUIET
+
+
+class _OneLine(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        msg = record.getMessage().strip().splitlines()
+        text = msg[0] if msg else ""
+        if record.levelno >= logging.WARNING:
+            return f"flexsid: {record.levelname.lower()}: {text}"
+        return f"flexsid: {text}" if record.levelno >= logging.INFO else f"flexsid: debug: {record.name}: {text}"
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Python warnings as one log line each (no source line, no file path of the library)."""
+    name = getattr(category, "__name__", "Warning")
+    text = str(message).strip().splitlines()[0] if str(message).strip() else name
+    if issubclass(category, (DeprecationWarning, PendingDeprecationWarning)) and _state["verbosity"] < DEBUG:
+        return
+    if _state["verbosity"] >= VERBOSE:
+        text = f"{text} [{name}]"
+    logging.getLogger("flexsid").warning(text)
+
+
+def configure(level: int = NORMAL, stream=None) -> None:
+    """Set this process's verbosity and route logging and warnings to one line each on ``stream``
+    (stderr). Repeated calls replace the earlier setting."""
+    _state["verbosity"] = max(QUIET, min(DEBUG, int(level)))
+    handler = logging.StreamHandler(stream if stream is not None else sys.stderr)
+    handler.setFormatter(_OneLine())
+    handler._flexsid = True  # type: ignore[attr-defined]
+    own = {QUIET: logging.ERROR, NORMAL: logging.WARNING, VERBOSE: logging.INFO, DEBUG: logging.DEBUG}
+    for name in OWN_LOGGERS:
+        lg = logging.getLogger(name)
+        for h in list(lg.handlers):
+            if getattr(h, "_flexsid", False):
+                lg.removeHandler(h)
+        lg.addHandler(handler)
+        lg.setLevel(own[_state["verbosity"]])
+        lg.propagate = False
+    for name in THIRD_PARTY_LOGGERS:
+        lg = logging.getLogger(name)
+        for h in list(lg.handlers):
+            if getattr(h, "_flexsid", False):
+                lg.removeHandler(h)
+        lg.addHandler(handler)
+        lg.setLevel(logging.DEBUG if _state["verbosity"] >= DEBUG else logging.ERROR)
+        lg.propagate = False
+    warnings.showwarning = _show_warning
+    _state["configured"] = True
+
+
+def progress_enabled() -> bool:
+    """Progress bars: on a terminal, not quiet; ``FLEXSID_PROGRESS`` = 0/1 overrides."""
+    env = os.environ.get("FLEXSID_PROGRESS", "").strip()
+    if quiet():
+        return False
+    if env in ("0", "1"):
+        return env == "1"
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def progress(iterable=None, total=None, desc: str | None = None, unit: str = "it", enabled: bool | None = None,
+             leave: bool = False, **kw):
+    """A tqdm progress bar on stderr (a disabled one when not :func:`progress_enabled`)."""
+    from tqdm import tqdm
+
+    on = progress_enabled() if enabled is None else bool(enabled)
+    return tqdm(iterable, total=total, desc=desc, unit=unit, disable=not on, leave=leave,
+                dynamic_ncols=True, file=sys.stderr, **kw)
+
+
+def note(message: str) -> None:
+    """An informational line on stderr (not with ``-q``)."""
+    if not quiet():
+        print(message, file=sys.stderr, flush=True)
+
+
+def wrote(path, what: str | None = None) -> None:
+    """Tell the user a file was written: ``wrote <what>: <path>`` on stdout (not with ``-q``)."""
+    if quiet():
+        return
+    label = f"wrote {what}: " if what else "wrote "
+    print(f"{label}{path}", flush=True)
