@@ -3,16 +3,16 @@
 Each task's record is written atomically to ``<output>/.flexsid/tasks/<task_id>.json`` after its
 SID file is in place, so a run killed at any moment (kill -9 included) loses no finished task
 and ``--resume`` redoes only the ones without a valid record. The manifest (``manifest.json``
-and ``manifest.csv``: one row per task) is rebuilt from the records. An exclusive ``flock`` on
-``<output>/.flexsid/lock`` keeps two runs off the same folder; the kernel releases it when the
-process dies, so a killed run never leaves a stale lock.
+and ``manifest.csv``: one row per task) is rebuilt from the records. An exclusive lock on
+``<output>/.flexsid/lock`` (the ``filelock`` library: ``flock`` on POSIX, ``msvcrt.locking`` on
+Windows) keeps two runs off the same folder; the operating system releases it when the process dies,
+so a killed run never leaves a stale lock. The holder writes its pid and host to ``lock.holder``.
 """
 
 from __future__ import annotations
 
 import csv
 import errno
-import fcntl
 import hashlib
 import io
 import json
@@ -29,52 +29,75 @@ MANIFEST_COLUMNS = ["task_id", "name", "status", "model", "modeset", "parameters
 
 
 class FolderLock:
-    """Exclusive lock of a batch output folder (fcntl.flock, released on exit or death)."""
+    """Exclusive lock of a batch output folder (filelock; released on exit or when the process dies)."""
 
     def __init__(self, folder: Path):
         self.path = Path(folder) / ".flexsid" / "lock"
-        self._fh = None
+        self.holder_path = self.path.with_name("lock.holder")
+        self._lock = None
 
-    def __enter__(self):
-        folder = str(self.path.parent.parent)
+    def _check_place(self, folder: str) -> None:
+        """The lock's folder is a real folder and the lock a regular file (or absent): never a link,
+        FIFO or device, which the lock would follow, block on or truncate."""
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             if not stat.S_ISDIR(os.lstat(self.path.parent).st_mode):  # a symlink would send records elsewhere
                 raise InputError(f"{self.path.parent.name} is not a folder (a link?); remove it", file=folder,
                                  field="pipeline.output")
-            # never through a link or onto a device: the lock is truncated for the holder's name
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_NONBLOCK
-                         | os.O_CLOEXEC, 0o644)
+            flags = os.O_RDWR | os.O_CREAT | os.O_APPEND | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+            fd = os.open(self.path, flags, 0o644)
         except OSError as exc:
             why = "it is a link; remove it" if exc.errno == errno.ELOOP else exc.strerror
             raise InputError(f"cannot create the lock {self.path}: {why}", file=folder,
                              field="pipeline.output") from None
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            os.close(fd)
-            raise InputError(f"{self.path.name} in {self.path.parent.name} is not a regular file; remove it",
-                             file=folder, field="pipeline.output")
-        fh = os.fdopen(fd, "a+")
         try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
-            fh.close()
-            raise InputError(f"is in use by another batch run ({holder}); wait for it or choose another output",
-                             file=str(self.path.parent.parent), field="pipeline.output") from None
-        try:  # the holder's name is for the message of a second run; a full disk only loses it
-            os.ftruncate(fh.fileno(), 0)
-            os.pwrite(fh.fileno(), f"pid {os.getpid()} on {os.uname().nodename}\n".encode(), 0)
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise InputError(f"{self.path.name} in {self.path.parent.name} is not a regular file; remove it",
+                                 file=folder, field="pipeline.output")
+        finally:
+            os.close(fd)
+
+    def _holder(self) -> str:
+        try:
+            if stat.S_ISREG(os.lstat(self.holder_path).st_mode):
+                with open(self.holder_path, encoding="utf-8", errors="replace") as fh:
+                    return fh.read(200).strip() or "another process"
         except OSError:
             pass
-        self._fh = fh
+        return "another process"
+
+    def __enter__(self):
+        from filelock import FileLock, Timeout
+
+        folder = str(self.path.parent.parent)
+        self._check_place(folder)
+        lock = FileLock(str(self.path), timeout=0, thread_local=False)
+        try:
+            lock.acquire()
+        except Timeout:
+            raise InputError(f"is in use by another batch run ({self._holder()}); wait for it or choose another "
+                             "output", file=folder, field="pipeline.output") from None
+        except OSError as exc:
+            raise InputError(f"cannot take the lock {self.path}: {exc.strerror or exc}", file=folder,
+                             field="pipeline.output") from None
+        self._lock = lock
+        try:  # the holder's name is for the message of a second run; a full disk only loses it
+            import platform
+
+            _clear_special(self.holder_path)
+            write_text(self.holder_path, f"pid {os.getpid()} on {platform.node()}\n")
+        except (OSError, InputError):
+            pass
         return self
 
     def __exit__(self, *exc):
-        if self._fh is not None:
-            fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)
-            self._fh.close()
-            self._fh = None
+        if self._lock is not None:
+            try:
+                os.unlink(self.holder_path)
+            except OSError:
+                pass
+            self._lock.release()
+            self._lock = None
 
 
 def records_dir(folder: Path) -> Path:
