@@ -22,16 +22,16 @@ from .errors import FlexsidError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("flexsid.commands.demo", "run the main job: FE frequencies vs closed form, the paper's example 1 vs its tables"),
-    "modes": ("flexsid.commands.modes", "eigenmodes of a model under a support (JSON, plot, VTU)"),
-    "reduce": ("flexsid.commands.reduce", "reduce a model with a mode set to a SID HDF5 file"),
-    "info": ("flexsid.commands.info", "readable summary of a SID file"),
-    "validate": ("flexsid.commands.validate", "check a SID file's schema and identities"),
-    "export": ("flexsid.commands.export", "export a SID file (sid_fem text, vtu)"),
-    "run": ("flexsid.commands.run", "run the analyses of a multibody system file"),
-    "compare": ("flexsid.commands.compare", "compare mode sets of a model (frequencies, MAC, stresses)"),
-    "paper": ("flexsid.commands.paper", "reproduce the paper's examples"),
-    "batch": ("flexsid.commands.batch", "run a batch reduction pipeline (local pool or Dask)"),
+    "demo": ("flexsid.commands.demo", "Run the main job: FE frequencies against closed forms, the paper's example 1 against its tables."),
+    "modes": ("flexsid.commands.modes", "Compute the eigenmodes of a model under a support (JSON, plot, VTU)."),
+    "reduce": ("flexsid.commands.reduce", "Reduce a model with a mode set to a SID file (HDF5)."),
+    "info": ("flexsid.commands.info", "Print a readable summary of a SID file, with units and frames."),
+    "validate": ("flexsid.commands.validate", "Check a SID file's schema, checksum and identities."),
+    "export": ("flexsid.commands.export", "Export a SID file to another format (SID_FEM text, VTU)."),
+    "run": ("flexsid.commands.run", "Run the analyses of a multibody system file."),
+    "compare": ("flexsid.commands.compare", "Compare mode sets of a model (frequencies, MAC, internal forces)."),
+    "paper": ("flexsid.commands.paper", "Reproduce the paper's examples (example1, example2)."),
+    "batch": ("flexsid.commands.batch", "Run a batch reduction pipeline (local process pool or Dask)."),
 }
 
 
