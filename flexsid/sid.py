@@ -3,7 +3,7 @@
 This module is all that the multibody solver needs of a flexible body; it imports numpy and h5py
 only. Every matrix of the SID is a :class:`Taylor` object M(q) = M0 + sum_k M1[:, :, k] q_k,
 resolved in the body frame (tangent, chord or Buckens), SI units. Objects and formulas:
-shared/docs/sid.md; the file layout: docs/sid-hdf5.md.
+docs/sid.md (the glossary); the file layout: docs/sid-hdf5.md.
 
 Conventions (also written into every file, see :data:`CONVENTIONS`):
 - M1 is stored nrow x ncol x nq, the mode index last.
@@ -38,7 +38,7 @@ CONVENTIONS = {
 }
 # the datasets of the side group section_forces (stations x nq each, x: the stations [m])
 SECTION_FORCE_KEYS = ("x", "N_left", "N_right", "Q_left", "Q_right", "M_left", "M_right")
-# structure codes of a taylor object's M0 (shared/docs/sid.md section 2)
+# structure codes of a taylor object's M0 (docs/sid.md#taylor-objects)
 STRUCTURE_ZERO, STRUCTURE_DIAGONAL, STRUCTURE_SYMMETRIC, STRUCTURE_FULL, STRUCTURE_UNIT = 0, 1, 2, 3, 4
 
 
@@ -163,7 +163,7 @@ class Refmod:
 
 @dataclass
 class SID:
-    """The Standard Input Data of one flexible body (shared/docs/sid.md) plus flexsid's extras.
+    """The Standard Input Data of one flexible body (docs/sid.md) plus flexsid's extras.
 
     extras beyond the standard: frequencies_hz (per column, sqrt(Ke_ii/Me_ii)/2pi), mode_kinds
     ("axial", "bending", "other"), mode_names, conventions and provenance (str -> str), mesh
@@ -266,7 +266,7 @@ def printable(text, limit: int | None = None) -> str:
 
 
 # ------------------------------------------------------------------------------------------
-# identities (shared/docs/sid.md section 3.3 and what follows from the definitions)
+# identities (docs/sid.md#identities)
 # ------------------------------------------------------------------------------------------
 
 def _close(a, b, rtol: float = 1e-8, scale: float | None = None) -> tuple[bool, float]:
