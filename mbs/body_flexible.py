@@ -5,7 +5,7 @@ u = [v (3), omega (3), q_dot (nq)]: r and v the position and velocity of the bod
 the inertial frame, p the Euler parameters of the body frame, omega its angular velocity in body
 coordinates, q the elastic coordinates. A rigid body is the case nq = 0 (``mbs.bodies_rigid``).
 
-The equations of motion of one body (shared/docs/sid.md section 3.4, with the translational row
+The equations of motion of one body (docs/sid.md#equations-of-motion, with the translational row
 multiplied by R so that v_dot is the inertial acceleration; a_b = R^T v_dot):
 
     M(q) u_dot = Q(x, u) + (node forces) - (constraint forces)
