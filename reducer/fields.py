@@ -9,7 +9,7 @@ its origin at ``origin`` [m]; every position c below is measured from it.
   d a_y / d x = B[1, 0], the slope that the Hermite DOFs of frame elements carry (for a rigid
   field it is the rotation). 2D reference nodes carry no mass, so their value never matters.
 - :func:`component_masses`: Mxx, Myy, Mxy with a^T Mab b = int a_a b_b dm for FE fields a, b
-  (the planar C3 matrices of shared/docs/sid.md section 5.3).
+  (the planar shape integrals int N_a^T N_b dm, docs/sid.md#fe-notation).
 """
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ def theta_dofs(model: FEModel) -> np.ndarray:
     return np.flatnonzero(model.dof_kind == DOF_THETA)
 
 
-# Ẽ_i of the Oe columns (shared/docs/sid.md section 3.3): omega~ omega~ = sum_i Omega_i E_i with
+# Ẽ_i of the Oe columns (docs/sid.md#oe): omega~ omega~ = sum_i Omega_i E_i with
 # Omega = (w1^2, w2^2, w3^2, w1 w2, w2 w3, w1 w3) and e_a~ e_b~ = e_b e_a^T - (e_a . e_b) I.
 OE_MATRICES = {
     "xx": np.diag([0.0, -1.0, -1.0]),
