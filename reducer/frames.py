@@ -4,7 +4,7 @@ A frame is fixed by the supports its shape functions satisfy (docs/reducer.md):
 tangent = cantilever (clamped at the root), chord = simply supported (pinned at the root, held
 laterally at the tip), Buckens = free (mean axes; loads balanced by inertia relief).
 
-Geometric stiffening (shared/docs/sid.md section 4): every load the solver can apply for a unit
+Geometric stiffening (docs/sid.md#geometric-stiffening-first-order-terms): every load the solver can apply for a unit
 kinematic quantity (node force or torque, translational or angular acceleration, spin product)
 causes a stress state in the body *as the frame holds it*; its geometric stiffness projected on
 the basis is the M1 term. A load at a support point causes no stress: the support takes it.
