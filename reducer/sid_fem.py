@@ -1,6 +1,6 @@
 """SIMPACK-style ``.SID_FEM`` text: export of a SID and a reader that gives the SID back exactly.
 
-Layout (shared/docs/sid.md section 6): a header line ``<nodes> <modes> :No. nodes, No. modes:
+Layout (docs/sid.md#simpack-style-text): a header line ``<nodes> <modes> :No. nodes, No. modes:
 <comment>``, then ``part`` / ``new modal =`` / ``refmod`` / ``frame`` with ``new node = <label>``
 blocks / the body taylor blocks / ``end modal`` / ``end part``. In the text:
 
