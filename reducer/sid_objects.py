@@ -1,7 +1,7 @@
 """Every SID object of a body from its FE matrices, rigid fields and mode basis Se (ndof, nq).
 
 Body frame = model axes, origin o; c = position - o. Planar model: z components zero, 3D shapes
-kept. The formulas (shared/docs/sid.md section 3) in the FE form used here, for modes Phi_k:
+kept. The formulas (docs/sid.md#body-objects) in the FE form used here, for modes Phi_k:
 
 - P_k[a, b] = int Phi_k,a c_b dm  (from linear fields, exact for both families)
 - second moments S_ab = int c_a c_b dm; J0 = tr(S) I - S; J1_k = 2 tr(P_k) I - P_k - P_k^T
