@@ -1,6 +1,6 @@
 """Geometric stiffening in the first-order SID terms, against physics and independent K_G.
 
-Signs (shared/docs/sid.md section 4): tip phi.M1[x] = -K_G(unit tension); Ct.M1 for a_x = +1
+Signs (docs/sid.md#geometric-stiffening-first-order-terms): tip phi.M1[x] = -K_G(unit tension); Ct.M1 for a_x = +1
 compresses the beam; spin about y stiffens. The independent K_G is the model's
 geometric_stiffness(normal_force=N(x)) with the closed-form normal force (quadrature path),
 not the static solutions the reducer uses.
