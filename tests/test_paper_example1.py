@@ -1,10 +1,10 @@
 """The paper's first example end to end (flexsid paper example1): Table 1 and eqs. (8)-(11).
 
 Default suite: C1 and C7 in both configurations (configuration II by the damped motion + static polish,
-the command's default). Everything else is @pytest.mark.slow. Tolerances of the issue: configuration II
+the command's default). Everything else is @pytest.mark.slow. Acceptance tolerances: configuration II
 positions 2 mm / angles 5 mrad, configuration I 8 mm / 15 mrad, node loads 1 N / 0.2 N m, internal forces
 1 N. Every entry is also checked against a tighter bound, 1 mm / 1.5 mrad (measured: within 0.6 mm and
-1.0 mrad), so that a regression shows long before the issue's tolerance would. Entries that cannot be
+1.0 mrad), so that a regression shows long before the acceptance tolerance would. Entries that cannot be
 reproduced are tested against what docs/example1.md explains (not tuned):
 - eq. (9) C1 F_n(0) printed 145.7 N: the Ritz value of C1's single axial mode is 154.9 N (digits swapped);
 - B2 alpha3_node1 printed -1567 mrad: computed -1576.4, the paper's C2 value (-1576) with two digits
