@@ -1,6 +1,6 @@
 """The paper's second example, the slider crank (flexsid paper example2): Table 3, configuration I.
 
-Tolerances of the issue: 5 mm, 10 mrad, 0.5 N m. Models A, B, C and D reproduce every entry of Table 3
+Acceptance tolerances of this test: 5 mm, 10 mrad, 0.5 N m. Models A, B, C and D reproduce every entry of Table 3
 within 0.5 mm / 0.6 mrad / 0.06 N m, ref within 2 mm / 4 mrad / 0.2 N m, with two entries tested against
 what their explanation in docs/example2.md predicts instead of the printed number (not tuned): C's
 alpha3 at node 4,2 has the wrong sign in Table 3 (a print slip: the magnitude matches), and ref's theta3
