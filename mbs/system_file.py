@@ -3,7 +3,11 @@
 Schema: docs/mbs.md ("System files"). Every value is checked with ``flexsid.schema.Table``:
 messages name the file and the field (``pendulum.toml: joints[0].type must be one of ...``),
 unknown keys are errors. Parameters (``[parameters]``, ``"$name"``, ``"${expr}"``, ``--param``)
-are resolved first (``mbs.parameters``). SID paths are relative to the system file.
+are resolved first (``mbs.parameters``). SID paths are relative to the system file. A flexible body
+may instead name what its SID is made of, ``sid = { model = "paper_beam", modeset = "T2" }`` (optional
+``overrides``, a table of dotted model fields): such a SID is made by the ``sid_resolver`` the caller
+passes to :func:`load_system_file` (the command line passes ``flexsid.shipped_sids.SidResolver``, which
+reduces into the user cache); mbs itself never reduces, and without a resolver the entry is an input error.
 
 :func:`load_system_file` reads and validates the document; :func:`build_system` makes a
 :class:`mbs.assembly.System` from it, optionally with force elements or joints removed (the
@@ -125,6 +129,7 @@ class SystemDoc:
     node_rotation: str = "exponential"
     analyses: list[dict] = field(default_factory=list)
     outputs: list[dict] = field(default_factory=list)
+    sid_resolver: object = None  # callable(spec, base=, file=, field=) -> Path of a SID named by model/mode set
 
     @property
     def folder(self) -> Path:
@@ -143,11 +148,13 @@ class BuiltSystem:
 
 
 def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | None = None,
-                     node_rotation: str | None = None) -> SystemDoc:
+                     node_rotation: str | None = None, sid_resolver=None) -> SystemDoc:
     """Read, substitute parameters and validate a system file (everything but the SID files).
 
     ``stiffening=False`` switches the first-order stiffening terms off; ``node_rotation`` overrides the
-    file's [system] node_rotation ("exponential" | "linear", see ``mbs.markers``)."""
+    file's [system] node_rotation ("exponential" | "linear", see ``mbs.markers``); ``sid_resolver``
+    (``resolver(spec, base=folder, file=..., field=...) -> Path``) makes the SIDs that bodies name as
+    ``sid = { model = ..., modeset = ... }``."""
     p = Path(path)
     raw = load_toml(p, "system file")
     file = str(p)
@@ -171,7 +178,8 @@ def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | 
         stiff = stiff and stiffening
     if node_rotation is not None and node_rotation not in NODE_ROTATIONS:
         raise InputError(f"node_rotation must be one of {', '.join(NODE_ROTATIONS)}, got {node_rotation!r}")
-    doc = SystemDoc(p, data, params, name, description, gravity, stiff, node_rotation or node_rotation_file)
+    doc = SystemDoc(p, data, params, name, description, gravity, stiff, node_rotation or node_rotation_file,
+                    sid_resolver=sid_resolver)
     # validate all parts once by building the tables (SID files are opened by build_system)
     _check_structure(root, doc)
     root.finish()
@@ -399,12 +407,7 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
             if np.linalg.eigvalsh(bd.J0).min() < -1e-12 * max(1.0, np.abs(bd.J0).max()):
                 raise t.error("inertia", "is not positive semi-definite")
         else:
-            sid = t.string("sid")
-            sp = Path(sid)
-            if not sp.is_absolute():
-                sp = doc.folder / sp
-            if not sp.is_file():
-                raise t.error("sid", f"SID file not found: {sp}")
+            sp = _sid_path(doc, t)
             bd = load_sid_body(sp, name)
             zeta = t.number("damping_ratio", 0.0, nonnegative=True)
             ray = t.vector("rayleigh", 2, [0.0, 0.0])
@@ -586,6 +589,39 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
             r0 = system.joints.row0[fe.joint]
             fe.normal_rows = np.array([r0, r0 + 1])
     return BuiltSystem(system, doc, body_index, marker_index, joint_index, force_index, list(remove))
+
+
+def _sid_path(doc: SystemDoc, t: Table) -> Path:
+    """The SID file of a flexible body: ``sid = "file"`` (relative to the system file) or
+    ``sid = { model = ..., modeset = ..., overrides = {...} }`` made by the document's resolver."""
+    sid = t.raw("sid")
+    if isinstance(sid, dict):
+        st = Table(sid, str(doc.path), t.field("sid"))
+        spec = {"model": st.string("model"), "modeset": st.string("modeset")}
+        ov = st.raw("overrides", {})
+        if not isinstance(ov, dict) or not all(isinstance(v, (int, float, str, bool, list)) for v in ov.values()):
+            raise st.error("overrides", f"must be a table of dotted model fields and values, got {short(ov)}")
+        spec["overrides"] = ov
+        st.finish()
+        for key in ("model", "modeset"):
+            v = spec[key]
+            if not v or not v.isprintable() or len(v) > 1000:
+                raise st.error(key, "must be a file or the name of a shipped one (printable text of 1 to 1000 "
+                                    f"characters), got {short(v)}")
+        if doc.sid_resolver is None:
+            raise t.error("sid", f"names a SID by model {spec['model']!r} and mode set {spec['modeset']!r}, which "
+                                 "only a caller that reduces can make (flexsid run does); give a SID file instead")
+        sp = Path(doc.sid_resolver(spec, base=doc.folder, file=str(doc.path), field=t.field("sid")))
+    elif isinstance(sid, str):
+        sp = Path(sid)
+        if not sp.is_absolute():
+            sp = doc.folder / sp
+    else:
+        raise t.error("sid", "must be a SID file (a string) or a table { model = ..., modeset = ... }, "
+                             f"got {short(sid)}")
+    if not sp.is_file():
+        raise t.error("sid", f"SID file not found: {sp}")
+    return sp
 
 
 def _node(bd, label, file, fieldname):

@@ -75,7 +75,7 @@ def test_run_command_writes_json_csv_png(capsys):
     out = tmp_dir() / "cli"
     out.mkdir(exist_ok=True)
     rc = main(["run", str(PENDULUM), "--param", "angle0_deg=-80", "--json", str(out / "p.json"),
-               "--plot", str(out / "p.png"), "--no-progress"])
+               "--csv", str(out / "p.csv"), "--plot", str(out / "p.png"), "--no-progress"])
     assert rc == 0
     d = json.loads((out / "p.json").read_text())
     assert d["parameters"]["angle0_deg"] == -80
@@ -83,7 +83,7 @@ def test_run_command_writes_json_csv_png(capsys):
     assert hang["outputs"]["tip"][1] == pytest.approx(-1.0, abs=1e-12)
     swing = d["analyses"]["swing"]
     assert len(swing["time_series"]["t"]) == 501
-    csv = (out / "p_swing.csv").read_text().splitlines()
+    csv = (out / "p.csv").read_text().splitlines()  # one dynamic analysis: the --csv file itself
     assert csv[0].startswith("t,tip.x,tip.y") and len(csv) == 502
     assert (out / "p.png").stat().st_size > 1000 and (out / "p_history.png").stat().st_size > 1000
     assert "hanging (static" in capsys.readouterr().out

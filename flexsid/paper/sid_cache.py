@@ -1,5 +1,6 @@
-"""SID files of the paper's examples, made once per (model text, mode-set text, overrides,
-flexsid version) and kept in a user cache folder, never in the installed data folder."""
+"""SID files made from shipped (or the user's) models and mode sets, made once per (model text, mode-set
+text, overrides, flexsid version) and kept in the user cache folder (:func:`flexsid.cache.cache_dir`),
+never in the installed data folder or the source tree."""
 
 from __future__ import annotations
 
@@ -7,19 +8,29 @@ import hashlib
 from pathlib import Path
 
 
-def cached_sid(model_file: Path, modeset_file: Path, overrides: dict, folder: Path, stem: str) -> Path:
-    """The SID of ``model_file`` (with ``overrides``) reduced with ``modeset_file``, in ``folder``."""
+def cached_path(model_file: Path, modeset_file: Path, overrides: dict, folder: Path, stem: str) -> Path:
+    """Where :func:`cached_sid` keeps the SID of these inputs (the name carries a hash of their content)."""
     from flexsid import __version__
-    from preprocess.model_file import load_model
-    from reducer.reduce import reduce_to_file
 
     h = hashlib.sha256()
     for part in (__version__, Path(model_file).read_text(), Path(modeset_file).read_text(),
                  repr(sorted(overrides.items(), key=str))):
         h.update(part.encode())
-    out = Path(folder) / f"{stem}_{h.hexdigest()[:16]}.sid.h5"
+    return Path(folder) / f"{stem}_{h.hexdigest()[:16]}.sid.h5"
+
+
+def cached_sid(model_file: Path, modeset_file: Path, overrides: dict, folder: Path, stem: str,
+               on_make=None) -> Path:
+    """The SID of ``model_file`` (with ``overrides``) reduced with ``modeset_file``, in ``folder``;
+    ``on_make(path)`` is called before a reduction (not when the cached file is usable)."""
+    from preprocess.model_file import load_model
+    from reducer.reduce import reduce_to_file
+
+    out = cached_path(model_file, modeset_file, overrides, folder, stem)
     if not _usable(out):  # written atomically: a crash never leaves a half file in the cache
-        reduce_to_file(load_model(model_file, overrides), modeset_file, out)
+        if on_make is not None:
+            on_make(out)
+        reduce_to_file(load_model(model_file, overrides or None), modeset_file, out)
     return out
 
 
