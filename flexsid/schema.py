@@ -2,7 +2,11 @@
 
 ``Table`` wraps one TOML table with its file and dotted path; its getters raise
 :class:`flexsid.errors.InputError` (``paper_beam.toml: section.area must be > 0, got -0.0006``),
-and :meth:`Table.finish` rejects keys that nobody read, with a "did you mean" hint.
+and :meth:`Table.finish` rejects keys that nobody read, with a "did you mean" hint. A required key
+that is absent gets the same hint when an unread key of its table looks like it (a typo of the
+required key: ``material.youngs_modulus is required but missing ('youngs_modulos' looks like it:
+did you mean 'youngs_modulus'?)``). Readers declare a table's optional keys with :meth:`Table.allow`
+before reading, so that a valid key read later is never taken for a typo.
 """
 
 from __future__ import annotations
@@ -215,7 +219,7 @@ class Table:
         self._used.add(key)
         if key not in self.data:
             if default is _MISSING:
-                raise self.error(key, "is required")
+                raise self.missing(key)
             return default
         return self.data[key]
 
@@ -294,6 +298,18 @@ class Table:
             raise self.error(key, f"must hold finite numbers of magnitude at most {MAX_ABS:g}, got {show(v)}")
         return [float(a) for a in v]
 
+    def missing(self, key: str, message: str = "is required") -> InputError:
+        """The error for a required ``key`` that the table lacks: ``message``, and where an unread
+        key of the table looks like ``key`` (a typo: ``youngs_modulos``, ``Izz``), the hint that
+        :meth:`finish` gives for an unknown key, seen from the other side."""
+        known = set(self._known_keys())
+        unread = [k for k in self.data if k not in known and k != key]
+        close = _closest(key, unread)
+        if close is None:
+            return self.error(key, message)
+        return self.error(key, f"{message} but missing ({clean_key(close)!r} looks like it: did you mean "
+                               f"{clean_key(key)!r}?)")
+
     def finish(self) -> None:
         """Raise for keys that were never read: unknown keys are errors, not silently ignored."""
         unknown = [k for k in self.data if k not in self._used]
@@ -303,13 +319,23 @@ class Table:
             raise self.error(k, f"is not a known key{hint}")
 
     def allow(self, *keys: str) -> None:
-        """Declare keys as known (read elsewhere or optional) for :meth:`finish` hints."""
+        """Declare keys as known (read elsewhere, or optional and read later) for the hints of
+        :meth:`finish` and :meth:`missing`."""
         self._declared = getattr(self, "_declared", set()) | set(keys)
 
     def _known_keys(self):
         return sorted(set(self._used) | getattr(self, "_declared", set()))
 
 
+def _closest(word: str, choices) -> str | None:
+    """The choice that looks most like ``word`` (difflib ratio >= 0.6, case ignored), or None."""
+    by_lower: dict[str, str] = {}
+    for c in choices:
+        by_lower.setdefault(str(c).lower(), str(c))
+    close = difflib.get_close_matches(str(word).lower(), list(by_lower), n=1, cutoff=0.6)
+    return by_lower[close[0]] if close else None
+
+
 def _did_you_mean(word: str, choices) -> str:
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    close = _closest(word, choices)
+    return f" (did you mean {close!r}?)" if close is not None else ""

@@ -250,6 +250,7 @@ def _named_sets(mio) -> dict[str, np.ndarray]:
 def build_from_mesh(spec) -> "FEModel":  # noqa: F821
     """Assemble the plane-stress model of a ``family = "mesh"`` model spec."""
     mt = spec.mesh
+    mt.allow("file", "thickness", "element")
     fname = mt.string("file")
     thickness = mt.number("thickness", positive=True, within=(1e-9, 1e6), unit="m")
     element = mt.string("element", None, choices=tuple(ELEMENTS))

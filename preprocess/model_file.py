@@ -47,6 +47,12 @@ def ranged(t: Table, key: str, kind: str, default=REQUIRED):
     within, unit = RANGES[kind]
     return t.number(key, default, positive=within[0] > 0, within=within, unit=unit)
 INTERFACES = ("rigid", "averaging")
+# the keys of each table (declared before reading: a typo of a required key gets a "did you mean")
+TOP_KEYS = ("model", "geometry", "section", "material", "discretisation", "mesh", "nodes")
+MODEL_KEYS = ("name", "family", "description")
+MATERIAL_KEYS = ("youngs_modulus", "density", "poisson_ratio")
+SECTION_KEYS = ("area", "izz", "height", "width", "thickness")
+NODE_KEYS = ("x", "s", "y", "set", "interface")
 
 
 @dataclass
@@ -103,13 +109,16 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     raw = apply_overrides(raw0, overrides, str(p))
     file = str(p)
     top = Table(raw, file)
+    top.allow(*TOP_KEYS)
     mt = top.table("model")
+    mt.allow(*MODEL_KEYS)
     name = mt.string("name", p.stem)
     family = mt.string("family", choices=FAMILIES)
     description = mt.string("description", "")
     mt.finish()
 
     mat_t = top.table("material")
+    mat_t.allow(*MATERIAL_KEYS)
     material = Material(
         youngs_modulus=ranged(mat_t, "youngs_modulus", "youngs_modulus"),
         density=ranged(mat_t, "density", "density"),
@@ -120,6 +129,7 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     section = None
     sec_t = top.table("section", required=family != "mesh")
     if sec_t is not None:
+        sec_t.allow(*SECTION_KEYS)
         height = ranged(sec_t, "height", "size", None)
         width = ranged(sec_t, "width", "size", None)
         rect = width is not None and height is not None
@@ -128,7 +138,7 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
         izz = ranged(sec_t, "izz", "izz", width * height**3 / 12 if rect else REQUIRED)
         thickness = ranged(sec_t, "thickness", "size", width)
         if family == "plane2d" and height is None:
-            raise sec_t.error("height", "is required for a plane2d model")
+            raise sec_t.missing("height", "is required for a plane2d model")
         if family == "plane2d" and thickness is None:
             thickness = area / height
         section = Section(area=area, izz=izz, height=height, thickness=thickness)
@@ -160,6 +170,7 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
             nodes.append(NodeSpec(label=str(label), x=x))
             continue
         nt = Table(v, file, fld)
+        nt.allow(*NODE_KEYS)
         x = ranged(nt, "x", "position", None)
         rel = nt.number("s", None, nonnegative=True)
         if rel is not None:

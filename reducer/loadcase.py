@@ -1,6 +1,6 @@
 """Static load-case files (TOML) for mode-set comparisons: loads on one body in its body frame.
 
-Schema (docs/compare.md)::
+Schema (docs/loadcases.md)::
 
     [loadcase]
     name = "..."
@@ -45,6 +45,17 @@ import numpy as np
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
 from flexsid.schema import Table, is_label, load_toml, show
+
+
+# the tables of a load-case file and their keys (declared before reading, for "did you mean" hints)
+KEYS = {
+    "loadcase": ("name", "description"),
+    "node_force": ("node", "fx", "fy"),
+    "node_torque": ("node", "mz"),
+    "line_load": ("direction", "q0", "q1", "x0", "x1"),
+    "gravity": ("g",),
+    "prestress": ("normal_force", "balance_lateral"),
+}
 
 
 @dataclass
@@ -106,7 +117,9 @@ def read_loadcase(path: str | Path) -> LoadCase:
     raw = load_toml(p, "load-case file")
     file = str(p)
     top = Table(raw, file)
+    top.allow(*KEYS)
     lt = top.table("loadcase", required=False) or Table({}, file, "loadcase")
+    lt.allow(*KEYS["loadcase"])
     name = lt.string("name", p.stem)
     if not is_label(name):
         raise lt.error("name", f"must be a printable name of 1 to 200 characters, got {show(name)}")
@@ -114,24 +127,29 @@ def read_loadcase(path: str | Path) -> LoadCase:
     lt.finish()
     for i, item in enumerate(_array(top, "node_force")):
         t = Table(item, file, f"node_force[{i}]")
+        t.allow(*KEYS["node_force"])
         lc.node_forces.append((_label(t), t.number("fx", 0.0), t.number("fy", 0.0)))
         t.finish()
     for i, item in enumerate(_array(top, "node_torque")):
         t = Table(item, file, f"node_torque[{i}]")
+        t.allow(*KEYS["node_torque"])
         lc.node_torques.append((_label(t), t.number("mz")))
         t.finish()
     for i, item in enumerate(_array(top, "line_load")):
         t = Table(item, file, f"line_load[{i}]")
+        t.allow(*KEYS["line_load"])
         q0 = t.number("q0")
         lc.line_loads.append({"direction": t.string("direction", "y", choices=("x", "y")), "q0": q0,
                               "q1": t.number("q1", q0), "x0": t.number("x0", 0.0), "x1": t.number("x1", None)})
         t.finish()
     gt = top.table("gravity", required=False)
     if gt is not None:
+        gt.allow(*KEYS["gravity"])
         lc.gravity = tuple(gt.vector("g", 2))
         gt.finish()
     pt = top.table("prestress", required=False)
     if pt is not None:
+        pt.allow(*KEYS["prestress"])
         v = pt.raw("normal_force")
         if v == "self":
             lc.prestress = "self"
