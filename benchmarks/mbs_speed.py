@@ -1,8 +1,14 @@
-"""Speed of the multibody solver: CPU time per simulated second of Exudyn's FFRF anchor cases
-(shared/docs/perf-anchors.md): a 2 m x 0.02 m x 0.02 m pendulum (E 7e10, rho 8400) pinned at one
-end and released horizontally, 8 modes of the beam clamped at the pivot; and a chain of 10 such
-links of 0.2 m, 8 modes each. Prints one JSON line per case (time per simulated second, real-time
-factor, steps, evaluations).
+"""Speed of the multibody solver: CPU time per simulated second of Exudyn's FFRF anchor cases:
+a 2 m x 0.02 m x 0.02 m pendulum (E 7e10, rho 8400) pinned at one end and released horizontally,
+8 modes of the beam clamped at the pivot; and a chain of 10 such links of 0.2 m, 8 modes each.
+Prints one JSON line per case (time per simulated second, real-time factor, steps, evaluations).
+
+The anchors in the JSON (``exudyn_anchor_s_per_simulated_s``) are Exudyn 1.13.6
+(ObjectFFRFreducedOrder, C++, generalized-alpha, fixed step, CPU time) measured once on a 2-core,
+24 GiB machine of the kind the project runs on: 0.10 / 0.023 s per simulated second for the
+pendulum at h = 1 / 5 ms, 9.3 / 4.0 for the chain. A later run on the same kind of machine,
+interleaved with flexsid, gave 0.054 / 0.015 and 3.16 / 1.18: these numbers move by 2-3x between
+machines, so compare with Exudyn run on the same machine (pip install exudyn==1.13.6).
 
     python benchmarks/mbs_speed.py [--t-end 1.0] [--chain-t-end 0.2] [--method M] [--step H] [--rtol 1e-5]
 """
