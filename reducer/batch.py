@@ -10,7 +10,6 @@ every finished task and writes the manifest.
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,13 +93,12 @@ def _sweep(pipeline: Pipeline) -> None:
             pass
 
 
-def _progress(total: int, enabled: bool):
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, unit="task", disable=not enabled, dynamic_ncols=True,
-                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}] {postfix}")
+def _progress(total: int, enabled: bool | None, name: str = ""):
+    """The tasks' progress bar (flexsid.console.progress: on a terminal, not with -q; ``enabled`` forces)."""
+    from flexsid.console import progress
+
+    return progress(total=total, desc=name or None, unit="task", enabled=enabled,
+                    bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}] {postfix}")
 
 
 def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None = None, resume: bool = False,
@@ -116,8 +114,6 @@ def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None
     if scheduler:
         check_scheduler(scheduler)
     pl = pipeline if isinstance(pipeline, Pipeline) else read_pipeline(pipeline, output)
-    if progress is None:
-        progress = sys.stderr.isatty()
     t0 = time.perf_counter()
     if dry_run:
         todo, done = plan(pl, resume) if pl.output_dir.exists() else (pl.tasks, [])
@@ -136,7 +132,7 @@ def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None
         if resume:
             _sweep(pl)
         todo, done = plan(pl, resume)
-        bar = _progress(len(todo), progress)
+        bar = _progress(len(todo), progress, pl.name)
         failed = 0
         interrupted = False
         unsaved: dict[str, dict] = {}  # records that could not be written (full disk)

@@ -4,7 +4,8 @@ Schema (docs/batch.md)::
 
     [pipeline]
     name = "study"
-    output = "out/study"                  # folder, relative to the pipeline file
+    output = "out/study"                  # folder, relative to the pipeline file (a shipped pipeline:
+                                          # relative to the current folder)
     name_template = "{model}_{modeset}"  # output name; {param} fills in parameter values
     modesets = ["C1", "C7"]              # names in data/modesets or files
 
@@ -43,7 +44,7 @@ from pathlib import Path
 
 from flexsid.errors import InputError
 from flexsid.limits import check_count
-from flexsid.paths import resolve_data_file
+from flexsid.paths import is_shipped, resolve_data_file, shipped_file
 from flexsid.schema import Table, load_toml
 
 
@@ -82,9 +83,17 @@ def safe_name(text: str) -> str:
 
 
 def _resolve(name: str, base: Path, subdir: str) -> Path:
-    """A file relative to the pipeline's folder if it exists there, else a shipped data name."""
+    """A file relative to the pipeline's folder if it exists there, else a shipped data name
+    (data/<subdir>/<name>.toml), else the name relative to the current folder."""
     local = base / name
-    return local if local.exists() else resolve_data_file(name, subdir)
+    if local.exists():
+        return local
+    return shipped_file(name, subdir) or resolve_data_file(name, subdir)
+
+
+def pipeline_file(name_or_path: str | Path) -> Path:
+    """A pipeline file as given, else the shipped one of that name (data/pipelines/<name>.toml)."""
+    return resolve_data_file(str(name_or_path), "pipelines")
 
 
 def _file_digest(path: Path) -> str:
@@ -172,9 +181,10 @@ def _fill(template: str, values: dict, file: str) -> str:
 
 
 def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipeline:
-    """Parse and expand a pipeline file into tasks (nothing is computed); ``output`` replaces
-    the file's output folder."""
-    p = Path(path)
+    """Parse and expand a pipeline file (or the name of a shipped one) into tasks (nothing is computed);
+    ``output`` replaces the file's output folder. A shipped pipeline's own output folder is taken relative
+    to the current folder: nothing is written into the installed data or the source tree."""
+    p = pipeline_file(path)
     raw = load_toml(p, "pipeline file")
     file = str(p)
     top = Table(raw, file)
@@ -184,7 +194,10 @@ def read_pipeline(path: str | Path, output: str | Path | None = None) -> Pipelin
     template = pt.string("name_template", "{model}_{modeset}")
     ms_raw = pt.raw("modesets")
     pt.finish()
-    out_dir = Path(output).resolve() if output is not None else (p.parent / out_rel).resolve()
+    if output is not None:
+        out_dir = Path(output).resolve()
+    else:
+        out_dir = ((Path.cwd() if is_shipped(p) else p.parent) / out_rel).resolve()
 
     if not isinstance(ms_raw, list) or not ms_raw or not all(isinstance(m, str) for m in ms_raw):
         raise pt.error("modesets", f"must be a non-empty list of mode-set names or files, got {ms_raw!r}")
