@@ -32,7 +32,9 @@ class Modes:
 
     shapes : (ndof, n) full-length, mass-normalised (phi^T M phi = I), sign: the largest
              translational entry positive. frequencies_hz ascending; omega2 [rad^2/s^2].
-    kinds  : "axial", "bending" or "other" per mode (share of kinetic energy in x or y).
+    kinds  : per mode, from the share of kinetic energy in x: "axial", "bending" or "other" on a
+             beam along x, "x-dominant", "y-dominant" or "mixed" on any other body (see
+             :func:`classify`); ``kind_scheme`` says which ("beam" or "neutral").
     rigid  : (ndof, nr) the rigid modes removed (M-orthonormal), with their names.
     """
 
@@ -44,6 +46,7 @@ class Modes:
     rigid: np.ndarray
     rigid_names: list[str]
     info: dict = field(default_factory=dict)
+    kind_scheme: str = "beam"
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -63,6 +66,7 @@ class Modes:
             "support": self.support.to_dict(),
             "frequencies_hz": [float(f) for f in self.frequencies_hz],
             "kinds": list(self.kinds),
+            "kind_scheme": self.kind_scheme,
             "energy_share_x": [float(s) for s in self.energy_share_x],
             "rigid_modes_removed": list(self.rigid_names),
         }
@@ -76,16 +80,91 @@ def estimate_first_omega2(model: FEModel) -> float:
     return (np.pi / L) ** 4 * model.material.youngs_modulus * s.izz / (model.material.density * s.area)
 
 
+BEAM_KINDS = ("axial", "bending", "other")
+NEUTRAL_KINDS = ("x-dominant", "y-dominant", "mixed")
+BEAM_MIN_ASPECT = 2.0  # a 2D strip is a beam when its length (x) is at least this times its height (y)
+
+
+def beam_check(model: FEModel) -> tuple[bool, str]:
+    """Whether ``model`` is a beam along x, so that its modes may be called axial and bending, and why.
+
+    A beam: 1D frame elements (along x), or a 2D plane-stress part whose mesh fills its bounding
+    box (a straight strip: the area from the mass, m / (rho t), equals the box's to 1e-6) and is
+    at least ``BEAM_MIN_ASPECT`` times as long in x as high in y. Anything else (an L-shaped
+    bracket, a plate with a hole, a square, a strip along y) is not.
+    """
+    cached = model.meta.get("_beam_check")
+    if cached is not None:
+        return cached
+    out = _beam_check(model)
+    model.meta["_beam_check"] = out
+    return out
+
+
+def _beam_check(model: FEModel) -> tuple[bool, str]:
+    if model.family == "frame1d":
+        return True, "1D frame elements along x"
+    pts = model.mesh_points
+    t = model.meta.get("thickness")
+    if pts is None or len(pts) < 3 or not t:
+        return False, "no 2D mesh to judge its shape by"
+    lx, ly = (float(np.ptp(pts[:, k])) for k in (0, 1))
+    if not (lx > 0 and ly > 0):
+        return False, "its mesh has no extent in x or y"
+    area = model.mass / (model.material.density * float(t))
+    fill = area / (lx * ly)
+    if abs(fill - 1.0) > 1e-6:
+        return False, (f"its mesh fills {100 * fill:.4g} % of its {lx:.4g} m x {ly:.4g} m bounding box "
+                       "(not a straight strip)")
+    if lx < BEAM_MIN_ASPECT * ly:
+        return False, f"a {lx:.4g} m x {ly:.4g} m rectangle, length/height {lx / ly:.3g} < {BEAM_MIN_ASPECT:g}"
+    return True, f"a straight strip {lx:.4g} m long (x), {ly:.4g} m high (y)"
+
+
+def kind_scheme(model: FEModel) -> str:
+    """``"beam"`` (kinds axial, bending, other) or ``"neutral"`` (x-dominant, y-dominant, mixed)."""
+    return "beam" if beam_check(model)[0] else "neutral"
+
+
+def kind_rule(scheme: str) -> str:
+    """The rule of the mode kinds of ``scheme``, as one sentence (for files and printouts)."""
+    if scheme == "beam":
+        return ("beam along x: axial if over 80 % of a mode's kinetic energy is in x, bending if under 40 %, "
+                "else other")
+    return ("not a beam: x-dominant if over 80 % of a mode's kinetic energy is in x, y-dominant if under 20 %, "
+            "else mixed")
+
+
 def classify(model: FEModel, X: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """Mode kinds from the share of kinetic energy in x (axial) against y and theta (bending)."""
+    """Mode kinds from the share of kinetic energy in x against y and theta, and that share.
+
+    On a beam along x (:func:`beam_check`): axial (share > 0.8), bending (< 0.4), else other.
+    Elsewhere the beam words would claim what the body is not: x-dominant (> 0.8), y-dominant
+    (< 0.2), else mixed.
+    """
     MX = model.M @ X
     e = X * MX
     ex = e[model.dof_kind == DOF_U].sum(axis=0)
     ey = e[(model.dof_kind == DOF_V) | (model.dof_kind == DOF_THETA)].sum(axis=0)
     share = ex / np.maximum(ex + ey, 1e-300)
-    # thresholds leave room for the section rotation of stocky 2D beams (x share up to ~0.3 in bending)
-    kinds = ["axial" if s > 0.8 else "bending" if s < 0.4 else "other" for s in share]
+    if kind_scheme(model) == "beam":
+        # thresholds leave room for the section rotation of stocky 2D beams (x share up to ~0.3 in bending)
+        kinds = ["axial" if s > 0.8 else "bending" if s < 0.4 else "other" for s in share]
+    else:
+        kinds = ["x-dominant" if s > 0.8 else "y-dominant" if s < 0.2 else "mixed" for s in share]
     return kinds, share
+
+
+def check_direction(model: FEModel, direction: str, *, file: str | None = None, field: str = "direction") -> None:
+    """Refuse ``direction`` = "axial" or "bending" on a body that is not a beam along x (its modes
+    are never called so): one InputError saying why, and that ``"any"`` selects its modes."""
+    if direction not in ("axial", "bending"):
+        return
+    ok, why = beam_check(model)
+    if not ok:
+        raise InputError(f"is {direction!r}, a beam mode kind, but {model.name} is not a beam along x ({why}); "
+                         'use direction = "any" (its modes are x-dominant, y-dominant or mixed)',
+                         file=file, field=field)
 
 
 def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
@@ -150,7 +229,7 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
     order = np.argsort(lam)
     lam, X = lam[order], X[:, order]
     kinds, share = classify(model, X)
-    return Modes(support, lam, X, kinds, share, sys.rigid, sys.rigid_names, info)
+    return Modes(support, lam, X, kinds, share, sys.rigid, sys.rigid_names, info, kind_scheme(model))
 
 
 def _complement_basis(Mr, Rr):

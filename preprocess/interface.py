@@ -152,3 +152,54 @@ def tie_rows(tie: Tie, master: np.ndarray, ndof: int) -> sp.csr_matrix:
         vals = np.concatenate([[1.0], w * dy / J, -w * dx / J, [1.0, y0 - cy], -w, [1.0, -(x0 - cx)], -w])
         return sp.csr_matrix((vals, (rows.astype(np.int64), cols)), shape=(3, ndof))
     raise ValueError(f"interface must be one of {INTERFACES}, got {tie.kind!r}")
+
+
+def describe_ties(model) -> list[dict]:
+    """How each named node of ``model`` is tied to the mesh, as JSON-ready records (file order).
+
+    Every record has ``node`` (the label), ``tie`` ("rigid", "averaging", or "node" for a node of a
+    1D frame mesh, which needs no tie), ``mesh_nodes`` (how many mesh nodes the tie couples: 1 for a
+    frame node), ``position_m`` ([x, y] of the node [m, model frame]); 2D ties add the section's
+    extent ``section_x_m`` and ``section_y_m`` ([min, max] of its mesh nodes [m, model frame]).
+    """
+    ties = model.meta.get("ties") or {}
+    out = []
+    for label, nd in model.named_nodes.items():
+        rec = {"node": str(label), "position_m": [float(v) for v in np.asarray(nd.position, float)[:2]]}
+        tie = ties.get(label)
+        if tie is None:
+            rec.update(tie=str(nd.interface), mesh_nodes=1)
+        else:
+            xy = tie.section.xy
+            rec.update(tie=str(tie.kind), mesh_nodes=int(tie.section.dofs.size),
+                       section_x_m=[float(xy[:, 0].min()), float(xy[:, 0].max())],
+                       section_y_m=[float(xy[:, 1].min()), float(xy[:, 1].max())])
+        out.append({k: rec[k] for k in ("node", "tie", "mesh_nodes", "position_m", "section_x_m", "section_y_m")
+                    if k in rec})
+    return out
+
+
+def tie_text(rec: dict) -> str:
+    """One record of :func:`describe_ties` as text: ``1: rigid tie to 9 mesh nodes at x = 0 m (y -0.2..0.2 m)``."""
+    label, kind, n = rec.get("node", "?"), rec.get("tie", "?"), rec.get("mesh_nodes", "?")
+    pos = rec.get("position_m") or [float("nan"), float("nan")]
+    if kind == "node":
+        return f"{label}: a node of the frame mesh at x = {pos[0]:.6g} m (no tie)"
+    where = ""
+    sx, sy = rec.get("section_x_m"), rec.get("section_y_m")
+    if sx and sy:
+        xs = f"x = {sx[0]:.6g} m" if abs(sx[1] - sx[0]) <= 1e-9 * max(abs(sx[0]), abs(sx[1]), 1.0) else f"x {sx[0]:.6g}..{sx[1]:.6g} m"
+        where = f" at {xs}, y {sy[0]:.6g}..{sy[1]:.6g} m"
+    return (f"{label}: {kind} tie to {n} mesh nodes{where}; node at ({pos[0]:.6g}, {pos[1]:.6g}) m")
+
+
+def ties_lines(records: list[dict] | None) -> list[str]:
+    """Lines that tell how each named node is tied (records of :func:`describe_ties`); None: not recorded."""
+    if records is None:
+        return ["interfaces: not recorded (a file written before flexsid recorded the ties)"]
+    if not records:
+        return ["interfaces: none (the model has no named nodes)"]
+    if all(r.get("tie") == "node" for r in records):
+        labels = ", ".join(str(r.get("node", "?")) for r in records)
+        return [f"interfaces: none needed: nodes {labels} are nodes of the frame mesh"]
+    return ["interfaces (how each named node is tied to the mesh):"] + ["  " + tie_text(r) for r in records]

@@ -9,6 +9,7 @@ damping -> SID with conventions, provenance, mesh and full-field shapes.
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 from pathlib import Path
 
@@ -17,7 +18,9 @@ import numpy as np
 from flexsid import __version__
 from flexsid.errors import InputError
 from flexsid.sid import SID, CONVENTIONS, Refmod, write_sid_hdf5
+from preprocess.eigen import check_direction, kind_rule, kind_scheme
 from preprocess.fe_model import FEModel
+from preprocess.interface import describe_ties
 from preprocess.supports import end_nodes
 
 from . import stress
@@ -86,10 +89,69 @@ def _mesh_and_fields(model: FEModel, Se: np.ndarray) -> tuple[dict | None, dict 
     return {"points": pts, "cells": {k: np.asarray(v) for k, v in model.mesh_cells.items()}}, fields
 
 
-def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True) -> SID:
-    """The SID of ``model`` for the mode set (a ModeSet, a file or a name in data/modesets)."""
+STAGES = ("eigen", "static modes", "stiffening", "stresses", "write")
+
+
+def _no_stage(name: str) -> None:
+    return None
+
+
+def _prewarm_eigen(model: FEModel, ms: ModeSet, cache: SolverCache) -> None:
+    """Solve the eigenproblems of the mode set's eigen groups (one per support and direction, for
+    the largest count asked), so that build_basis finds them in the cache."""
+    from preprocess.supports import make_support
+
+    from .basis import mode_cache
+
+    for key in ("root", "tip"):
+        if getattr(ms, key) is not None:
+            model.node(getattr(ms, key), file=ms.file, field=key)
+    mc = mode_cache(model, cache)
+    largest: dict = {}
+    for g in ms.eigen:
+        for key in ("root", "tip"):
+            if getattr(g, key) is not None:
+                model.node(getattr(g, key), file=ms.file, field=f"{g.field}.{key}")
+        k = (g.support, g.root, g.tip, g.direction)
+        if k not in largest or g.count > largest[k].count:
+            largest[k] = g
+    for (support, root, tip, direction), g in largest.items():
+        mc.get(make_support(model, support, root=root, tip=tip), direction, g.count, g, ms.file)
+
+
+def mesh_provenance(model: FEModel) -> dict[str, str]:
+    """``mesh_file`` (the mesh file's name) and ``mesh_sha256`` (SHA-256 of its bytes) of a model
+    read from a mesh file; both empty strings for a model that builds its own mesh."""
+    path = model.meta.get("mesh_file")
+    if not path:
+        return {"mesh_file": "", "mesh_sha256": ""}
+    digest = model.meta.get("mesh_sha256")
+    if not digest:
+        h = hashlib.sha256()
+        try:
+            with open(path, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+            digest = h.hexdigest()
+        except OSError as exc:
+            raise InputError(f"cannot be read again for its digest: {exc.strerror or exc}", file=str(path)) from None
+    return {"mesh_file": str(path), "mesh_sha256": str(digest)}
+
+
+def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True, stage=None) -> SID:
+    """The SID of ``model`` for the mode set (a ModeSet, a file or a name in data/modesets).
+
+    ``stage``: called with the name of each stage as it begins (:data:`STAGES` but "write"), for
+    progress reports.
+    """
+    stage = stage or _no_stage
     ms = modeset if isinstance(modeset, ModeSet) else load_modeset(modeset)
+    for g in ms.eigen:
+        check_direction(model, g.direction, file=ms.file, field=g.field + ".direction")
     cache = SolverCache(model)
+    stage("eigen")
+    _prewarm_eigen(model, ms, cache)
+    stage("static modes")
     basis: Basis = build_basis(model, ms, cache)
     Se = basis.shapes
     nq = Se.shape[1]
@@ -97,6 +159,7 @@ def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True
     root = ms.root if ms.root is not None else end_nodes(model)[0]
     origin = frame_origin(model, ms.origin, root=root, file=ms.file)
 
+    stage("stiffening")
     loads = stiffening_loads(model, origin)
     G, _ = stiffening_projections(model, cache.solver(fsup), Se, loads)
     labels = list(model.named_nodes)
@@ -111,6 +174,7 @@ def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True
     Me, Ke = mo["Me"], mo["Ke"]
     De = damping_matrix(ms.damping, Me, Ke, ms.file)
     body = body_objects(mo, geo, De)
+    stage("stresses")
     frames = node_objects(model, Se, origin, geo, stress.node_sigma(model, Se))
 
     freq = np.sqrt(np.maximum(np.diag(Ke), 0.0) / np.diag(Me)) / (2 * np.pi)
@@ -130,6 +194,7 @@ def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True
                    "out-of-plane loads (a_z, omega_x/y-dot, spin products yz, zx) give no stiffening"),
         "fields": "displacement (mode, point, xyz) [m]; rotation (mode, point) [rad]; "
                   "stress (mode, point, [sxx, syy, sxy]) [Pa], averaged over the cells at a point",
+        "mode_kinds": kind_rule(kind_scheme(model)),
     }
     provenance = {
         "flexsid_version": __version__,
@@ -144,6 +209,8 @@ def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True
         "modeset_sha256": ms.sha256,
         "modeset_text": ms.text,
         "notes": json.dumps(basis.notes),
+        **mesh_provenance(model),
+        "interface_ties": json.dumps(describe_ties(model)),
     }
     if "overrides" in model.meta:
         provenance["model_overrides"] = json.dumps(model.meta["overrides"], default=str)
@@ -172,8 +239,11 @@ def _near(A: np.ndarray, B: np.ndarray, rtol: float = 1e-8) -> bool:
     return bool(np.abs(A - B).max(initial=0.0) <= rtol * max(np.abs(B).max(initial=0.0), 1e-300))
 
 
-def reduce_to_file(model: FEModel, modeset: ModeSet | str | Path, output: str | Path, *, fields: bool = True) -> SID:
-    """reduce() and write the SID to ``output`` (HDF5, atomically); returns the SID."""
-    sid = reduce(model, modeset, fields=fields)
+def reduce_to_file(model: FEModel, modeset: ModeSet | str | Path, output: str | Path, *, fields: bool = True,
+                   stage=None) -> SID:
+    """reduce() and write the SID to ``output`` (HDF5, atomically); returns the SID. ``stage`` as
+    in :func:`reduce`, called with "write" before the file is written."""
+    sid = reduce(model, modeset, fields=fields, stage=stage)
+    (stage or _no_stage)("write")
     write_sid_hdf5(sid, output)
     return sid

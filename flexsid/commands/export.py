@@ -6,12 +6,14 @@ FORMATS = ("sid_fem", "vtu")
 
 
 def add_arguments(p):
-    p.add_argument("file", help="a SID file (.sid.h5)")
-    p.add_argument("--format", required=True, choices=FORMATS, help="sid_fem (text) or vtu (mode shapes)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="the file to write")
+    p.add_argument("file", help="A SID file (.sid.h5).")
+    p.add_argument("--format", required=True, choices=FORMATS,
+                   help="The format: sid_fem (SIMPACK-style text) or vtu (the mode shapes as point fields).")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="The file to write.")
 
 
 def run(args) -> int:
+    from flexsid.console import wrote
     from flexsid.sid import read_sid_hdf5
 
     sid = read_sid_hdf5(args.file)
@@ -24,4 +26,5 @@ def run(args) -> int:
 
         write_sid_vtu(sid, args.output, source=args.file)
     print(f"{args.output}: {args.format} of {args.file} ({sid.nq} modes, {len(sid.frames)} nodes)")
+    wrote(args.output, "SID_FEM text" if args.format == "sid_fem" else "VTU")
     return 0

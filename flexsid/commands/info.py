@@ -1,14 +1,121 @@
-"""Readable summary of a SID file: mass, frequencies, mode kinds, first-order terms."""
+"""Readable summary of a SID file: mass, frequencies, mode kinds, first-order terms, provenance.
+
+Every number with its unit and frame: mass [kg]; mdCM [kg m], the centre of mass [m], node
+origins [m] and the node axes in the body frame; J [kg m^2] about the body-frame origin in body
+axes; frequencies [Hz] of the columns, sqrt(Ke_ii / Me_ii) / 2 pi. Where the model came from: its
+file and digest, the mesh file and the SHA-256 of its bytes, and how each named node is tied to
+the mesh ("not recorded" in files written before flexsid recorded them).
+"""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 
 from flexsid.sid import printable
 
+UNITS = {
+    "mass_kg": "kg",
+    "mdCM_kg_m": "kg m, body frame (first moment of mass about the body-frame origin)",
+    "centre_of_mass_m": "m, body frame",
+    "J_kg_m2": "kg m^2, about the body-frame origin, body axes (off-diagonals -int x_a x_b dm)",
+    "frequency_hz": "Hz, sqrt(Ke_ii / Me_ii) / 2 pi of each column",
+    "origin_m": "m, node position in the body frame",
+    "AP0": "node axes (columns) in body axes",
+    "max_abs_M1": "the largest |entry| of the object's M1, in the object's SI unit per unit q",
+    "position_m": "m, model frame",
+}
+
 
 def add_arguments(p):
-    p.add_argument("file", help="a SID file (.sid.h5)")
+    p.add_argument("file", help="A SID file (.sid.h5).")
+    p.add_argument("-o", "--output", "--json", dest="output", metavar="OUT.json",
+                   help="Also write every number of the summary to this JSON file (--json is the same option).")
+
+
+def _json_or(text, default):
+    try:
+        return json.loads(text)
+    except (TypeError, ValueError, RecursionError):
+        return default
+
+
+def _ties(prov: dict):
+    """The interface ties recorded in the provenance, or None (not recorded, or unreadable)."""
+    if "interface_ties" not in prov:
+        return None
+    recs = _json_or(prov["interface_ties"], None)
+    if not isinstance(recs, list) or not all(isinstance(r, dict) for r in recs):
+        return None
+    return recs
+
+
+def _mesh(prov: dict):
+    """{"file", "sha256"} of the mesh file; file None when the model made its own mesh; None: not recorded."""
+    if "mesh_file" not in prov:
+        return None
+    return {"file": prov["mesh_file"] or None, "sha256": prov.get("mesh_sha256") or None}
+
+
+def _max_m1(t):
+    if t.order < 1 or t.M1 is None:
+        return None
+    return float(np.abs(t.M1).max(initial=0.0))
+
+
+def record(sid, path=None) -> dict:
+    """Every number and text of the summary as a JSON-ready dict (units in ``units``)."""
+    prov, conv = sid.provenance, sid.conventions
+    m = sid.mass
+    md = sid.mdCM.M0[:, 0]
+    f = sid.frequencies_hz if sid.frequencies_hz is not None else [None] * sid.nq
+    kinds = sid.mode_kinds or [None] * sid.nq
+    modes_g = sid.groups.get("modes") or {}
+    types, groups = modes_g.get("types"), modes_g.get("groups")
+    modes = []
+    for i in range(sid.nq):
+        rec = {"index": i + 1, "frequency_hz": None if f[i] is None else float(f[i]), "kind": kinds[i],
+               "name": sid.refmod.ielastq[i]}
+        if isinstance(types, list) and len(types) == sid.nq:
+            rec["type"] = types[i]
+        if isinstance(groups, list) and len(groups) == sid.nq:
+            rec["group"] = groups[i]
+        modes.append(rec)
+    provenance = {k: v for k, v in prov.items() if k not in ("interface_ties", "notes", "model_overrides")}
+    if "notes" in prov:
+        provenance["notes"] = _json_or(prov["notes"], prov["notes"])
+    if "model_overrides" in prov:
+        provenance["model_overrides"] = _json_or(prov["model_overrides"], prov["model_overrides"])
+    return {
+        "file": None if path is None else str(path),
+        "model_name": prov.get("model_name"),
+        "modeset_name": prov.get("modeset_name"),
+        "frame": {"type": sid.frame_type, "support": conv.get("frame_support"), "body_origin": conv.get("body_origin")},
+        "nq": sid.nq,
+        "mass_kg": m,
+        "mdCM_kg_m": md.tolist(),
+        "centre_of_mass_m": (md / m).tolist(),
+        "J_kg_m2": sid.J.M0.tolist(),
+        "mode_normalisation": conv.get("mode_normalisation"),
+        "damping": conv.get("damping"),
+        "mode_kinds": conv.get("mode_kinds"),
+        "modes": modes,
+        "nodes": {lb: {"origin_m": n.origin.M0[:, 0].tolist(), "AP0": n.AP.M0.tolist()} for lb, n in sid.frames.items()},
+        "first_order": {
+            "body": {name: {"order": t.order, "max_abs_M1": _max_m1(t)} for name, t in sid.body_objects().items()},
+            "nodes": {lb: {on: {"order": t.order, "max_abs_M1": _max_m1(t)} for on, t in n.objects().items()}
+                      for lb, n in sid.frames.items()},
+        },
+        "mesh_file": _mesh(prov),
+        "interfaces": _ties(prov),
+        "provenance": provenance,
+        "conventions": dict(conv),
+        "units": UNITS,
+        "not_recorded": [k for k, present in (("mesh_file", "mesh_file" in prov),
+                                             ("interfaces", "interface_ties" in prov),
+                                             ("mode_kinds", "mode_kinds" in conv)) if not present],
+    }
 
 
 def summary_lines(sid) -> list[str]:
@@ -17,6 +124,8 @@ def summary_lines(sid) -> list[str]:
 
 
 def _lines(sid) -> list[str]:
+    from preprocess.interface import ties_lines
+
     def _p(text, limit=200):
         return printable(text, limit)
 
@@ -27,28 +136,56 @@ def _lines(sid) -> list[str]:
     else:
         title = f"from {_p(prov.get('source', 'an unknown source'))} {_p(prov.get('source_file', ''))}".strip()
     out.append(f"{title}: {_p(conv.get('frame_type', 'unknown'))} frame, {sid.nq} elastic coordinates")
-    m = sid.mass
-    c = sid.mdCM.M0[:, 0] / m
-    out.append(f"mass {m:.6g} kg; centre of mass ({c[0]:.6g}, {c[1]:.6g}, {c[2]:.6g}) m; "
-               f"J about the origin: xx {sid.J.M0[0, 0]:.6g}, yy {sid.J.M0[1, 1]:.6g}, zz {sid.J.M0[2, 2]:.6g} kg m^2")
+    if "model_name" in prov:
+        extra = ", ".join(x for x in (_p(prov.get("model_family", ""), 40),
+                                      f"{_p(prov['model_ndof'], 40)} DOFs" if "model_ndof" in prov else "") if x)
+        out.append(f"model: {_p(prov['model_name'])}{f' ({extra})' if extra else ''} from "
+                   f"{_p(prov.get('model_file', '?'), 400)} (sha256 {_p(prov.get('model_sha256') or '?', 80)})")
+    if "model_overrides" in prov:
+        out.append(f"model overrides: {_p(prov['model_overrides'], 400)}")
+    if "modeset_file" in prov:
+        out.append(f"mode set: {_p(prov.get('modeset_name', '?'))} from {_p(prov['modeset_file'], 400)} "
+                   f"(sha256 {_p(prov.get('modeset_sha256') or '?', 80)})")
+    mesh = _mesh(prov)
+    if mesh is None:
+        out.append("mesh file: not recorded (a file written before flexsid recorded it)")
+    elif mesh["file"] is None:
+        out.append("mesh file: none (the model file generates its mesh)")
+    else:
+        out.append(f"mesh file: {_p(mesh['file'], 400)} (sha256 {_p(mesh['sha256'] or '?', 80)})")
+    out.extend(_p(line, 400) for line in ties_lines(_ties(prov)))
+    out.append(f"units: {_p(conv.get('units', 'SI (m, kg, s, N, rad)'))}; body frame "
+               f"{_p(conv.get('frame_type', 'unknown'))}"
+               + (f", fixed by the support {_p(conv['frame_support'])}" if "frame_support" in conv else ""))
     if "body_origin" in conv:
-        out.append(f"body frame origin {_p(conv['body_origin'])}")
+        out.append(f"body frame origin: {_p(conv['body_origin'])}")
+    m = sid.mass
+    md = sid.mdCM.M0[:, 0]
+    c = md / m
+    J = sid.J.M0
+    out.append(f"mass {m:.6g} kg; mdCM ({md[0]:.6g}, {md[1]:.6g}, {md[2]:.6g}) kg m and centre of mass "
+               f"({c[0]:.6g}, {c[1]:.6g}, {c[2]:.6g}) m in the body frame")
+    out.append(f"J about the body-frame origin, body axes [kg m^2]: xx {J[0, 0]:.6g}, yy {J[1, 1]:.6g}, "
+               f"zz {J[2, 2]:.6g}, xy {J[0, 1]:.6g}, yz {J[1, 2]:.6g}, zx {J[2, 0]:.6g}")
     out.append(f"mode normalisation: {_p(conv.get('mode_normalisation', '?'))}")
     out.append(f"damping: {_p(conv.get('damping', '?'))}")
-    out.append(f"{'mode':>4}  {'f [Hz]':>12}  {'kind':8}  name")
+    out.append(f"mode kinds: {_p(conv['mode_kinds'], 400) if 'mode_kinds' in conv else 'rule not recorded'}")
+    out.append(f"{'mode':>4}  {'f [Hz]':>12}  {'kind':10}  name")
     f = sid.frequencies_hz if sid.frequencies_hz is not None else [np.nan] * sid.nq
     kinds = sid.mode_kinds or ["?"] * sid.nq
     for i in range(sid.nq):
-        out.append(f"{i + 1:>4}  {f[i]:12.6g}  {_p(kinds[i], 40):8}  {_p(sid.refmod.ielastq[i])}")
-    out.append("nodes: " + "; ".join(
+        out.append(f"{i + 1:>4}  {f[i]:12.6g}  {_p(kinds[i], 40):10}  {_p(sid.refmod.ielastq[i])}")
+    out.append("node origins [m, body frame]: " + "; ".join(
         f"{_p(lb, 80)} at ({n.origin.M0[0, 0]:.4g}, {n.origin.M0[1, 0]:.4g}, {n.origin.M0[2, 0]:.4g})"
         for lb, n in sid.frames.items()))
-    out.append("first-order terms (order 1; max |M1|, 'zero' where all vanish):")
+    out.append("first-order terms (order 1; max |M1| in SI units per unit q, 'zero' where all vanish):")
     for name, t in sid.body_objects().items():
         out.append("  " + _order_text(name, t))
     for lb, node in sid.frames.items():
         parts = [_order_text(on, t) for on, t in node.objects().items()]
         out.append(f"  node {_p(lb, 80)}: " + "; ".join(parts))
+    for note in _json_or(prov.get("notes", "[]"), []) or []:
+        out.append(f"note of the reducer: {_p(note, 400)}")
     return out
 
 
@@ -60,8 +197,13 @@ def _order_text(name, t) -> str:
 
 
 def run(args) -> int:
+    from flexsid.atomic import write_json
+    from flexsid.console import wrote
     from flexsid.sid import read_sid_hdf5
 
     sid = read_sid_hdf5(args.file)
     print("\n".join(summary_lines(sid)))
+    if args.output:
+        write_json(args.output, record(sid, args.file))
+        wrote(args.output, "JSON")
     return 0

@@ -13,22 +13,34 @@ BCS = ("free", "cantilever", "simply-supported", "pinned")
 
 
 def add_arguments(p):
-    p.add_argument("model", help="model file (TOML) or the name of a shipped model (data/models)")
-    p.add_argument("--bc", required=True, choices=BCS, help="support (frame) of the eigenproblem")
-    p.add_argument("--count", type=int, default=None, help="number of elastic modes (lowest first)")
-    p.add_argument("--fmax", type=float, default=None, help="all elastic modes below this frequency [Hz]")
-    p.add_argument("--root", default=None, help="named node held at the root (default: smallest x)")
-    p.add_argument("--tip", default=None, help="named node held laterally for simply-supported (default: largest x)")
-    p.add_argument("--json", metavar="OUT", help="write every number to this JSON file")
-    p.add_argument("--plot", metavar="PNG", help="plot the mode shapes (axial dotted, lateral solid)")
-    p.add_argument("--vtu", metavar="OUT", help="write the mode shapes as point fields of a VTU file")
+    p.add_argument("model", help="A model file (TOML) or the name of a shipped model (data/models).")
+    p.add_argument("--bc", required=True, choices=BCS, help="The support (frame) of the eigenproblem.")
+    p.add_argument("--count", type=int, default=None,
+                   help="The number of elastic modes, lowest first (default 6; not together with --fmax).")
+    p.add_argument("--fmax", type=float, default=None,
+                   help="Every elastic mode below this frequency [Hz] (not together with --count).")
+    p.add_argument("--root", default=None, help="The named node held at the root (default: the one of smallest x).")
+    p.add_argument("--tip", default=None,
+                   help="The named node held laterally for simply-supported (default: the one of largest x).")
+    p.add_argument("-o", "--output", "--json", dest="output", metavar="OUT.json",
+                   help="Write every number to this JSON file (--json is the same option).")
+    p.add_argument("--plot", metavar="PNG",
+                   help="Plot the mode shapes along the axis (x component dotted, y component solid).")
+    p.add_argument("--vtu", metavar="OUT.vtu", help="Write the mode shapes as point fields of a VTU file.")
 
 
 def run(args) -> int:
-    from preprocess.eigen import solve_modes
+    from flexsid.commands._stages import Stages
+    from flexsid.console import wrote
+    from preprocess.eigen import beam_check, kind_rule, solve_modes
+    from preprocess.interface import describe_ties, ties_lines
     from preprocess.model_file import load_model
     from preprocess.supports import make_support
+    from reducer.reduce import mesh_provenance
 
+    if args.count is not None and args.fmax is not None:
+        raise UsageError("--count and --fmax exclude each other: --count N gives the lowest N modes, "
+                         "--fmax F every mode below F Hz")
     if args.count is None and args.fmax is None:
         args.count = 6
     if args.count is not None and args.count < 1:
@@ -38,43 +50,68 @@ def run(args) -> int:
     if args.count is not None:
         check_count(args.count, "modes", field="--count")
     t0 = time.perf_counter()
-    model = load_model(args.model)
-    if args.count is not None:
-        if args.count > model.ndof:
-            raise UsageError(f"--count asks for {args.count} modes, but {model.name} has only {model.ndof} DOFs")
-        # the solver holds a few blocks of (ndof x count) float64 vectors
-        check_memory(6 * 8.0 * model.ndof * args.count, f"{args.count} mode shapes of {model.ndof} DOFs",
-                     field="--count")
-    support = make_support(model, args.bc, root=args.root, tip=args.tip)
-    for label, _ in support.holds:
-        model.node(label, field="--root/--tip")
-    modes = solve_modes(model, support, count=args.count, fmax=args.fmax)
-    wall = time.perf_counter() - t0
+    outputs = [o for o in (args.output, args.plot, args.vtu) if o]
+    with Stages(["assembly", "eigen"] + ["write"] * bool(outputs), "modes") as stages:
+        stages("assembly")
+        model = load_model(args.model)
+        if args.count is not None:
+            if args.count > model.ndof:
+                raise UsageError(f"--count asks for {args.count} modes, but {model.name} has only {model.ndof} DOFs")
+            # the solver holds a few blocks of (ndof x count) float64 vectors
+            check_memory(6 * 8.0 * model.ndof * args.count, f"{args.count} mode shapes of {model.ndof} DOFs",
+                         field="--count")
+        support = make_support(model, args.bc, root=args.root, tip=args.tip)
+        for label, _ in support.holds:
+            model.node(label, field="--root/--tip")
+        stages("eigen")
+        modes = solve_modes(model, support, count=args.count, fmax=args.fmax)
+        wall = time.perf_counter() - t0
+        ties = describe_ties(model)
+        mesh = mesh_provenance(model)
+        beam, why = beam_check(model)
 
-    print(f"{model.name}: {model.family}, {model.ndof} DOFs, mass {model.mass:.6g} kg")
-    print(f"support {support.describe()}; rigid modes removed: {', '.join(modes.rigid_names) or 'none'}")
-    print(f"{'mode':>4}  {'f [Hz]':>14}  kind")
-    for i, (f, k) in enumerate(zip(modes.frequencies_hz, modes.kinds), start=1):
-        print(f"{i:>4}  {f:14.6f}  {k}")
-    labels = [f"mode {i + 1}: {f:.4g} Hz ({k})" for i, (f, k) in enumerate(zip(modes.frequencies_hz, modes.kinds))]
-    if args.json:
-        out = {
-            "model": model.summary(),
-            "model_file": model.source,
-            "bc": args.bc,
-            **modes.to_dict(),
-            "solver": modes.info,
-            "wall_time_s": wall,
-        }
-        write_json(args.json, out)
-    if args.plot:
-        from preprocess.plots import plot_mode_shapes
+        print(f"{model.name}: {model.family}, {model.ndof} DOFs, mass {model.mass:.6g} kg")
+        if mesh["mesh_file"]:
+            print(f"mesh file: {mesh['mesh_file']} (sha256 {mesh['mesh_sha256']})")
+        else:
+            print("mesh: generated from the model file (no mesh file)")
+        for line in ties_lines(ties):
+            print(line)
+        print(f"support {support.describe()}; rigid modes removed: {', '.join(modes.rigid_names) or 'none'}")
+        print(f"mode kinds: {kind_rule(modes.kind_scheme)} ({'a beam' if beam else 'not a beam'}: {why})")
+        print(f"{'mode':>4}  {'f [Hz]':>14}  {'kind':10}  kinetic energy in x [%]")
+        for i, (f, k, s) in enumerate(zip(modes.frequencies_hz, modes.kinds, modes.energy_share_x), start=1):
+            print(f"{i:>4}  {f:14.6f}  {k:10}  {100 * s:.3g}")
+        labels = [f"mode {i + 1}: {f:.4g} Hz ({k})" for i, (f, k) in enumerate(zip(modes.frequencies_hz, modes.kinds))]
+        if outputs:
+            stages("write")
+        if args.output:
+            out = {
+                "model": model.summary(),
+                "model_file": model.source,
+                "mesh": mesh,
+                "interfaces": ties,
+                "bc": args.bc,
+                **modes.to_dict(),
+                "kind_rule": kind_rule(modes.kind_scheme),
+                "beam": {"is_beam": beam, "reason": why},
+                "units": {"frequencies_hz": "Hz", "energy_share_x": "fraction of the kinetic energy in x (0..1)",
+                          "position_m": "m, model frame", "wall_time_s": "s"},
+                "solver": modes.info,
+                "wall_time_s": wall,
+            }
+            write_json(args.output, out)
+            wrote(args.output, "JSON")
+        if args.plot:
+            from preprocess.plots import plot_mode_shapes
 
-        plot_mode_shapes(model, modes.shapes, labels, args.plot, title=f"{model.name}, {args.bc}")
-    if args.vtu:
-        from preprocess.vtu import write_fields_vtu
+            plot_mode_shapes(model, modes.shapes, labels, args.plot, title=f"{model.name}, {args.bc}")
+            wrote(args.plot, "plot")
+        if args.vtu:
+            from preprocess.vtu import write_fields_vtu
 
-        names = [f"mode_{i + 1}" for i in range(modes.count)]
-        write_fields_vtu(model, modes.shapes, names, args.vtu,
-                         field_data={"frequencies_hz": modes.frequencies_hz.reshape(1, -1)})
+            names = [f"mode_{i + 1}" for i in range(modes.count)]
+            write_fields_vtu(model, modes.shapes, names, args.vtu,
+                             field_data={"frequencies_hz": modes.frequencies_hz.reshape(1, -1)})
+            wrote(args.vtu, "VTU")
     return 0

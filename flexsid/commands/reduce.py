@@ -10,13 +10,13 @@ from flexsid.errors import UsageError
 
 
 def add_arguments(p):
-    p.add_argument("model", help="model file (TOML) or the name of a shipped model (data/models)")
+    p.add_argument("model", help="A model file (TOML) or the name of a shipped model (data/models).")
     p.add_argument("--modeset", required=True, metavar="NAME_OR_FILE",
-                   help="mode-set file, or a name in data/modesets (C1..C7, T2, T7, B2, B7, B8, ...)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.sid.h5", help="the SID file to write")
+                   help="A mode-set file, or a name in data/modesets (C1..C7, T2, T7, B2, B7, B8, ...).")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.sid.h5", help="The SID file to write.")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a model field, e.g. discretisation.elements=80 (repeatable)")
-    p.add_argument("--no-fields", action="store_true", help="leave the mesh and full-field shapes out")
+                   help="Override a model field, e.g. discretisation.elements=80 (repeatable).")
+    p.add_argument("--no-fields", action="store_true", help="Leave the mesh and full-field shapes out of the SID.")
 
 
 def _overrides(items: list[str]) -> dict:
@@ -37,26 +37,39 @@ def _overrides(items: list[str]) -> dict:
 
 
 def run(args) -> int:
+    from flexsid.commands._stages import Stages
+    from flexsid.console import wrote
+    from flexsid.sid import printable
+    from preprocess.interface import ties_lines
     from preprocess.model_file import load_model
     from reducer.basis import BasisWarning
     from reducer.modeset import check_against_model, load_modeset
-    from reducer.reduce import reduce_to_file
+    from reducer.reduce import STAGES, reduce_to_file
 
     t0 = time.perf_counter()
     overrides = _overrides(args.param)
-    model = load_model(args.model, overrides or None)
-    if overrides:
-        model.meta["overrides"] = overrides
     modeset = load_modeset(args.modeset)
-    check_against_model(modeset, model)
-    with warnings.catch_warnings():  # the reducer's warnings are printed below as notes, one line each
-        warnings.simplefilter("ignore", BasisWarning)
-        sid = reduce_to_file(model, modeset, args.output, fields=not args.no_fields)
+    with Stages(("assembly", *STAGES), "reduce") as stages:
+        stages("assembly")
+        model = load_model(args.model, overrides or None)
+        if overrides:
+            model.meta["overrides"] = overrides
+        check_against_model(modeset, model)
+        with warnings.catch_warnings():  # the reducer's warnings are printed below as notes, one line each
+            warnings.simplefilter("ignore", BasisWarning)
+            sid = reduce_to_file(model, modeset, args.output, fields=not args.no_fields, stage=stages)
     wall = time.perf_counter() - t0
     f = ", ".join(f"{x:.4g}" for x in sid.frequencies_hz)
     print(f"{args.output}: {sid.provenance['modeset_name']} on {model.name}, {sid.frame_type} frame, "
           f"{sid.nq} elastic coordinates, mass {sid.mass:.6g} kg ({wall:.2f} s)")
     print(f"  frequencies of the columns [Hz]: {f}")
+    print(f"  mode kinds: {sid.conventions.get('mode_kinds', '?')}")
+    if sid.provenance.get("mesh_file"):
+        print(f"  mesh file: {printable(sid.provenance['mesh_file'], 400)} "
+              f"(sha256 {sid.provenance.get('mesh_sha256', '?')})")
+    for line in ties_lines(json.loads(sid.provenance.get("interface_ties", "[]"))):
+        print(f"  {printable(line, 400)}")
     for note in json.loads(sid.provenance.get("notes", "[]")):
         print(f"  note: {note}")
+    wrote(args.output, "SID")
     return 0
