@@ -63,7 +63,7 @@ def test_configuration_I_table1(model):
 
 
 def test_configuration_I_is_the_linearised_state():
-    # node 2 about 1015 mm from A, node 3 at the chord length 2000 mm (issue; docs/example1.md)
+    # node 2 about 1015 mm from A, node 3 at the chord length 2000 mm (docs/example1.md)
     v = case("C1", "I").values
     assert 1010.0 < 1e3 * math.hypot(v["rho1_node2"], v["rho2_node2"]) < 1020.0
     assert abs(1e3 * math.hypot(v["rho1_node3"], v["rho2_node3"]) - 2000.0) < 0.5
