@@ -122,3 +122,17 @@ def test_links_within_the_page_resolve(page):
     assert links
     missing = sorted(set(links) - anchors(page))
     assert not missing, f"{page.name}: links to missing sections {missing}"
+
+
+def test_what_the_reducer_writes_is_in_the_glossary():
+    """Every root attribute, provenance entry and side group of a real SID has its words."""
+    from preprocess.model_file import load_model
+    from reducer.reduce import reduce
+
+    sid = reduce(load_model("paper_beam"), "C1", fields=False)
+    text = GLOSSARY.read_text(encoding="utf-8")
+    missing = [k for k in (*sid.conventions, *sid.provenance, *sid.groups) if f"`{k}`" not in text]
+    assert not missing, f"docs/sid.md does not name {missing}"
+    for group, data in sid.groups.items():
+        names = [k for k, v in data.items() if not isinstance(v, str)]  # datasets, not descriptions
+        assert all(f"`{k}`" in text for k in names), (group, names)
