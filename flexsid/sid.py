@@ -166,7 +166,8 @@ class SID:
     """The Standard Input Data of one flexible body (docs/sid.md) plus flexsid's extras.
 
     extras beyond the standard: frequencies_hz (per column, sqrt(Ke_ii/Me_ii)/2pi), mode_kinds
-    ("axial", "bending", "other"), mode_names, conventions and provenance (str -> str), mesh
+    ("axial", "bending", "other" on beams; "x-dominant", "y-dominant", "mixed" elsewhere), mode_names,
+    conventions and provenance (str -> str; provenance ``interface_ties`` is a JSON list), mesh
     ({"points": (n, 3), "cells": {meshio type: conn}}), fields (full-field shapes on the mesh
     points, arrays with the mode index first) and groups (group -> {dataset -> array}) such as
     the element-end section forces and the geometric parts of the first-order terms.

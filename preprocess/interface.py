@@ -182,11 +182,19 @@ def describe_ties(model) -> list[dict]:
 def tie_text(rec: dict) -> str:
     """One record of :func:`describe_ties` as text: ``1: rigid tie to 9 mesh nodes at x = 0 m (y -0.2..0.2 m)``."""
     label, kind, n = rec.get("node", "?"), rec.get("tie", "?"), rec.get("mesh_nodes", "?")
-    pos = rec.get("position_m") or [float("nan"), float("nan")]
+    vals = [v for k in ("position_m", "section_x_m", "section_y_m") for v in (rec.get(k) or [])]
+    scale = max([abs(float(v)) for v in vals] + [1e-300])
+
+    def clean(v):  # round-off of centroids (3e-18 m on a 0.4 m section) shown as 0
+        v = float(v)
+        return 0.0 if abs(v) < 1e-12 * scale else v
+
+    pos = [clean(v) for v in (rec.get("position_m") or [float("nan"), float("nan")])]
     if kind == "node":
         return f"{label}: a node of the frame mesh at x = {pos[0]:.6g} m (no tie)"
     where = ""
     sx, sy = rec.get("section_x_m"), rec.get("section_y_m")
+    sx, sy = ([clean(v) for v in sx] if sx else sx), ([clean(v) for v in sy] if sy else sy)
     if sx and sy:
         xs = f"x = {sx[0]:.6g} m" if abs(sx[1] - sx[0]) <= 1e-9 * max(abs(sx[0]), abs(sx[1]), 1.0) else f"x {sx[0]:.6g}..{sx[1]:.6g} m"
         where = f" at {xs}, y {sy[0]:.6g}..{sy[1]:.6g} m"

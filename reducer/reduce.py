@@ -11,13 +11,14 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 
 from flexsid import __version__
 from flexsid.errors import InputError
-from flexsid.sid import SID, CONVENTIONS, Refmod, write_sid_hdf5
+from flexsid.sid import CONVENTIONS, SID, Refmod, write_sid_hdf5
 from preprocess.eigen import check_direction, kind_rule, kind_scheme
 from preprocess.fe_model import FEModel
 from preprocess.interface import describe_ties
@@ -26,7 +27,13 @@ from preprocess.supports import end_nodes
 from . import stress
 from .basis import Basis, build_basis
 from .fields import component_masses
-from .frames import SolverCache, frame_origin, frame_support, stiffening_loads, stiffening_projections
+from .frames import (
+    SolverCache,
+    frame_origin,
+    frame_support,
+    stiffening_loads,
+    stiffening_projections,
+)
 from .modeset import Damping, ModeSet, load_modeset
 from .sid_objects import body_objects, geometric_terms, mass_objects, node_objects
 
@@ -135,7 +142,7 @@ def mesh_provenance(model: FEModel) -> dict[str, str]:
             digest = h.hexdigest()
         except OSError as exc:
             raise InputError(f"cannot be read again for its digest: {exc.strerror or exc}", file=str(path)) from None
-    return {"mesh_file": str(path), "mesh_sha256": str(digest)}
+    return {"mesh_file": os.path.abspath(str(path)), "mesh_sha256": str(digest)}
 
 
 def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True, stage=None) -> SID:

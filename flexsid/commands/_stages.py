@@ -42,7 +42,7 @@ class Stages:
         self._finish()
         self.bar.close()
 
-    def __enter__(self) -> "Stages":
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
