@@ -17,12 +17,13 @@ docs/mbs.md compares them (measured) and says why BDF is the default.
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexsid.console import progress as console_progress
+from flexsid.console import progress_enabled
 from flexsid.errors import InputError, NumericalError
 from flexsid.limits import check_count
 
@@ -32,7 +33,7 @@ INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45", "generalized-alpha")
 class IntegrationFailed(NumericalError):
     """A dynamic run that stopped (step-size floor, non-finite state); ``partial`` holds what was computed."""
 
-    def __init__(self, message: str, partial: "DynamicResult"):
+    def __init__(self, message: str, partial: DynamicResult):
         super().__init__(message)
         self.partial = partial
 
@@ -86,8 +87,9 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
              spectral_radius: float | None = None) -> DynamicResult:
     """Integrate from (t0, x0, u0) to t_end; samples at ``output_times`` or every ``output_step``.
 
-    ``stop(t, x, u) -> bool`` ends the run early (e.g. at rest). ``progress``: a tqdm bar
-    (default: when stderr is a terminal). A Ctrl-C (KeyboardInterrupt, also SIGTERM as raised by
+    ``stop(t, x, u) -> bool`` ends the run early (e.g. at rest). ``progress``: a bar of simulated time
+    through ``flexsid.console.progress``: None (default) = on a terminal and not with ``-q``, False = off,
+    True = on. A Ctrl-C (KeyboardInterrupt, also SIGTERM as raised by
     the command line) propagates with ``exc.partial``: the samples up to there, as for
     :class:`IntegrationFailed`. The sample count is checked against ``flexsid.limits``.
     """
@@ -105,17 +107,10 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
     ts_out = np.asarray(output_times, dtype=float)
     integ = make_integrator(system, method, t0, x0, u0, t_end, rtol=rtol, atol=atol, max_step=max_step,
                             project=project, step=step, spectral_radius=spectral_radius)
-    if progress is None:
-        progress = sys.stderr.isatty()
     bar = None
-    if progress:
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=float(t_end - t0), unit="s(sim)", desc=f"{system.name}", leave=False,
-                       bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
-        except ImportError:  # tqdm is optional
-            bar = None
+    if progress_enabled() if progress is None else bool(progress):  # None: on a terminal, not with -q
+        bar = console_progress(total=float(t_end - t0), unit="s(sim)", desc=f"{system.name}", enabled=True,
+                               bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
     T, X, U, L, V = [], [], [], [], []
     wall0 = time.perf_counter()
 
@@ -170,7 +165,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
                 if not (np.all(np.isfinite(xr)) and np.all(np.isfinite(ur))):
                     msg = "the state is no longer finite"
             if msg is not None:
-                if bar:
+                if bar is not None:
                     bar.close()
                 x, u = integ.state()
                 raise IntegrationFailed(
@@ -193,10 +188,10 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
                     if stop is not None and stop(T[-1], X[-1], U[-1]):
                         stopped = True
                         break
-            if bar:
+            if bar is not None:
                 bar.update(t_now - t_prev)
             t_prev = t_now
-        if bar:
+        if bar is not None:
             bar.close()
         wall = time.perf_counter() - wall0
         st = integ.stats()
@@ -206,7 +201,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
         return DynamicResult(np.array(T), np.array(X), np.array(U), np.array(L).reshape(len(T), -1), st, wall,
                              np.array(V))
     except KeyboardInterrupt as exc:
-        if bar:
+        if bar is not None:
             bar.close()
         exc.partial = partial()
         raise

@@ -6,7 +6,10 @@ system for it (a spring cut, a drive angle changed); the changes of the analysis
 carry over. Static analyses run Newton with load stepping (``mbs.statics``); dynamic ones
 integrate (``mbs.dynamics``), optionally until the kinetic energy falls below ``until_rest`` [J]
 and optionally end with a static Newton polish (``final_static``): the two routes to the
-equilibrium after a change of the system.
+equilibrium after a change of the system. Every static equilibrium reports its stability
+(``mbs.statics.Stability.as_dict``: ``stable``, ``negative_eigenvalues``, ``zero_eigenvalues``,
+``lowest_eigenvalue``, ``lowest_eigenvalue_unit``, ``tangent_dimension``; for ``final_static`` inside
+that entry) and logs a warning when it is unstable.
 
 Before the first analysis runs, every system is built (so every field checked), the memory of each
 dynamic analysis's time series is estimated against ``flexsid.limits`` and the initial state is
@@ -16,6 +19,7 @@ interrupted raises with ``exc.results``, the finished ones and itself with the s
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -34,6 +38,8 @@ STATUSES = ("finished", "failed", "interrupted")
 # a Python float in a list, its JSON copy and text (measured: 10001 samples of 47 columns, traced peak
 # 81 MiB with the JSON written; this estimate 83 MiB)
 _BYTES_STATE, _BYTES_COLUMN = 16, 170
+
+log = logging.getLogger(__name__)
 
 
 def _chain(doc: SystemDoc, name: str) -> list[dict]:
@@ -214,6 +220,7 @@ def _run_one(doc: SystemDoc, a: dict, k: int, built, states: dict, res: dict, *,
         x, lam, u = sr.x, sr.lam, np.zeros(sysm.nv)
         res["newton"] = {"iterations": sr.iterations, "load_steps": sr.load_steps, "residual": sr.residual,
                          "history": sr.history}
+        _stability(res, sr.stability, f"static analysis {a['name']!r}")
         t_end = t0
     else:
         stop = None
@@ -239,11 +246,26 @@ def _run_one(doc: SystemDoc, a: dict, k: int, built, states: dict, res: dict, *,
             sr = solver.solve(x, lam, label=f"analysis {a['name']!r} (final static)")
             x, lam, u = sr.x, sr.lam, np.zeros(sysm.nv)
             res["final_static"] = {"iterations": sr.iterations, "residual": sr.residual}
+            _stability(res["final_static"], sr.stability, f"the final static of analysis {a['name']!r}")
     res["t"] = t_end
     res["final"] = evaluate_outputs(built, t_end, x, u, lam, doc.outputs)
     res["wall_s"] = time.perf_counter() - wall0
     res["_state"] = {"t": t_end, "x": x, "u": u, "lam": lam}
     states[a["name"]] = {"t": t_end, "x": x, "u": u}
+
+
+def _stability(res: dict, stab, what: str) -> None:
+    """The stability keys of a static equilibrium into ``res`` (``mbs.statics.Stability.as_dict``); a
+    warning when it is unstable."""
+    if stab is None:
+        return
+    res.update(stab.as_dict())
+    if not stab.stable:
+        n = stab.negative
+        log.warning(f"{what} converged to an unstable equilibrium: {n} negative eigenvalue{'s' if n != 1 else ''} "
+                    f"of the tangent stiffness (lowest {stab.eigenvalues[0]:.4g} {stab.lowest_unit}); start it "
+                    "from the other side: another initial position or angle of the bodies in the system file, "
+                    "or from = a damped dynamic analysis with until_rest")
 
 
 def _series(built, doc, sysm, dr) -> dict:

@@ -15,15 +15,38 @@ Load stepping: the load factor goes 1/n, 2/n, ..., 1; a step that fails to conve
 (down to ``min_step``). Each Newton step is damped by backtracking on the scaled residual norm.
 When it does not converge, :class:`flexsid.errors.NumericalError` says at which load factor, after
 how many iterations, the residual, and which equation is furthest from balance.
+
+Stability of the equilibrium found (:func:`stability`): the eigenvalues of the tangent stiffness on
+the constraint manifold, K_T = -Z^T d(Q - Gf^T lambda)/dxi Z at fixed lambda (so the multipliers times
+the constraint Hessian are included), Z an orthonormal basis of the null space of G. Coordinates are
+scaled so that an elastic coordinate is the displacement of its mode [m]: K_T is in N/m for
+translations and mode displacements, N m/rad for rotations. A negative eigenvalue is a direction in
+which the potential decreases: the equilibrium is unstable (an inverted pendulum).
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from flexsid.errors import NumericalError
+
+log = logging.getLogger(__name__)
+
+# Central-difference step of the tangent stiffness, in scaled coordinates (m, rad, mode displacement m):
+# truncation error h^2 / 6 of the third derivative (1e-11 relative for a geometry of metres) and rounding
+# eps |Q| / h (2e-11 relative where the forces are of the order of the stiffness times a metre).
+STABILITY_STEP = 1e-5
+# An eigenvalue of K_T counts as zero when |lambda_i| <= ZERO_RTOL * max |lambda| (the largest magnitude of
+# K_T's eigenvalues or of those of K before the projection, whichever is larger). Relative to the largest
+# because the finite-difference error of K_T is a fraction of its entries, and by Weyl's inequality it moves
+# every eigenvalue by at most its norm (= the largest |lambda| times that fraction): 1e-9 is some 50 times the
+# error estimate above (measured: the eigenvalues of a flexible pendulum at steps 1e-7 ... 1e-4 agree to 1e-15
+# of the largest), and 200 times below the ratio 2e-7 of the lowest eigenvalue of the 2 m steel beam inverted on a
+# pin (-114, tests/test_statics_stability.py) to its largest (the third axial mode, 6.5e8 N/m).
+ZERO_RTOL = 1e-9
 
 
 def assemble(system, t: float = 0.0, x0=None, u0=None, *, detect_redundant: bool = True):
@@ -92,6 +115,37 @@ def coloured_fd_columns(system, classes, rows, steps: np.ndarray, residual, r0: 
 
 
 @dataclass
+class Stability:
+    """The eigenvalues of the tangent stiffness on the constraint manifold (module docstring)."""
+
+    eigenvalues: np.ndarray  # (n,) ascending, scaled coordinates (N/m, N m/rad)
+    tolerance: float  # |lambda| <= tolerance counts as zero
+    lowest_unit: str | None  # the unit of eigenvalues[0] (by its eigenvector)
+    asymmetry: float = 0.0  # |K_T - K_T^T| / |K_T| (max norms; the symmetric part is used)
+
+    @property
+    def negative(self) -> int:
+        return int(np.sum(self.eigenvalues < -self.tolerance))
+
+    @property
+    def zero(self) -> int:
+        return int(np.sum(np.abs(self.eigenvalues) <= self.tolerance))
+
+    @property
+    def stable(self) -> bool:
+        """No negative eigenvalue (zero ones, e.g. a free rotation, are indifferent and allowed)."""
+        return self.negative == 0
+
+    def as_dict(self) -> dict:
+        """The result keys: stable, negative_eigenvalues, zero_eigenvalues, lowest_eigenvalue (None without
+        a free coordinate), lowest_eigenvalue_unit, tangent_dimension."""
+        low = float(self.eigenvalues[0]) if len(self.eigenvalues) else None
+        return {"stable": self.stable, "negative_eigenvalues": self.negative, "zero_eigenvalues": self.zero,
+                "lowest_eigenvalue": low, "lowest_eigenvalue_unit": self.lowest_unit if low is not None else None,
+                "tangent_dimension": len(self.eigenvalues)}
+
+
+@dataclass
 class StaticResult:
     x: np.ndarray
     lam: np.ndarray
@@ -99,6 +153,7 @@ class StaticResult:
     load_steps: list = field(default_factory=list)
     residual: float = 0.0
     history: list = field(default_factory=list)
+    stability: Stability | None = None
 
 
 class StaticSolver:
@@ -151,7 +206,12 @@ class StaticSolver:
         Fref = max(float(np.abs(ev["Q"]).max(initial=0.0)), 1e-6)
         return Fref, 1.0
 
-    def solve(self, x0, lam0=None, *, load_steps: int = 1, min_step: float = 1.0 / 1024, label: str = "static") -> StaticResult:
+    def stability(self, x, lam, s_load: float = 1.0) -> Stability:
+        """The tangent stiffness on the constraint manifold at the equilibrium (x, lam) and its eigenvalues."""
+        return stability(self.sys, x, lam, t=self.t, load_factor=s_load, solver=self)
+
+    def solve(self, x0, lam0=None, *, load_steps: int = 1, min_step: float = 1.0 / 1024, label: str = "static",
+              check_stability: bool = True) -> StaticResult:
         sysm = self.sys
         x = sysm.normalize(np.asarray(x0, dtype=float))
         lam = np.zeros(sysm.m) if lam0 is None or len(lam0) != sysm.m else np.asarray(lam0, dtype=float).copy()
@@ -175,7 +235,13 @@ class StaticSolver:
             total_it += it
             steps.append({"load_factor": s_try, "iterations": it, "residual": res})
             history += hist
-        return StaticResult(x, lam, total_it, steps, steps[-1]["residual"] if steps else 0.0, history)
+        stab = None
+        if check_stability:
+            try:
+                stab = self.stability(x, lam)
+            except (NumericalError, np.linalg.LinAlgError, ValueError) as exc:  # a diagnosis, not the result
+                log.warning(f"{label}: the stability of the equilibrium cannot be judged ({exc})")
+        return StaticResult(x, lam, total_it, steps, steps[-1]["residual"] if steps else 0.0, history, stab)
 
     def _newton(self, x, lam, s_load):
         sysm = self.sys
@@ -188,6 +254,8 @@ class StaticSolver:
         r, ev = self.residual(x, lam, s_load)
         norm = float(np.abs(r * w).max(initial=0.0))
         hist = []
+        if norm < 1e-2 * self.tol:  # already balanced (a mechanism at rest in an indifferent equilibrium)
+            return x, lam, 0, norm, hist
         for it in range(1, self.maxiter + 1):
             Jm = self.jacobian(x, lam, s_load, r, ev)
             try:
@@ -228,3 +296,60 @@ def static_equilibrium(system, x0, lam0=None, *, t: float = 0.0, load_steps: int
                        maxiter: int = 40, label: str = "static") -> StaticResult:
     """Static equilibrium from the configuration x0 (assembled); see :class:`StaticSolver`."""
     return StaticSolver(system, t, tol=tol, maxiter=maxiter).solve(x0, lam0, load_steps=load_steps, label=label)
+
+
+def _unit_of(system, w: np.ndarray) -> str:
+    """The unit of a tangent-stiffness eigenvalue from its eigenvector w (nv,) in scaled coordinates."""
+    rot = np.zeros(system.nv, dtype=bool)
+    for iv in system.iv:
+        rot[iv[3:6]] = True
+    share = float(np.sum(w[rot] ** 2) / max(float(np.sum(w**2)), 1e-300))
+    if share > 1.0 - 1e-6:
+        return "N m/rad"
+    if share < 1e-6:
+        return "N/m"
+    return "mixed: N m/rad (rotations), N/m (translations, mode displacements)"
+
+
+def stability(system, x, lam, *, t: float = 0.0, load_factor: float = 1.0, solver: StaticSolver | None = None,
+              step: float = STABILITY_STEP) -> Stability:
+    """Eigenvalues of the tangent stiffness of the equilibrium (x, lam) on the constraint manifold.
+
+    K_T = -Z^T T dr/dxi T Z with r = Q(x, 0) - Gf^T lambda at fixed lambda (central differences through
+    the solver's coloured Jacobian columns), T the scaling that makes an elastic coordinate the displacement
+    of its mode [m] (``mbs.integrator_scipy.coordinate_scales``), Z an orthonormal basis of the null space
+    of G T. Eigenvalues in N/m (translations, mode displacements) and N m/rad (rotations).
+    """
+    from .integrator_scipy import coordinate_scales
+
+    sol = solver if solver is not None else StaticSolver(system, t)
+    nv, m = system.nv, system.m
+    lam = np.zeros(m) if lam is None else np.asarray(lam, dtype=float)
+    r0, ev0 = sol.residual(x, lam, load_factor)
+    _, su = coordinate_scales(system)  # 1 / (displacement of each mode per unit coordinate)
+    steps = step * su
+    J = np.zeros((2, nv + m, nv))
+    for k, sign in enumerate((1.0, -1.0)):
+        coloured_fd_columns(system, sol.classes, sol.rows, sign * steps,
+                            lambda d: sol.residual(system.retract(x, d), lam, load_factor)[0], r0, J[k])
+    K = -0.5 * (J[0, :nv] + J[1, :nv]) * su[:, None] * su[None, :]  # central differences, scaled
+    if m:
+        Gs = ev0["G"] * su[None, :]
+        _, sv, vt = np.linalg.svd(Gs)
+        rank = int(np.sum(sv > 1e-10 * max(float(sv.max(initial=0.0)), 1e-300)))
+        Z = vt[rank:].T
+    else:
+        Z = np.eye(nv)
+    Kr = Z.T @ K @ Z
+    if not np.all(np.isfinite(Kr)):
+        raise NumericalError("the tangent stiffness of the equilibrium is not finite")
+    big = float(np.abs(Kr).max(initial=0.0))
+    asym = float(np.abs(Kr - Kr.T).max(initial=0.0)) / big if big > 0 else 0.0
+    if Kr.shape[0] == 0:
+        return Stability(np.zeros(0), 0.0, None, 0.0)
+    lam_k, vec = np.linalg.eigh(0.5 * (Kr + Kr.T))
+    # the error of K_T is a fraction of K's entries before the projection too (a free rotation: K_T = 0,
+    # and only the unprojected K, with the multipliers' part, says what "small" is)
+    ref = max(float(np.abs(lam_k).max(initial=0.0)), float(np.abs(np.linalg.eigvalsh(0.5 * (K + K.T))).max(initial=0.0)))
+    tol = ZERO_RTOL * ref
+    return Stability(lam_k, tol, _unit_of(system, Z @ vec[:, 0]), asym)
