@@ -150,6 +150,10 @@ def _fsync_dir(folder: Path) -> None:
 
 
 def _alive(pid: int) -> bool:
+    """Whether process ``pid`` of this host runs (POSIX signal 0; elsewhere assumed alive, so that
+    only age removes a temporary file: on Windows ``os.kill(pid, 0)`` would send Ctrl-C)."""
+    if os.name != "posix":
+        return True
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -239,7 +243,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
         yield tmp
         _fsync_path(tmp)
         os.chmod(tmp, mode)
-        if owner is not None and os.geteuid() == 0 and owner != (os.geteuid(), os.getegid()):
+        if owner is not None and hasattr(os, "geteuid") and os.geteuid() == 0 and owner != (os.geteuid(), os.getegid()):
             with contextlib.suppress(OSError):
                 os.chown(tmp, *owner)
         os.replace(tmp, real)

@@ -4,7 +4,7 @@ Each task's record is written atomically to ``<output>/.flexsid/tasks/<task_id>.
 SID file is in place, so a run killed at any moment (kill -9 included) loses no finished task
 and ``--resume`` redoes only the ones without a valid record. The manifest (``manifest.json``
 and ``manifest.csv``: one row per task) is rebuilt from the records. An exclusive lock on
-``<output>/.flexsid/lock`` (the ``filelock`` library: ``flock`` on POSIX, ``msvcrt.locking`` on
+``<output>/.flexsid/lock`` (the ``filelock`` library: ``flock`` on POSIX, ``LockFileEx`` on
 Windows) keeps two runs off the same folder; the operating system releases it when the process dies,
 so a killed run never leaves a stale lock. The holder writes its pid and host to ``lock.holder``.
 """

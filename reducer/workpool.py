@@ -45,8 +45,9 @@ def _watchdog(alive) -> None:
 def worker_main(conn, alive, target) -> None:
     """A worker: run ``target(payload)`` for each payload received until None or EOF."""
     ppid = os.getppid()
-    set_pdeathsig(signal.SIGKILL)  # when the forkserver ends (soon after the main process), so do we
-    signal.signal(signal.SIGUSR2, signal.SIG_DFL)  # the forkserver's own handler, inherited
+    set_pdeathsig(getattr(signal, "SIGKILL", signal.SIGTERM))  # when the forkserver ends (soon after the main process), so do we
+    if hasattr(signal, "SIGUSR2"):
+        signal.signal(signal.SIGUSR2, signal.SIG_DFL)  # the forkserver's own handler, inherited
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     if os.getppid() != ppid:  # the parent ended before the kernel was asked
@@ -123,8 +124,12 @@ def run_pool(payloads, workers: int, finished, target=None, retries: int = 1) ->
 
     # forkserver: workers fork from a clean server that imported the solver stack once, so they
     # start in milliseconds without inheriting this process's threads, BLAS or HDF5 state
-    ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(PRELOAD)
+    # (spawn where there is no forkserver: Windows)
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(PRELOAD)
+    else:
+        ctx = mp.get_context("spawn")
     queue = deque(payloads)
     attempts: dict[str, int] = {}
     pool: list[_Worker] = []
