@@ -223,7 +223,7 @@ class Table:
             return default
         return self.data[key]
 
-    def table(self, key: str, required: bool = True) -> "Table | None":
+    def table(self, key: str, required: bool = True) -> Table | None:
         if key not in self.data and not required:
             self._used.add(key)
             return None

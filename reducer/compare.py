@@ -9,8 +9,19 @@ Buckens: free with inertia relief):
 - a static load case (``reducer.loadcase``): the Ritz solution q = (X^T K X)^-1 X^T f, u = X q
   (K with K_G(N) if the load case has prestress), its displacements at the named nodes, and its
   internal forces F_n(x) = EA w1', L_b(x) = EI w2'' from the modal fields (what the SID's modal
-  stresses give a multibody code), against the FE solution and against eq. (7):
-  F_n(0) = -F_1^{1,1}, L_b(0) = -L_3^{1,1}, F_n(l) = F_1^{k,1}, L_b(l) = L_3^{k,1}.
+  stresses give a multibody code), against the FE solution and against the boundary values that
+  the loads imply (the paper's eq. 7): F_n(0) = -F_1^{1,1}, L_b(0) = -L_3^{1,1},
+  F_n(l) = F_1^{k,1}, L_b(l) = L_3^{k,1}, support reactions included.
+
+The reduced modes of a set that mixes eigenmodes and static modes are split (``mode_types``): the
+Ritz modes in the span of the set's eigenmodes are compared with the FE modes; the others, from the
+static modes, have no FE eigenfrequency to compare with and are reported by their Rayleigh quotient
+frequency.
+
+The boundary values assume loads in equilibrium on the free body (its joint forces and weight);
+:func:`equilibrium` measures the remainder, which the frame's supports take as reactions (inertia
+relief in a Buckens frame), and :func:`compare` logs a warning when it exceeds
+:data:`EQUILIBRIUM_RTOL` of the loads.
 
 All sets share one SolverCache (one factorisation per support) and one eigen solve per support.
 """
@@ -18,26 +29,32 @@ All sets share one SolverCache (one factorisation per support) and one eigen sol
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
 
+from flexsid.console import progress
 from flexsid.errors import InputError
 from preprocess.eigen import classify, solve_modes
-from preprocess.symmetry import projector
 from preprocess.fe_model import FEModel
 from preprocess.statics import StaticSolver
+from preprocess.symmetry import projector
 
 from .basis import build_basis, mode_cache
 from .frames import SolverCache, frame_support
 from .loadcase import LoadCase
 from .modeset import ModeSet, check_against_model, load_modeset
 
-
 MAX_FE_MODES = 60  # larger models: the lowest nq + 10 FE modes per support (at most this many)
 SMALL_MODEL = 2000  # up to this many DOFs: all FE modes up to 1.5 x the highest reduced frequency
+EQUILIBRIUM_RTOL = 1e-6  # out-of-balance force (moment) above this share of the loads' sum |f| (x extent): warned
+REFERENCE_LABEL = "boundary values implied by the loads"
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -56,6 +73,34 @@ class SetResult:
     mac: np.ndarray  # MAC of each reduced mode with its matched FE mode
     modes: np.ndarray = field(repr=False, default=None)  # (ndof, n) reduced modes, expanded, M-normalised
     static: dict | None = None
+    # per reduced mode: "eigen" (in the span of the set's eigenmodes) or "static" (from its static modes)
+    mode_types: list[str] = field(default_factory=list)
+    eigen_share: np.ndarray | None = None  # M-norm share of each reduced mode in the eigenmodes' span
+
+    def _mask(self, kind: str) -> np.ndarray:
+        return np.array([t == kind for t in self.mode_types], dtype=bool)
+
+    def frequency_summary(self) -> dict:
+        """The eigenmodes compared with the FE modes, the static modes by their Rayleigh quotient.
+
+        ``eigen``: count, first frequency [Hz] and its FE partner [Hz], max |f/f_FE - 1| and min MAC
+        over the reduced modes in the span of the set's eigenmodes that have an FE partner;
+        ``static``: count and the Rayleigh quotient frequencies [Hz] of the other reduced modes
+        (no FE eigenfrequency to compare with).
+        """
+        e = self._mask("eigen")
+        ok = e & (self.fe_mode_index >= 0)
+        rel = np.abs(self.frequencies_hz[ok] / self.fe_frequencies_hz[ok] - 1)
+        first = int(np.flatnonzero(e)[0]) if e.any() else None
+        return {
+            "eigen": {"count": int(e.sum()),
+                      "f1_hz": None if first is None else float(self.frequencies_hz[first]),
+                      "fe_f1_hz": None if first is None else float(self.fe_frequencies_hz[first]),
+                      "max_rel_error": float(rel.max()) if rel.size else None,
+                      "min_mac": float(self.mac[ok].min()) if ok.any() else None,
+                      "unmatched": int(np.sum(e & (self.fe_mode_index < 0)))},
+            "static": {"count": int((~e).sum()), "rayleigh_hz": self.frequencies_hz[~e].tolist()},
+        }
 
 
 @dataclass
@@ -65,6 +110,7 @@ class Comparison:
     sets: list[SetResult]
     x: np.ndarray | None = None  # stations of the internal forces [m]
     reference: dict = field(default_factory=dict)  # FE results per support
+    equilibrium: dict | None = None  # the load case's out-of-balance (see :func:`equilibrium`)
     timing_s: float = 0.0
 
     def mac_between(self, a: str, b: str) -> np.ndarray:
@@ -130,6 +176,32 @@ def _distributed(model: FEModel, lc: LoadCase):
     return q("x", gx), q("y", gy)
 
 
+def support_reactions(model: FEModel, support, solver: StaticSolver, u: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The reactions [N, N m] at the DOFs that ``support`` holds (full length, zero elsewhere) of the
+    static solution ``u`` under the loads ``f``.
+
+    From the out-of-balance of the whole body, R^T (K u - f) with R its rigid fields (K with K_G
+    where the solver's model has it: equilibrium on the deformed body, to second order), resolved
+    on the held DOFs; for the statically determinate frame supports (chord, tangent) these are the
+    reactions, for a free body none. Unlike ``solver.reactions`` this leaves out the internal forces
+    of interface ties (the master nodes of a 2D model carry no stiffness of their own).
+    """
+    from preprocess.fe_model import DOF_NAMES
+
+    out = np.zeros(model.ndof)
+    held = [model.node(lab).dofs[DOF_NAMES.index(d)] for lab, ds in support.holds for d in ds]
+    if not held:
+        return out
+    r = solver.reactions(u, f)
+    R = model.rigid_fields(tuple(np.asarray(model.node(support.holds[0][0]).position, dtype=float)[:2]))
+    A = R[held].T  # (3, number held): the resultant of unit reactions at the held DOFs
+    if len(held) > 3 or np.linalg.matrix_rank(A) < len(held):  # statically indeterminate: the solver's own
+        out[held] = r[held]
+        return out
+    out[held] = np.linalg.lstsq(A, R.T @ r, rcond=None)[0]
+    return out
+
+
 class _Reference:
     """FE solutions of the load case, one per support, with the load case's prestress.
 
@@ -165,14 +237,15 @@ class _Reference:
         self.lc = self._balanced(lc) if lc.balance_lateral else lc
         self.f = self.lc.vector(model)
         self.u_chord = self._chord_solver.solve(self.f)
+        self.added_lateral = [(n, fy) for n, _, fy in self.lc.node_forces[len(lc.node_forces):]]
 
     def _balanced(self, lc: LoadCase) -> LoadCase:
         """Correct the lateral forces at the two balance nodes so that the chord reactions vanish."""
         a, b = lc.balance_lateral
         held = [self.model.node(lab).dofs[1] for lab, _ in self.chord.holds]
-        def lateral_reactions(f):  # noqa: E306
+        def lateral_reactions(f):
             u = self._chord_solver.solve(f)
-            return self._chord_solver.reactions(u, f)[held]
+            return support_reactions(self.model, self.chord, self._chord_solver, u, f)[held]
         r0 = lateral_reactions(lc.vector(self.model))
         from preprocess import loads
         A = np.column_stack([lateral_reactions(loads.node_force(self.model, n, "y", 1.0)) for n in (a, b)])
@@ -214,7 +287,8 @@ class _Reference:
         else:
             solver = StaticSolver(self.model_g, support)
         u = solver.solve(f)
-        out = {"u": u, "reaction": solver.reactions(u, f), "solver": solver, "f": f, "lc": lc}
+        out = {"u": u, "reaction": support_reactions(self.model, support, solver, u, f), "solver": solver, "f": f,
+               "lc": lc}
         self._by_support[key] = out
         return out
 
@@ -229,12 +303,12 @@ class _Reference:
             Ru = model.rigid_fields(x0)
             a = np.linalg.solve(Ru.T @ (model.M @ Ru), Ru.T @ f)  # ax, ay, alpha of the balancing motion
             rhoA = model.material.density * model.section.area
-            qx = lambda x: qx0(x) - rhoA * a[0]  # noqa: E731  (on the axis y = 0)
-            qy = lambda x: qy0(x) - rhoA * (a[1] + a[2] * (x - x0[0]))  # noqa: E731
+            qx = lambda x: qx0(x) - rhoA * a[0]
+            qy = lambda x: qy0(x) - rhoA * (a[1] + a[2] * (x - x0[0]))
         nf = self.normal_force
         if self.normal_force_elements is not None:
             xn, Ne = self.normal_force_elements
-            nf = lambda x: Ne[np.clip(np.searchsorted(xn, x[:, :1], side="right") - 1, 0, Ne.size - 1)] * np.ones_like(x)  # noqa: E731
+            nf = lambda x: Ne[np.clip(np.searchsorted(xn, x[:, :1], side="right") - 1, 0, Ne.size - 1)] * np.ones_like(x)
         return self.model.meta["element_end_forces"](u, qx=qx, qy=qy, normal_force=nf)
 
 
@@ -255,19 +329,28 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     results: list[SetResult] = []
     ref = _Reference(model, loadcase, cache) if loadcase is not None else None
     xs = stations(model, nstations) if loadcase is not None else None
+    eq = None
+    if ref is not None:
+        eq = equilibrium(model, ref)
+        if not eq["balanced"]:
+            log.warning(equilibrium_message(loadcase, eq))
     # 1) every basis and its Ritz modes (eigen solves shared through the cache, each solved once
     #    for the largest count any set asks of it)
     _prewarm(model, sets, cache)
     built = []
+    bar = progress(total=len(sets) * (2 if ref is not None else 1), desc="compare: mode sets", unit="step")
     for ms in sets:
+        bar.set_postfix_str(f"{ms.name}: basis", refresh=False)
         basis = build_basis(model, ms, cache)
         sup = frame_support(model, ms.frame, ms.root, ms.tip)
         system = cache.system(sup)
         lam, Y = _ritz_modes(model, basis.shapes, system.rigid)
-        built.append((ms, basis, sup, system, lam, Y))
+        types, share = _eigen_attribution(model, ms, basis, cache, system.rigid, Y)
+        built.append((ms, basis, sup, system, lam, Y, types, share))
+        bar.update()
     # 2) FE modes per support, once, for what the most demanding sets of that support need
     needs: dict[str, dict] = {}
-    for ms, basis, sup, system, lam, Y in built:
+    for ms, basis, sup, system, lam, Y, _, _ in built:
         kinds, _ = classify(model, Y)
         n = needs.setdefault(sup.describe(), {"sup": sup, "system": system, "axial": 0, "bending": 0, "total": 0,
                                               "f_top": 0.0})
@@ -277,7 +360,7 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         n["f_top"] = max(n["f_top"], 1.5 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi))
     fe = {key: _fe_modes(model, n, fe_modes) for key, n in needs.items()}
     # 3) matching and the static load case
-    for ms, basis, sup, system, lam, Y in built:
+    for ms, basis, sup, system, lam, Y, types, share in built:
         fm = fe[sup.describe()]
         mac = mac_matrix(model, Y, fm.shapes)
         match = np.argmax(mac, axis=1)
@@ -290,15 +373,86 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         res = SetResult(
             name=ms.name, frame=ms.frame, support=sup.describe(), nq=basis.count, shape_names=basis.names,
             frequencies_hz=f_red, fe_frequencies_hz=fe_f, fe_mode_index=match, mac=mac_d, modes=Y,
+            mode_types=types, eigen_share=share,
         )
         if ref is not None:
+            bar.set_postfix_str(f"{ms.name}: load case", refresh=False)
             res.static = _static(model, ref, sup, basis.shapes, xs)
+            bar.update()
         results.append(res)
-    comp = Comparison(model, loadcase, results, xs, timing_s=time.perf_counter() - t0)
+    bar.close()
+    comp = Comparison(model, loadcase, results, xs, equilibrium=eq, timing_s=time.perf_counter() - t0)
     if ref is not None:
         comp.reference = {k: _reference_summary(model, ref, v, xs) for k, v in ref._by_support.items()}
     comp.timing_s = time.perf_counter() - t0
     return comp
+
+
+def equilibrium(model: FEModel, ref: _Reference, rtol: float = EQUILIBRIUM_RTOL) -> dict:
+    """The out-of-balance of the load case as the comparison applies it (``balance_lateral``
+    included): the resultant force (fx, fy) [N] and moment mz [N m] about the chord support's root
+    node (the frame origin of the chord and tangent frames), in the model's axes, which are the
+    body frame the load components are given in. It is what the statically determinate chord
+    support carries (with prestress: on the deformed body, to second order), so zero for loads in
+    equilibrium on the free body. ``balanced``: |(fx, fy)| <= ``rtol`` sum |f| and |mz| <= ``rtol``
+    sum |f| x the model's extent."""
+    from preprocess.fe_model import DOF_U, DOF_V
+
+    root = ref.chord.holds[0][0]
+    origin = np.asarray(model.node(root).position, dtype=float)[:2]
+    R = model.rigid_fields(tuple(origin))
+    r = ref._chord_solver.reactions(ref.u_chord, ref.f)
+    fx, fy, mz = (-float(v) for v in R.T @ r)  # the loads' resultant: minus what the supports carry
+    trans = (model.dof_kind == DOF_U) | (model.dof_kind == DOF_V)
+    scale = float(np.abs(ref.f[trans]).sum())
+    extent = float(np.ptp(model.dof_xy, axis=0).max())
+    tol_f, tol_m = rtol * scale, rtol * scale * extent
+    return {"force_n": [fx, fy], "moment_nm": mz, "about_node": root, "about_point_m": origin.tolist(),
+            "axes": "model (body frame of the load components)", "load_scale_n": scale,
+            "balanced": bool(np.hypot(fx, fy) <= tol_f and abs(mz) <= tol_m), "rtol": rtol,
+            "balance_lateral_added_n": {n: fy for n, fy in ref.added_lateral}}
+
+
+def equilibrium_message(lc: LoadCase, eq: dict) -> str:
+    """One line: the load case is not self-equilibrated, with its resultant and where it goes."""
+    fx, fy = eq["force_n"]
+    x0, y0 = eq["about_point_m"]
+    return (f"load case {lc.name!r} is not self-equilibrated on the free body: resultant (fx, fy) = "
+            f"({fx:.6g}, {fy:.6g}) N, mz = {eq['moment_nm']:.6g} N m about node {eq['about_node']!r} at "
+            f"({x0:.6g}, {y0:.6g}) m (model axes, the body frame of the loads); the frame's supports take it "
+            "as reactions (a Buckens frame: inertia relief)")
+
+
+def _eigen_attribution(model: FEModel, ms: ModeSet, basis, cache: SolverCache, R: np.ndarray, Y: np.ndarray):
+    """(mode_types, share): which reduced modes (M-orthonormal columns of ``Y``) lie in the span of
+    the set's eigenmodes (rigid fields ``R`` removed), by their M-norm share in it; as many as that
+    span has dimensions are "eigen", the rest "static"."""
+    types = list(basis.types)
+    if "ritz" in types:
+        # a Ritz basis mixes its shapes: the eigenmodes' span from the same set, Gram-Schmidt in
+        # order (eigenmodes first), which keeps the span of the leading columns
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gs = build_basis(model, dataclasses.replace(ms, orthonormalise="gram-schmidt"), cache)
+        E, types = gs.shapes, list(gs.types)
+    else:
+        E = basis.shapes
+    E = E[:, [t == "eigen" for t in types]]
+    n = Y.shape[1]
+    if E.shape[1] == 0:
+        return ["static"] * n, np.zeros(n)
+    if R.shape[1]:
+        E = E - R @ (R.T @ (model.M @ E))
+    G = E.T @ (model.M @ E)
+    w, V = np.linalg.eigh(0.5 * (G + G.T))
+    keep = w > 1e-12 * w.max()
+    Q = E @ (V[:, keep] / np.sqrt(w[keep]))  # M-orthonormal basis of the eigenmodes' span
+    share = np.sum((Q.T @ (model.M @ Y)) ** 2, axis=0)
+    top = np.argsort(-share, kind="stable")[: min(int(keep.sum()), n)]
+    out = ["static"] * n
+    for j in top:
+        out[int(j)] = "eigen"
+    return out, share
 
 
 def _prewarm(model: FEModel, sets: list, cache: SolverCache) -> None:
@@ -378,7 +532,7 @@ def boundary_values(model: FEModel, lc: LoadCase, reaction: np.ndarray) -> dict:
     a, b = _end_nodes(model)
     out = {}
     for label, sgn, tag in ((a, -1.0, "0"), (b, 1.0, "l")):
-        fx, fy, mz = lc.node_load(label)
+        fx, _, mz = lc.node_load(label)
         d = model.node(label).dofs
         out[f"Fn_{tag}"] = sgn * (fx + reaction[d[0]])
         out[f"Lb_{tag}"] = sgn * (mz + reaction[d[2]])

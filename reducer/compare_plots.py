@@ -1,5 +1,12 @@
-"""Figures of a mode-set comparison in the style of the paper's Figures 9-11: for each set one
-row with F_n(x) and L_b(x), the FE reference dashed, the boundary values of eq. (7) as dots."""
+"""Figures of a mode-set comparison in the style of the paper's Figures 9-11: one row per set with
+F_n(x) [N] and L_b(x) [N m] along the beam (x [m], model axes), the FE reference dashed, the
+boundary values implied by the loads (support reactions included) as dots at x = 0 and x = l.
+
+Each row has its own legend, outside the data (right of the row), naming that row's set; the row's
+title names the set, its shape count and frame. A panel whose curves vary by less than
+:data:`FLAT_RTOL` of the figure's scale of that quantity is round-off about a constant: its
+y-limits are fixed around it, so that a zero curve is drawn flat instead of autoscaled noise.
+"""
 
 from __future__ import annotations
 
@@ -7,39 +14,88 @@ import numpy as np
 
 from flexsid.atomic import atomic_path
 
+FLAT_RTOL = 1e-9  # a panel's range below this share of the figure's scale of its quantity: drawn flat
+QUANTITIES = (("Fn", "$F_n$", "N"), ("Lb", "$L_b$", "N m"))
 
-def plot_internal_forces(comp, path, title: str | None = None):
+
+def _panel_data(comp, s, key) -> list[np.ndarray]:
+    """(x, y) of what a panel draws: FE reference, the set's curve, the two boundary values."""
+    st, ref = s.static, comp.reference[s.support]
+    if "nodal_x" in ref:
+        fe = (np.asarray(ref["nodal_x"]), np.asarray(ref[f"nodal_{key}"]))
+    else:
+        fe = (np.asarray(comp.x), np.asarray(st[f"fe_{key}"]))
+    bv = st["boundary"]
+    ends = (np.array([comp.x[0], comp.x[-1]]), np.array([bv[f"{key}_0"], bv[f"{key}_l"]]))
+    return [fe, (np.asarray(comp.x), np.asarray(st[key])), ends]
+
+
+def flat_limits(values: np.ndarray, scale: float, rtol: float = FLAT_RTOL) -> tuple[float, float] | None:
+    """y-limits for a panel whose ``values`` vary by less than ``rtol`` x ``scale`` (round-off about a
+    constant): the constant +- 5 % of ``scale`` (+- 1 where the scale is zero); None otherwise."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    if np.ptp(v) > rtol * scale and scale > 0:
+        return None
+    half = 0.05 * scale if scale > 0 else 1.0
+    mid = 0.5 * (v.max() + v.min())
+    if abs(mid) <= rtol * scale:
+        mid = 0.0
+    return mid - half, mid + half
+
+
+def figure_internal_forces(comp, title: str | None = None):
+    """The matplotlib Figure of the comparison's internal forces (see the module docstring)."""
     from preprocess.plots import _pyplot
+    from reducer.compare import REFERENCE_LABEL
 
     plt = _pyplot()
     sets = [s for s in comp.sets if s.static is not None]
     n = len(sets)
-    fig, axes = plt.subplots(n, 2, figsize=(9, 1.9 * n + 0.6), squeeze=False, sharex=True)
-    x = comp.x
+    fig, axes = plt.subplots(n, 2, figsize=(11.5, 2.0 * n + 0.8), squeeze=False, sharex=True, layout="constrained")
+    data = {s.name: {key: _panel_data(comp, s, key) for key, _, _ in QUANTITIES} for s in sets}
+    # the figure's scale of each quantity; a quantity that is round-off everywhere (L_b of an axial
+    # load case) is measured against the other one (F_n x the beam's length, L_b / the length)
+    length = float(np.ptp(comp.x)) or 1.0
+    peak = {key: max((float(np.nanmax(np.abs(y))) for d in data.values() for _, y in d[key] if y.size), default=0.0)
+            for key, _, _ in QUANTITIES}
+    scale = {"Fn": max(peak["Fn"], FLAT_RTOL * peak["Lb"] / length),
+             "Lb": max(peak["Lb"], FLAT_RTOL * peak["Fn"] * length)}
     for i, s in enumerate(sets):
-        st = s.static
-        ref = comp.reference[s.support]
-        bv = st["boundary"]
-        for j, (key, label, unit) in enumerate((("Fn", "$F_n$", "N"), ("Lb", "$L_b$", "N m"))):
+        for j, (key, label, unit) in enumerate(QUANTITIES):
             ax = axes[i][j]
-            if "nodal_x" in ref:
-                ax.plot(ref["nodal_x"], ref[f"nodal_{key}"], "--", color="0.35", lw=1.2, label="FE (ref)")
-            else:
-                ax.plot(x, st[f"fe_{key}"], "--", color="0.35", lw=1.2, label="FE (ref)")
-            ax.plot(x, st[key], "-", color="C3", lw=1.3, label=s.name)
-            ax.plot([x[0], x[-1]], [bv[f"{key}_0"], bv[f"{key}_l"]], "o", color="k", ms=4, label="eq. (7)")
+            (xf, yf), (xs, ys), (xe, ye) = data[s.name][key]
+            ax.plot(xf, yf, "--", color="0.35", lw=1.2, label="FE reference")
+            ax.plot(xs, ys, "-", color="C3", lw=1.3, label=f"{s.name} ({s.nq} shapes)")
+            ax.plot(xe, ye, "o", color="k", ms=4, label=REFERENCE_LABEL, zorder=5, clip_on=False)
             ax.set_ylabel(f"{label} [{unit}]", fontsize=8)
             ax.tick_params(labelsize=7)
-            ax.text(0.02, 0.88, f"{s.name} ({s.nq})", transform=ax.transAxes, fontsize=8, weight="bold")
-            if i == 0:
-                ax.legend(fontsize=6, loc="lower right" if j == 1 else "upper right")
+            ax.margins(x=0.03, y=0.08)  # the end markers clear of the spines
+            lim = flat_limits(np.concatenate([yf, ys, ye]), scale[key])
+            if lim is not None:
+                ax.set_ylim(*lim)
+                ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+            if j == 0:
+                ax.set_title(f"{s.name}: {s.nq} shapes, {s.frame} frame", loc="left", fontsize=8, weight="bold")
+        # one legend per row, outside the data: right of the row's right panel
+        axes[i][1].legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=7, frameon=False,
+                          borderaxespad=0.0)
     for ax in axes[-1]:
-        ax.set_xlabel("x [m]", fontsize=8)
+        ax.set_xlabel("x [m] (along the beam, model axes)", fontsize=8)
     fig.suptitle(title or f"{comp.model.name}: {comp.loadcase.name}", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.25 / (1.9 * n + 0.6)))
+    return fig
+
+
+def plot_internal_forces(comp, path, title: str | None = None) -> None:
+    """Write :func:`figure_internal_forces` to ``path`` (PNG, atomically)."""
+    from preprocess.plots import _pyplot
+
+    fig = figure_internal_forces(comp, title)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    _pyplot().close(fig)
 
 
 def csv_table(comp):

@@ -46,7 +46,6 @@ from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
 from flexsid.schema import Table, is_label, load_toml, show
 
-
 # the tables of a load-case file and their keys (declared before reading, for "did you mean" hints)
 KEYS = {
     "loadcase": ("name", "description"),
@@ -72,11 +71,11 @@ class LoadCase:
     balance_lateral: list[str] = field(default_factory=list)
     description: str = ""
 
-    def rotated(self, phi: float) -> "LoadCase":
+    def rotated(self, phi: float) -> LoadCase:
         """The same physical loads resolved in a frame rotated by ``phi`` [rad] about z (forces,
         gravity and line-load vectors turn by -phi; torques stay)."""
         c, s = np.cos(phi), np.sin(phi)
-        rot = lambda fx, fy: (c * fx + s * fy, -s * fx + c * fy)  # noqa: E731
+        rot = lambda fx, fy: (c * fx + s * fy, -s * fx + c * fy)
         out = dataclasses.replace(self, node_forces=[(n, *rot(fx, fy)) for n, fx, fy in self.node_forces],
                                   line_loads=[], gravity=None if self.gravity is None else rot(*self.gravity))
         for ll in self.line_loads:

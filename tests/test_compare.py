@@ -139,7 +139,7 @@ def test_compare_cli_outputs(tmp_path, capsys):
                "--json", str(js), "--plot", str(png), "--csv", str(csv)])
     assert rc == 0
     out = capsys.readouterr().out
-    assert "C7" in out and "eq.(7)" in out
+    assert "C7" in out and "boundary values implied by the loads" in out
     data = json.loads(js.read_text())
     assert [s["name"] for s in data["sets"]] == ["C1", "C7", "B8"]
     assert "C1|C7" in data["mac_between_sets"]

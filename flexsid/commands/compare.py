@@ -1,23 +1,45 @@
 """Compare mode sets of a model: reduced frequencies and MAC against the FE model, and, for a
-static load case, the Ritz displacements and internal forces F_n(x), L_b(x) of every set."""
+static load case, the Ritz displacements and internal forces F_n(x), L_b(x) of every set.
+
+Printed: one frequency line per set, its eigenmodes (the reduced modes in the span of the set's
+eigenmodes, compared with the FE modes of the frame's support) apart from its static modes (no FE
+eigenfrequency to compare with: their Rayleigh quotient frequency [Hz]); with ``--load``, the load
+case's equilibrium (resultant force [N] and moment [N m] about the chord frame's root node, model
+axes; a warning when it is not self-equilibrated) and the internal forces at the beam's ends [N,
+N m] against the boundary values implied by the loads. Written only when asked: ``-o/--output``
+(alias ``--json``) every number as JSON, ``--csv`` the internal forces along the beam, ``--plot``
+their figure.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from flexsid.atomic import write_json, write_text
+from flexsid.atomic import write_json
+from flexsid.console import wrote
 from flexsid.errors import UsageError
 
 
 def add_arguments(p):
-    p.add_argument("model", help="model file (TOML) or shipped model name")
-    p.add_argument("--modesets", required=True, help="comma-separated mode-set names or files, e.g. C1,C2,C7,B8")
-    p.add_argument("--load", metavar="LOADCASE", help="static load case (TOML file or name in data/loadcases)")
-    p.add_argument("--reference", choices=("fe",), default="fe", help="reference solution (the full FE model)")
-    p.add_argument("--json", metavar="OUT", help="write every number to JSON")
-    p.add_argument("--plot", metavar="PNG", help="internal forces per set, paper Figures 9-11 style")
-    p.add_argument("--csv", metavar="OUT", help="internal forces along the beam as CSV")
-    p.add_argument("--stations", default="201", help="stations along 1D beams, a positive integer (default 201)")
+    p.add_argument("model", help="The model file (TOML) or the name of a shipped model (data/models).")
+    p.add_argument("--modesets", required=True,
+                   help="The mode sets to compare, comma-separated names (data/modesets) or files, e.g. C1,C2,C7,B8.")
+    p.add_argument("--load", metavar="LOADCASE",
+                   help="A static load case: a load-case file (TOML, docs/loadcases.md) or the name of a shipped "
+                        "one (data/loadcases).")
+    p.add_argument("--reference", choices=("fe",), default="fe",
+                   help="The reference solution: the full FE model (the only choice).")
+    p.add_argument("-o", "--output", "--json", dest="output", metavar="OUT.json",
+                   help="Write every number to this JSON file (--json is the same option).")
+    p.add_argument("--plot", metavar="PNG",
+                   help="Draw the internal forces of every set against the FE solution into this PNG file "
+                        "(needs --load).")
+    p.add_argument("--csv", metavar="OUT.csv",
+                   help="Write the internal forces along the beam to this CSV file: x, the FE solution's and "
+                        "every set's F_n [N] and L_b [N m] (needs --load).")
+    p.add_argument("--stations", default="201",
+                   help="The number of stations along a 1D beam where internal forces are reported, a positive "
+                        "integer (default 201).")
 
 
 def stations_arg(text) -> int:
@@ -46,6 +68,107 @@ def _tolist(v):
     return v
 
 
+def _hz_list(values, n: int = 4) -> str:
+    """Frequencies [Hz] for a table cell: at most ``n`` of them, 4 significant digits."""
+    if not values:
+        return "-"
+    text = ", ".join(f"{v:.4g}" for v in values[:n])
+    return text + (f", ... ({len(values)})" if len(values) > n else "")
+
+
+def frequency_lines(comp) -> list[str]:
+    """The frequency table: per set its eigenmodes against the FE modes, its static modes apart."""
+    w = max([6] + [len(s.name) for s in comp.sets])
+    lines = [
+        ("frequencies: the Ritz modes of each set's span (the frame's rigid modes removed) matched by the MAC to the "
+         "FE modes of the frame's support;"),
+        ("  eigenmodes: those in the span of the set's eigenmodes, compared with their FE partners; static modes: the "
+         "others, which have no FE eigenfrequency (their Rayleigh quotient frequency, not an error)"),
+        f"{'':>{w}} {'':>8} {'':>3}  {' eigenmodes ':-^51}    {' static modes ':-^20}",
+        (f"{'set':>{w}} {'frame':>8} {'nq':>3}  {'n':>3} {'f1 [Hz]':>11} {'FE f1 [Hz]':>11} {'max |f/f_FE-1|':>14}"
+         f" {'min MAC':>8}    {'n':>3}  Rayleigh f [Hz]"),
+    ]
+    for s in comp.sets:
+        fs = s.frequency_summary()
+        e, st = fs["eigen"], fs["static"]
+        if e["count"]:
+            fe1 = "-" if e["fe_f1_hz"] is None or not np.isfinite(e["fe_f1_hz"]) else f"{e['fe_f1_hz']:11.5f}"
+            err = "-" if e["max_rel_error"] is None else f"{e['max_rel_error']:14.2e}"
+            mac = "-" if e["min_mac"] is None else f"{e['min_mac']:8.4f}"
+            eig = f"{e['count']:>3} {e['f1_hz']:11.5f} {fe1:>11} {err:>14} {mac:>8}"
+        else:
+            eig = f"{0:>3} {'-':>11} {'-':>11} {'-':>14} {'-':>8}"
+        extra = f"  ({e['unmatched']} above the FE modes computed)" if e["unmatched"] else ""
+        lines.append(f"{s.name:>{w}} {s.frame:>8} {s.nq:>3}  {eig}    {st['count']:>3}  "
+                     f"{_hz_list(st['rayleigh_hz'])}{extra}")
+    return lines
+
+
+def equilibrium_line(eq: dict) -> str:
+    fx, fy = eq["force_n"]
+    x0, y0 = eq["about_point_m"]
+    state = (f"balanced to {eq['rtol']:g} of the loads" if eq["balanced"]
+             else "NOT self-equilibrated: the frame's supports take the remainder")
+    return (f"resultant of the loads (fx, fy) = ({fx:.4g}, {fy:.4g}) N, mz = {eq['moment_nm']:.4g} N m about node "
+            f"{eq['about_node']!r} at ({x0:g}, {y0:g}) m, model axes: {state}")
+
+
+def load_case_lines(comp) -> list[str]:
+    """The internal forces at the ends of every set against the FE solution and the boundary values."""
+    from reducer.compare import REFERENCE_LABEL
+
+    lc = comp.loadcase
+    lines = [f"load case: {lc.name}"]
+    if comp.equilibrium is not None:
+        lines.append(equilibrium_line(comp.equilibrium))
+    # the boundary values, once, or per frame where the frames' supports carry different reactions
+    rows: dict[str, dict] = {}
+    for s in comp.sets:
+        rows.setdefault(s.frame, s.static["boundary"])
+    vals = list(rows.values())
+    same = all(np.allclose([v[k] for k in sorted(v)], [vals[0][k] for k in sorted(vals[0])], rtol=1e-9, atol=1e-9)
+               for v in vals)
+    ref_rows = [(REFERENCE_LABEL, vals[0])] if same else [(f"{REFERENCE_LABEL} ({f})", v)
+                                                          for f, v in rows.items()]
+    w = max([6] + [len(s.name) for s in comp.sets] + [len(r[0]) for r in ref_rows])
+    lines.append(f"{'set':<{w}}  {'Fn(0) [N]':>10} {'Fn(l) [N]':>10} {'Lb(0) [N m]':>12} {'Lb(l) [N m]':>12}   "
+                 f"{'Fn max err [N]':>14} {'Fn L2 [N]':>10} {'Lb max err [N m]':>16} {'Lb L2 [N m]':>12}"
+                 "   (errors against the FE solution)")
+    for label, bv in ref_rows:
+        lines.append(f"{label:<{w}}  {bv['Fn_0']:10.2f} {bv['Fn_l']:10.2f} {bv['Lb_0']:12.3f} {bv['Lb_l']:12.3f}")
+    for s in comp.sets:
+        st = s.static
+        e = st["errors_vs_fe"]
+        lines.append(f"{s.name:<{w}}  {st['Fn'][0]:10.2f} {st['Fn'][-1]:10.2f} {st['Lb'][0]:12.3f} "
+                     f"{st['Lb'][-1]:12.3f}   {e['Fn']['max']:14.3f} {e['Fn']['l2']:10.3f} {e['Lb']['max']:16.3f} "
+                     f"{e['Lb']['l2']:12.3f}")
+    return lines
+
+
+def record(comp) -> dict:
+    """Every number of a comparison, JSON-ready."""
+    from reducer.compare import REFERENCE_LABEL
+
+    model, lc = comp.model, comp.loadcase
+    return _tolist({
+        "model": model.summary(), "model_file": model.source,
+        "loadcase": None if lc is None else {"name": lc.name, "file": lc.file, "equilibrium": comp.equilibrium},
+        "timing_s": comp.timing_s,
+        "x": comp.x,
+        "reference": comp.reference,
+        "reference_label": REFERENCE_LABEL,
+        "sets": [{
+            "name": s.name, "frame": s.frame, "support": s.support, "nq": s.nq, "shapes": s.shape_names,
+            "frequencies_hz": s.frequencies_hz, "fe_frequencies_hz": s.fe_frequencies_hz,
+            "fe_mode_index": s.fe_mode_index, "mac": s.mac, "mode_types": s.mode_types,
+            "frequency_summary": s.frequency_summary(),
+            "static": None if s.static is None else {k: v for k, v in s.static.items()},
+        } for s in comp.sets],
+        "mac_between_sets": {f"{a.name}|{b.name}": comp.mac_between(a.name, b.name)
+                             for i, a in enumerate(comp.sets) for b in comp.sets[i + 1:]},
+    })
+
+
 def run(args) -> int:
     from preprocess.model_file import load_model
     from reducer.compare import compare
@@ -62,49 +185,21 @@ def run(args) -> int:
     comp = compare(model, names, lc, nstations=nstations)
 
     print(f"{model.name}: {model.family}, {model.ndof} DOFs; {len(comp.sets)} mode sets in {comp.timing_s:.2f} s")
-    print(f"{'set':>6} {'frame':>8} {'nq':>3}  {'f1 [Hz]':>10} {'FE f1':>10}  {'max |df/f|':>10}  {'min MAC':>7}"
-          "   (over the reduced modes matched to FE modes)")
-    for s in comp.sets:
-        ok = s.fe_mode_index >= 0
-        rel = np.abs(s.frequencies_hz[ok] / s.fe_frequencies_hz[ok] - 1)
-        print(f"{s.name:>6} {s.frame:>8} {s.nq:>3}  {s.frequencies_hz[0]:10.5f} {s.fe_frequencies_hz[0]:10.5f}  "
-              f"{rel.max(initial=0.0):10.2e}  {np.min(s.mac[ok], initial=1.0):7.4f}"
-              + (f"  ({np.sum(~ok)} above the FE modes computed)" if np.any(~ok) else ""))
+    print("\n".join(frequency_lines(comp)))
     if lc is not None:
-        print(f"\nload case: {lc.name}")
-        print(f"{'set':>6}  {'Fn(0)':>8} {'Fn(l)':>8} {'Lb(0)':>8} {'Lb(l)':>8}   {'Fn max err':>10} {'Fn L2':>8}"
-              f" {'Lb max err':>10} {'Lb L2':>8}")
-        s0 = comp.sets[0]
-        bv = s0.static["boundary"]
-        print(f"{'eq.(7)':>6}  {bv['Fn_0']:8.2f} {bv['Fn_l']:8.2f} {bv['Lb_0']:8.3f} {bv['Lb_l']:8.3f}")
-        for s in comp.sets:
-            st = s.static
-            e = st["errors_vs_fe"]
-            print(f"{s.name:>6}  {st['Fn'][0]:8.2f} {st['Fn'][-1]:8.2f} {st['Lb'][0]:8.3f} {st['Lb'][-1]:8.3f}   "
-                  f"{e['Fn']['max']:10.3f} {e['Fn']['l2']:8.3f} {e['Lb']['max']:10.3f} {e['Lb']['l2']:8.3f}")
-    if args.json:
-        out = {
-            "model": model.summary(), "model_file": model.source,
-            "loadcase": None if lc is None else {"name": lc.name, "file": lc.file},
-            "timing_s": comp.timing_s,
-            "x": comp.x,
-            "reference": comp.reference,
-            "sets": [{
-                "name": s.name, "frame": s.frame, "support": s.support, "nq": s.nq, "shapes": s.shape_names,
-                "frequencies_hz": s.frequencies_hz, "fe_frequencies_hz": s.fe_frequencies_hz,
-                "fe_mode_index": s.fe_mode_index, "mac": s.mac,
-                "static": None if s.static is None else {k: v for k, v in s.static.items()},
-            } for s in comp.sets],
-            "mac_between_sets": {f"{a.name}|{b.name}": comp.mac_between(a.name, b.name)
-                                 for i, a in enumerate(comp.sets) for b in comp.sets[i + 1:]},
-        }
-        write_json(args.json, _tolist(out))
+        print()
+        print("\n".join(load_case_lines(comp)))
+    if args.output:
+        write_json(args.output, record(comp))
+        wrote(args.output, "comparison (JSON)")
     if args.plot:
         from reducer.compare_plots import plot_internal_forces
 
         plot_internal_forces(comp, args.plot)
+        wrote(args.plot, "internal forces (PNG)")
     if args.csv:
-        from reducer.compare_plots import csv_text
+        from reducer.compare_plots import write_csv
 
-        write_text(args.csv, csv_text(comp))
+        write_csv(comp, args.csv)
+        wrote(args.csv, "internal forces (CSV)")
     return 0
