@@ -350,6 +350,7 @@ def stability(system, x, lam, *, t: float = 0.0, load_factor: float = 1.0, solve
     lam_k, vec = np.linalg.eigh(0.5 * (Kr + Kr.T))
     # the error of K_T is a fraction of K's entries before the projection too (a free rotation: K_T = 0,
     # and only the unprojected K, with the multipliers' part, says what "small" is)
-    ref = max(float(np.abs(lam_k).max(initial=0.0)), float(np.abs(np.linalg.eigvalsh(0.5 * (K + K.T))).max(initial=0.0)))
+    ref = max(float(np.abs(lam_k).max(initial=0.0)),
+              float(np.abs(np.linalg.eigvalsh(0.5 * (K + K.T))).max(initial=0.0)))
     tol = ZERO_RTOL * ref
     return Stability(lam_k, tol, _unit_of(system, Z @ vec[:, 0]), asym)
