@@ -212,6 +212,9 @@ def _check_cells(xy, conn, ctype, nc, scale, file, field_name):
         raise InputError(f"element {k} (0-based, 2D cells in file order) is inverted: negative Jacobian "
                          f"(corners must run counterclockwise, or the cell is not convex); {hint}",
                          file=file, field=field_name)
+    # quadratic cells: the geometry is the straight-sided corner mesh, so every midside node must sit
+    # at its edge's midpoint (and a quad9's centre node at the corners' mean); a curved (isoparametric)
+    # cell would be straightened silently, which changes its area and stiffness: refused with the fix
     for node, i, j in _MIDSIDE.get(ctype, []):
         want = c.mean(axis=1) if i < 0 else 0.5 * (c[:, i] + c[:, j])
         edge = np.linalg.norm(c[:, (i if i >= 0 else 0)] - c[:, (j if j >= 0 else 2)], axis=1)
@@ -219,8 +222,12 @@ def _check_cells(xy, conn, ctype, nc, scale, file, field_name):
         badm = off > 1e-6 * edge
         if badm.any():
             k = int(np.flatnonzero(badm)[0])
-            raise InputError(f"element {k} (0-based) has a curved edge or a misplaced midside node "
-                             f"(node {node} off by {off[k]:.3g} m); flexsid uses straight-sided cells",
+            where = "the cell centre" if i < 0 else f"the midpoint of edge {i}-{j}"
+            raise InputError(f"element {k} (0-based) is curved: its node {node} lies {off[k]:.3g} m off {where} "
+                             f"({off[k] / edge[k]:.2g} of the edge; {int(badm.sum())} of {badm.size} elements); "
+                             f"flexsid uses straight-sided {ctype} cells: mesh with first-order elements (they get "
+                             "quadratic fields all the same), or set Gmsh's Mesh.SecondOrderLinear = 1 (midside nodes "
+                             "at the edge midpoints)",
                              file=file, field=field_name)
 
 

@@ -402,7 +402,7 @@ def equilibrium(model: FEModel, ref: _Reference, rtol: float = EQUILIBRIUM_RTOL)
     origin = np.asarray(model.node(root).position, dtype=float)[:2]
     R = model.rigid_fields(tuple(origin))
     r = ref._chord_solver.reactions(ref.u_chord, ref.f)
-    fx, fy, mz = (-float(v) for v in R.T @ r)  # the loads' resultant: minus what the supports carry
+    fx, fy, mz = (0.0 - float(v) for v in R.T @ r)  # the loads' resultant: minus what the supports carry (no -0)
     trans = (model.dof_kind == DOF_U) | (model.dof_kind == DOF_V)
     scale = float(np.abs(ref.f[trans]).sum())
     extent = float(np.ptp(model.dof_xy, axis=0).max())

@@ -56,13 +56,13 @@ def figure_internal_forces(comp, title: str | None = None):
     n = len(sets)
     fig, axes = plt.subplots(n, 2, figsize=(11.5, 2.0 * n + 0.8), squeeze=False, sharex=True, layout="constrained")
     data = {s.name: {key: _panel_data(comp, s, key) for key, _, _ in QUANTITIES} for s in sets}
-    # the figure's scale of each quantity; a quantity that is round-off everywhere (L_b of an axial
-    # load case) is measured against the other one (F_n x the beam's length, L_b / the length)
+    # the figure's scale of each quantity: its largest value in any panel, or that of the other one
+    # converted by the beam's length (F_n x l, L_b / l) where larger, so that a quantity that is
+    # round-off everywhere (L_b of an axial pull) is measured against the loads
     length = float(np.ptp(comp.x)) or 1.0
     peak = {key: max((float(np.nanmax(np.abs(y))) for d in data.values() for _, y in d[key] if y.size), default=0.0)
             for key, _, _ in QUANTITIES}
-    scale = {"Fn": max(peak["Fn"], FLAT_RTOL * peak["Lb"] / length),
-             "Lb": max(peak["Lb"], FLAT_RTOL * peak["Fn"] * length)}
+    scale = {"Fn": max(peak["Fn"], peak["Lb"] / length), "Lb": max(peak["Lb"], peak["Fn"] * length)}
     for i, s in enumerate(sets):
         for j, (key, label, unit) in enumerate(QUANTITIES):
             ax = axes[i][j]
