@@ -81,7 +81,7 @@ def run(args) -> int:
         print(f"mode kinds: {kind_rule(modes.kind_scheme)} ({'a beam' if beam else 'not a beam'}: {why})")
         print(f"{'mode':>4}  {'f [Hz]':>14}  {'kind':10}  kinetic energy in x [%]")
         for i, (f, k, s) in enumerate(zip(modes.frequencies_hz, modes.kinds, modes.energy_share_x), start=1):
-            print(f"{i:>4}  {f:14.6f}  {k:10}  {100 * s:.3g}")
+            print(f"{i:>4}  {f:14.6f}  {k:10}  {100 * s:.1f}")
         labels = [f"mode {i + 1}: {f:.4g} Hz ({k})" for i, (f, k) in enumerate(zip(modes.frequencies_hz, modes.kinds))]
         if outputs:
             stages("write")
