@@ -508,7 +508,7 @@ def _merge(parts):
     om = np.concatenate([p.omega2 for p in parts])
     order = np.argsort(om)
     X = np.column_stack([p.shapes for p in parts])[:, order]
-    kinds = sum((list(p.kinds) for p in parts), [])
+    kinds = [k for p in parts for k in p.kinds]
     share = np.concatenate([p.energy_share_x for p in parts])
     return dataclasses.replace(parts[0], omega2=om[order], shapes=X, kinds=[kinds[i] for i in order],
                                energy_share_x=share[order])
