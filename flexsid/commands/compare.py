@@ -1,5 +1,7 @@
-"""Compare mode sets of a model: reduced frequencies and MAC against the FE model, and, for a
-static load case, the Ritz displacements and internal forces F_n(x), L_b(x) of every set.
+"""Compare mode sets of a model with its FE model: frequencies, MAC and internal forces.
+
+Reduced frequencies and MAC against the FE model, and, for a static load case, the Ritz
+displacements and internal forces F_n(x), L_b(x) of every set.
 
 Printed: one frequency line per set, its eigenmodes (the reduced modes in the span of the set's
 eigenmodes, compared with the FE modes of the frame's support) apart from its static modes (no FE
