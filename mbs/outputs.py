@@ -21,6 +21,8 @@ type                      values
 ========================  ===================================================================
 
 Every output is a dict of numbers and lists; :func:`flatten` turns it into scalar columns for CSV.
+The unit of every value is in :data:`UNITS` (:func:`unit_of`); the full evaluation carries them
+as ``units``: output name -> flattened column -> unit.
 """
 
 from __future__ import annotations
@@ -31,6 +33,62 @@ from flexsid.errors import InputError
 
 from .parameters import short
 from .rotations import planar_angle, rotvec_from_matrix
+
+# The unit of each value of an output: output type -> key -> unit (SI; "1": dimensionless). The
+# key of a flattened column (flatten) is its last name that is not an axis letter, an index, a
+# marker or a joint side; "" is the type's default. Modal coordinates q carry the unit of the
+# SID's shape normalisation: flexsid's SIDs have unit modal mass (Phi^T M Phi = 1 kg per kg),
+# so q = sqrt(modal mass) x amplitude, kg^1/2 m.
+UNITS: dict[str, dict[str, str]] = {
+    "position": {"": "m"},
+    "angle": {"": "rad"},
+    "deformation": {"theta": "rad", "displacement": "m"},
+    "reaction": {"F": "N", "L": "N m", "F_inertial": "N", "L_inertial": "N m", "point_inertial": "m",
+                 "drive_torque": "N m", "multipliers": "N or N m"},
+    "internal_forces": {"x": "m", "F_n": "N", "F_n_left": "N", "F_n_right": "N", "L_b": "N m",
+                        "L_b_left": "N m", "L_b_right": "N m", "Q": "N", "Q_left": "N", "Q_right": "N",
+                        "N_linear_left": "N", "N_linear_right": "N", "w2_prime": "1", "EA": "N"},
+    "energy": {"": "J"},
+    "coordinates": {"q": "kg^1/2 m", "position": "m", "alpha3": "rad"},
+    "force_element": {"force": "N", "torque": "N m", "length": "m", "angle": "rad", "rate": "m/s",
+                      "normal": "N", "velocity": "m/s", "potential": "J"},
+}
+_AXES = ("x", "y", "z", "i", "j")
+
+
+def unit_of(output_type: str, component: str = "", components=()) -> str:
+    """The unit of one value of an output of ``output_type``: ``component`` is its flattened
+    column within the output (``"i.F.x"``, ``"theta.z"``, ``"q3"``, ``"F_n.12"``); ``components``
+    the output's other keys (a force element's ``rate`` is rad/s beside an ``angle``). "" when the
+    type is unknown."""
+    table = UNITS.get(output_type)
+    if table is None:
+        return ""
+    parts = [p for p in str(component).split(".") if p]
+    for i in range(len(parts) - 1, -1, -1):
+        p = parts[i]
+        if p.isdigit() or (p in _AXES and (i > 0 or p not in table)):  # an index, a component, a side
+            continue
+        key = "q" if output_type == "coordinates" and p[:1] == "q" and p[1:].isdigit() else p
+        if key in table:
+            if output_type == "force_element" and key == "rate" and any(
+                    str(c).split(".")[0] == "angle" for c in components):
+                return "rad/s"
+            return table[key]
+    return table.get("", "")
+
+
+def output_units(specs: list[dict], values: dict) -> dict[str, dict[str, str]]:
+    """Output name -> flattened column (as :func:`flatten` names it, without the output's name)
+    -> unit, for the evaluated outputs ``values`` of the [[outputs]] tables ``specs``."""
+    out = {}
+    for k, o in enumerate(specs):
+        name = o.get("name") or f"output_{k}"
+        if name not in values:
+            continue
+        cols = list(flatten(values[name]))
+        out[name] = {c: unit_of(o.get("type", ""), c, cols) for c in cols}
+    return out
 
 
 def _body_R(ev, system, b):
@@ -195,7 +253,8 @@ def evaluate_outputs(built, t: float, x: np.ndarray, u: np.ndarray, lam: np.ndar
                                 "alpha3": float(planar_angle(R)), "velocity": u[sysm.iv[b][:3]].tolist(),
                                 "angular_velocity_inertial": (R @ u[sysm.iv[b][3:6]]).tolist(),
                                 "q": _body_q(sysm, x, b).tolist()}
-    return {"outputs": res, "bodies": bodies, "reactions": rx, "energy": sysm.energy(t, x, u),
+    return {"outputs": res, "units": output_units(specs, res), "bodies": bodies, "reactions": rx,
+            "energy": sysm.energy(t, x, u),
             "constraint_violation": float(np.abs(ev["g"]).max(initial=0.0))}
 
 

@@ -140,6 +140,18 @@ def plot_mode_shapes(model, shapes: np.ndarray, labels: list[str], path, title: 
 
     Returns the path written.
     """
+    plt = _pyplot()
+    fig = mode_shape_figure(model, shapes, labels, title=title, ncols=ncols, style=style)
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=130, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def mode_shape_figure(model, shapes: np.ndarray, labels: list[str], title: str = "", ncols: int = 4,
+                      style: str = "auto"):
+    """The matplotlib Figure of :func:`plot_mode_shapes` (not saved); ``fig.flexsid_style`` says
+    which style was drawn."""
     if style not in STYLES:
         raise ValueError(f"style must be one of {', '.join(STYLES)}, got {style!r}")
     plt = _pyplot()
@@ -172,10 +184,8 @@ def plot_mode_shapes(model, shapes: np.ndarray, labels: list[str], path, title: 
         fig.suptitle(title, fontsize=10)
     if style == "axis":
         fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=130, format="png", bbox_inches="tight" if style == "mesh" else None)
-    plt.close(fig)
-    return path
+    fig.flexsid_style = style
+    return fig
 
 
 def _cannot_draw(ax, label: str, why: str) -> None:
