@@ -338,3 +338,10 @@ def test_help_texts_of_these_commands_are_sentences():
            if a.help not in (None, argparse.SUPPRESS) and not isinstance(a, argparse._HelpAction)
            and not a.help.rstrip().endswith((".", ".)"))]
     assert not bad, bad
+
+
+def test_no_wrote_line_inside_json_on_stdout(c1_sid, capfd):
+    assert main(["validate", str(c1_sid), "-o", "/dev/stdout"]) == 0
+    out = capfd.readouterr().out
+    rec = json.loads(out[out.index("{"):])  # the JSON is the end of stdout: no 'wrote' line after it
+    assert rec["ok"] is True and "wrote" not in out
