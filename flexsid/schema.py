@@ -336,6 +336,11 @@ def _closest(word: str, choices) -> str | None:
     return by_lower[close[0]] if close else None
 
 
-def _did_you_mean(word: str, choices) -> str:
+def did_you_mean(word: str, choices) -> str:
+    """`` (did you mean 'x'?)`` for the choice that looks most like ``word`` (case ignored), or ""
+    (the hint of every "is not a known key" and "must be one of" message)."""
     close = _closest(word, choices)
     return f" (did you mean {close!r}?)" if close is not None else ""
+
+
+_did_you_mean = did_you_mean

@@ -78,7 +78,8 @@ class SetResult:
     eigen_share: np.ndarray | None = None  # M-norm share of each reduced mode in the eigenmodes' span
 
     def _mask(self, kind: str) -> np.ndarray:
-        return np.array([t == kind for t in self.mode_types], dtype=bool)
+        types = self.mode_types or ["eigen"] * self.frequencies_hz.size  # not attributed: all compared
+        return np.array([t == kind for t in types], dtype=bool)
 
     def frequency_summary(self) -> dict:
         """The eigenmodes compared with the FE modes, the static modes by their Rayleigh quotient.
