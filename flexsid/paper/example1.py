@@ -253,15 +253,11 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
 
 
 def paper_values_path() -> Path:
-    """Where paper_values.json is: $FLEXSID_PAPER_VALUES, else the copy shipped in data/paper/
-    (from shared/reference, transcribed and checked), else shared/reference beside the repository."""
+    """Where paper_values.json is: $FLEXSID_PAPER_VALUES, else the copy shipped in data/paper/ (the
+    paper's tables and equations, transcribed from the paper and checked)."""
     from flexsid.paths import data_dir
 
     cands = [os.environ.get("FLEXSID_PAPER_VALUES", ""), str(data_dir() / "paper" / "paper_values.json")]
-    here = Path(__file__).resolve()
-    for up in here.parents:
-        cands.append(str(up / "shared" / "reference" / "paper_values.json"))
-        cands.append(str(up.parent / "shared" / "reference" / "paper_values.json"))
     for c in cands:
         if c and Path(c).is_file():
             return Path(c)
@@ -320,35 +316,47 @@ ALL_CASES = ([(m, "I") for m in ("C1", "C7")]
 
 
 def run_all(params: dict | None = None, *, log=print) -> dict:
+    """Every case of docs/example1.md (Table 1, eqs. (8)-(11), the routes and variants of C7), with a
+    progress bar over the cases (flexsid.console.progress)."""
+    from flexsid.console import progress
+
+    bar = progress(total=len(ALL_CASES) + 8, desc="example 1", unit="case")
+
+    def case(*a, **kw):
+        c = run_case(*a, **kw)
+        bar.update(1)
+        return c
+
     cases = {}
     for model, cfg in ALL_CASES:
         if (model, cfg) == ("C7", "II"):  # the motion of Figure 7: 15 s instead of 6 s
-            c = run_case(model, cfg, {"t_release": 15.0, **(params or {})}, history=True)
+            c = case(model, cfg, {"t_release": 15.0, **(params or {})}, history=True)
         else:
-            c = run_case(model, cfg, params)
+            c = case(model, cfg, params)
         log(f"  {model:4s} configuration {cfg:2s} ({c.route}): {c.wall_s:6.1f} s")
         cases[(model, cfg)] = c
-    c = run_case("C7", "II", params, stiffening=False)
+    c = case("C7", "II", params, stiffening=False)
     log(f"  C7   configuration II without geometric stiffening ({c.route}): {c.wall_s:6.1f} s")
     cases[("C7", "II", "no-stiffening")] = c
-    c = run_case("C7", "II", params, route="static")
+    c = case("C7", "II", params, route="static")
     log(f"  C7   configuration II by statics from I: {c.wall_s:6.1f} s")
     cases[("C7", "II", "static")] = c
-    c = run_case("C7", "II", params, route="hanging")
+    c = case("C7", "II", params, route="hanging")
     log(f"  C7   configuration II by statics from the hanging beam: {c.wall_s:6.1f} s")
     cases[("C7", "II", "hanging")] = c
-    c = run_case("C7", "II", {**(params or {}), "youngs_modulus": YOUNGS * 1e6}, route="static")
+    c = case("C7", "II", {**(params or {}), "youngs_modulus": YOUNGS * 1e6}, route="static")
     log(f"  C7   configuration II, rigid beam (E x 1e6, statics from I): {c.wall_s:6.1f} s")
     cases[("C7", "II", "rigid")] = c
-    c = run_case("C7", "II", params, route="static", node_rotation="linear")
+    c = case("C7", "II", params, route="static", node_rotation="linear")
     log(f"  C7   configuration II with linear (Taylor) node frames, statics from I: {c.wall_s:6.1f} s")
     cases[("C7", "II", "linear-node-frames")] = c
-    c = run_case("C7", "I", params, node_rotation="linear")
+    c = case("C7", "I", params, node_rotation="linear")
     cases[("C7", "I", "linear-node-frames")] = c
-    c = run_case("C7", "I", {**(params or {}), "youngs_modulus": YOUNGS * 1e6})
+    c = case("C7", "I", {**(params or {}), "youngs_modulus": YOUNGS * 1e6})
     cases[("C7", "I", "rigid")] = c
-    c = run_case("C7", "I", params, stiffening=False)
+    c = case("C7", "I", params, stiffening=False)
     cases[("C7", "I", "no-stiffening")] = c
+    bar.close()
     return cases
 
 

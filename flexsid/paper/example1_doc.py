@@ -6,7 +6,7 @@ import datetime as _dt
 
 from .example1 import BEAM_MODELS, KEYS, UNIT, findings, paper_units
 
-# the issue's tolerances (positions mm, angles mrad, forces N, torques N m)
+# the tolerances of the comparison (positions mm, angles mrad, forces N, torques N m)
 TOL = {("Table 1, II", "pos"): 2.0, ("Table 1, II", "ang"): 5.0, ("Table 1, I", "pos"): 8.0,
        ("Table 1, I", "ang"): 15.0, ("load", "F"): 1.0, ("load", "L"): 0.2}
 
@@ -32,7 +32,7 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
     a("# The paper's first example, end to end\n")
     a("Schwertassek, v. Dombrowski, Wallrapp (1999), section 2.1: the rotating beam supported by a spring. "
       f"Written by `flexsid paper example1 --all` ({now}, {wall:.0f} s on this machine); every number below "
-      "is computed by that command, the paper's values are shared/reference/paper_values.json.\n")
+      "is computed by that command, the paper's values are data/paper/paper_values.json (transcribed from the paper).\n")
     a("## How it runs\n")
     a("- System files: `data/paper/example1/beam.toml` (one flexible body: the model variants C1..C7, T2, T7, "
       "B2, B7, B8 are the SID file given as `sid_file`) and `data/paper/example1/ref.toml` (the nodal model: "
@@ -68,7 +68,7 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
       "the linearized strain-displacement relations (6)\"); see the note on the w2'^2/2 term below.\n")
     # --- the comparison
     a("## Table 1 and eqs. (8)-(11): computed against the paper\n")
-    a("Deviation = computed - paper. Tolerances of the issue: configuration II positions 2 mm, angles 5 mrad; "
+    a("Deviation = computed - paper. Tolerances of the comparison: configuration II positions 2 mm, angles 5 mrad; "
       "configuration I 8 mm, 15 mrad; node loads and internal forces 1 N, 0.2 N m. Entries outside are "
       "marked **x** and discussed below.\n")
     a("| source | model | quantity | unit | paper | computed | deviation | within |\n|---|---|---|---|---|---|---|---|")
@@ -220,8 +220,8 @@ NOTES = """## Notes on the deviations
   about 1015 mm from A in configuration I (C1: |rho node 2| = 1016 mm) and node 3 at the chord length,
   2000 mm: the lateral deflection of the linear shape functions is not accompanied by the axial
   foreshortening of the bent beam (its w2'^2/2 enters the equations only as the stiffening terms, not as a
-  displacement). The paper's C1 / C7 numbers of configuration I carry exactly this (shared/reference/README.md:
-  an exact large-deformation model differs there, the paper's models do not); an implementation that
+  displacement). The paper's C1 / C7 numbers of configuration I carry exactly this (an exact
+  large-deformation model differs there, the paper's models do not); an implementation that
   reproduces the paper reproduces it.
 - **rho2 of node 3 in configuration II.** Chord models: node 3 stays on the chord axis, 2000 mm from A,
   so rho2 = -sqrt(2^2 - 0.136^2) = -1995 mm, as the paper. Tangent models: node 3 sits at origin(q) of the

@@ -4,7 +4,7 @@ Schwertassek, v. Dombrowski, Wallrapp (1999), section 3: the crank AB (0.6 m, bo
 (2 m, body 2), the rigid slider (body 3, 8.4 kg, 0.028 kg m^2, mass centre at O3 = D), revolute joints
 at A (crank angle beta prescribed by a drive), B and D, the slider on a horizontal prismatic joint through
 E = (2.6, 0); gravity -9.81 m/s^2 in y; friction zero for the equilibria (geometry reconstruction:
-shared/reference/README.md). Configuration I: the static equilibrium at beta = crank_angle (default 0),
+data/paper/paper_values.json, "geometry_reconstruction"). Configuration I: the static equilibrium at beta = crank_angle (default 0),
 configuration II: at beta = 1 rad.
 
 Models of Table 2 (system files data/paper/example2/<model>.toml; bending modes only, longitudinal
@@ -235,8 +235,8 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
 
 
 def paper_values() -> dict:
-    """paper_values.json, example 2 (the same lookup as example 1: $FLEXSID_PAPER_VALUES, the copy
-    shipped in data/paper/, or shared/reference beside the repository)."""
+    """paper_values.json, example 2 (the same lookup as example 1: $FLEXSID_PAPER_VALUES, else the copy
+    shipped in data/paper/)."""
     import json
 
     from .example1 import paper_values_path
@@ -257,7 +257,7 @@ def comparison(case: Case, pv: dict | None = None) -> list[dict]:
 
 
 # ----------------------------------------------------------------------------------------------------------
-# the motion over one crank revolution (Figures 14, 15 of the paper for model A; the issue asks for ref)
+# the motion over one crank revolution (Figures 14, 15 of the paper for model A; here also for ref)
 
 MOTION_OUTPUTS = ("nodes", "reaction_A", "friction", "crank_forces", "coupler_forces", "coupler2_forces")
 MOTION_COLUMNS = ("t", "crank_angle", "slider_x", "drive_torque", "friction_force", "normal_force", "slider_velocity",

@@ -21,6 +21,22 @@ def run_all(params: dict | None = None, *, stiffening: bool = True, log=print) -
     """Every case the document needs: configuration I of every model (and II), model A without geometric
     stiffening, B and D with the Taylor node frames, the motion of ref (two friction regularisations)
     and of A."""
+    from flexsid.console import progress
+
+    from .example2 import run_case as _case, run_motion as _motion
+
+    bar = progress(total=2 * len(MODELS) + 5 + 5 + 1, desc="example 2", unit="case")
+
+    def run_case(*a, **kw):
+        c = _case(*a, **kw)
+        bar.update(1)
+        return c
+
+    def run_motion(*a, **kw):
+        c = _motion(*a, **kw)
+        bar.update(1)
+        return c
+
     params = dict(params or {})
     cases, motions = {}, {}
     for model in MODELS:
@@ -46,6 +62,8 @@ def run_all(params: dict | None = None, *, stiffening: bool = True, log=print) -
     from .example2 import reaction_work
 
     res_work = reaction_work("A", 6.0, params)
+    bar.update(1)
+    bar.close()
     log(f"  A    work of the reactions through Gf - G over 6 s: {res_work['reaction_work']:.2f} J")
     return {"cases": cases, "motions": motions, "params": params, "reaction_work_A": res_work}
 
@@ -97,12 +115,12 @@ def document(pv: dict, res: dict, figs: dict | None, wall: float) -> str:
     a = L.append
     a("# The paper's second example: the slider crank (Table 3)\n")
     a(f"Written by `flexsid paper example2 --all` ({now}, {wall:.0f} s on this machine); every number below is "
-      "computed by that command, the paper's values are shared/reference/paper_values.json.\n")
+      "computed by that command, the paper's values are data/paper/paper_values.json (transcribed from the paper).\n")
     a(INTRO)
     # ---- Table 3
     a("## Table 3, configuration I: paper vs computed\n")
     a("Geometric stiffening on, node frames as rotations (mbs default), SI units, deviation = computed - paper; "
-      "**x**: outside the issue's tolerance (5 mm, 10 mrad, 0.5 N m); (p): an entry the notes explain, with the "
+      "**x**: outside the tolerance of the comparison (5 mm, 10 mrad, 0.5 N m); (p): an entry the notes explain, with the "
       "deviation of the value the explanation predicts in brackets.\n")
     head = "| quantity | unit | " + " | ".join(f"{m} paper | {m} computed | {m} dev" for m in MODELS) + " | anc paper |"
     a(head)
@@ -302,14 +320,14 @@ def _model_A_motion(motions: dict, work: dict | None = None) -> str:
             "form: A's deformations are too large for the linearised equations.\n")
 
 
-INTRO = """Schwertassek, v. Dombrowski, Wallrapp (1999), section 3 (shared/reference/000_5ac404b7ab700720.txt):
+INTRO = """Schwertassek, v. Dombrowski, Wallrapp (1999), section 3 (Nonlinear Dynamics 20, 1999):
 crank AB (body 1, 0.6 m) and coupler BD (body 2, 2 m), both beams with the section and material of
 example 1 (A = 6e-4 m^2, I = 4.5e-10 m^4, rho = 8400 kg/m^3, E = 7e10 Pa), the rigid slider (body 3,
 8.4 kg, 0.028 kg m^2 about O3, mass centre at O3 = D), revolute joints at A (crank angle beta prescribed
 by a drive), B and D, the slider on a horizontal prismatic joint through E = (crank + coupler length, 0),
 gravity -9.81 m/s^2 in y, friction zero for the equilibria (at rest the regularised friction force is zero),
-longitudinal deformation neglected (bending modes only). Geometry: the reconstruction of
-shared/reference/README.md.
+longitudinal deformation neglected (bending modes only). Geometry: the reconstruction recorded in
+data/paper/paper_values.json ("geometry_reconstruction": the figures are missing from the text).
 
 ## What runs
 
