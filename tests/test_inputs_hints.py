@@ -35,8 +35,8 @@ def message(exc) -> str:
 
 @pytest.mark.parametrize("old, new, want", [
     ("youngs_modulus =", "youngs_modulos =",
-     "beam.toml: material.youngs_modulus is required but missing ('youngs_modulos' looks like it: "
-     "did you mean 'youngs_modulus'?)"),
+     ("beam.toml: material.youngs_modulus is required but missing ('youngs_modulos' looks like it: "
+      "did you mean 'youngs_modulus'?)")),
     ("izz =", "Izz =", "beam.toml: section.izz is required but missing ('Izz' looks like it: did you mean 'izz'?)"),
     ("density =", "densty =", "beam.toml: material.density is required but missing ('densty' looks like it"),
     ("[material]", "[materials]", "beam.toml: material is required but missing ('materials' looks like it"),
@@ -109,8 +109,8 @@ normal_force = "self"
     ('node = "1"', 'nod = "1"', "load.toml: node_force[0].node is required but missing ('nod' looks like it"),
     ("q0 =", "q_0 =", "load.toml: line_load[0].q0 is required but missing ('q_0' looks like it"),
     ("g = [", "gg = [", "load.toml: gravity.g is required but missing ('gg' looks like it"),
-    ("normal_force =", "normalforce =", "load.toml: prestress.normal_force is required but missing ('normalforce' "
-                                        "looks like it"),
+    ("normal_force =", "normalforce =",
+     "load.toml: prestress.normal_force is required but missing ('normalforce' looks like it"),
 ])
 def test_loadcase_required_key_typo_gets_a_hint(tmp_path, old, new, want):
     p = typo(tmp_path, LOAD, old, new, "load.toml")
@@ -150,7 +150,9 @@ def quadratic_strip(cell: str, nx: int = 4, length: float = 2.0, height: float =
     """A 1-element-high strip of quad9 or triangle6 cells with straight edges (midside nodes at the midpoints)."""
     xs, ys = np.linspace(0, length, 2 * nx + 1), np.linspace(0, height, 3)
     pts = np.array([[x, y, 0.0] for y in ys for x in xs])
-    n = lambda i, j: j * (2 * nx + 1) + i  # noqa: E731
+    def n(i, j):
+        return j * (2 * nx + 1) + i
+
     cells = []
     for e in range(nx):
         i = 2 * e
