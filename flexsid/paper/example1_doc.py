@@ -42,9 +42,11 @@ def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: f
       "the reduction, override `material.youngs_modulus`), plus `t_release`, `beta_damping`, `damping`, "
       "`spring_length`.")
     a("- `flexsid paper example1 --model C7 --config II [--param youngs_modulus=7e10] [--no-geometric-stiffening] "
-      "[--route dynamic|static|hanging] [--json OUT] [--plot PNG]`: reduces the beam (SID cached in `~/.cache/flexsid/"
+      "[--route dynamic|static|hanging] [-o OUT.json] [--plot PNG]`: reduces the beam (SID cached in `~/.cache/flexsid/"
       "paper_example1` or `$FLEXSID_CACHE_DIR`, never in the data folder), runs the system, prints / writes "
-      "the quantities in SI units (m, rad, N, N m).")
+      "the quantities in SI units (m, rad, N, N m). `flexsid paper example1 --all [-o DIR]` writes this document "
+      "(example1.md) and its figures (figures/) into DIR or the current folder; the copy in docs/ was written with "
+      "`--doc docs/example1.md --figures docs/figures`.")
     ref_s = f"{cases[('ref', 'II')].wall_s:.0f} s" if ("ref", "II") in cases else "some seconds"
     a("- Configuration I: static Newton on the spring (one load step). Configuration II, **route `dynamic`** (the "
       "default of the chord and Buckens models and of `ref`, the paper's route): the spring is cut at configuration I, "

@@ -256,7 +256,7 @@ def _motion_section(motions: dict, params: dict, work: dict | None = None) -> st
     vs = float(params.get("friction_velocity_scale", 1e-3))
     fast = np.abs(s["slider_velocity"]) > 10 * vs
     L = ["## The motion over one crank revolution (model ref; model A for Figure 15)\n",
-         "`flexsid paper example2 --model ref --config motion [--csv OUT] [--json OUT] [--plot PNG]`: from configuration "
+         "`flexsid paper example2 --model ref --config motion [--csv OUT.csv] [-o OUT.json] [--plot PNG]`: from configuration "
          "I the drive at A turns the crank through one revolution: its speed ramps up from 0 to `crank_speed` = 0.2 "
          "rad/s in `motion_ramp` = 2 s (Kane's spin-up profile, no impulsive start) and stays there, t_end = 2 pi / "
          "0.2 + 2 / 2 = 32.4 s; dry friction nu = `friction_coefficient` = 0.05 in the guide E, regularised "
@@ -332,8 +332,8 @@ data/paper/paper_values.json ("geometry_reconstruction": the figures are missing
 ## What runs
 
 ```
-flexsid paper example2 --model A|B|C|D|ref --config I|II|motion [--param NAME=VALUE ...] [--json OUT] [--csv OUT] [--plot PNG]
-flexsid paper example2 --all            # this document and its figures
+flexsid paper example2 --model A|B|C|D|ref --config I|II|motion [--param NAME=VALUE ...] [-o OUT.json] [--csv OUT.csv] [--plot PNG]
+flexsid paper example2 --all [-o DIR]   # this document (example2.md) and its figures (figures/) in DIR or here
 ```
 
 Configuration I: the static equilibrium at `crank_angle` (rad, default 0); configuration II: at 1 rad
