@@ -141,7 +141,7 @@ def import_mesh(mio, file: str, element: str | None = None, field_name: str = "m
                          file=model_file or file, field="mesh.element")
     corners = conn[:, :nc]
     used, inv = np.unique(corners, return_inverse=True)
-    t = inv.reshape(corners.shape).T.astype(np.int32)
+    t = np.ascontiguousarray(inv.reshape(corners.shape).T, dtype=np.int32)  # C order: scikit-fem copies (and logs) otherwise
     p = np.ascontiguousarray(xy[used].T)
     mesh = MeshTri1(p, t) if shape == "tri" else MeshQuad1(p, t)
     space = PlaneSpace(mesh, ELEMENTS[elem_name][1]())
