@@ -1,6 +1,8 @@
-"""Run the main job: the paper beam's frequencies against the closed form, then the paper's
-example 1 (FE model -> mode sets -> SID files -> multibody equilibria and internal forces) for
-the models C7 and ref against the paper's Table 1 and eqs. (10)-(11)."""
+"""Run the main job: the paper beam's frequencies against the closed form, then the paper's example 1.
+
+The frequencies of the FE model under three supports against Euler-Bernoulli's closed forms, then
+example 1 (FE model -> mode sets -> SID files in the user cache -> multibody equilibria and internal
+forces) for the models C7 and ref against the paper's Table 1 and eqs. (10)-(11)."""
 
 from __future__ import annotations
 
