@@ -120,6 +120,9 @@ def test_stability_text():
         "UNSTABLE: 1 negative eigenvalue of the tangent stiffness"
     assert stability_text({"stability": {"stable": False, "negative_eigenvalues": [-2.0, -1.0]}}) == \
         "UNSTABLE: 2 negative eigenvalues of the tangent stiffness"
+    assert stability_text({"stable": True, "negative_eigenvalues": 0, "lowest_eigenvalue": 31.5,
+                           "lowest_eigenvalue_unit": "N m/rad"}) == \
+        "stable (lowest eigenvalue of the tangent stiffness 31.5 N m/rad)"
 
 
 def test_stability_line_printed(tmp_path, capsys, monkeypatch):
@@ -202,7 +205,7 @@ def test_all_writes_into_the_current_folder_or_output(tmp_path, monkeypatch):
     with pytest.raises(UsageError, match="names a folder with --all"):
         all_locations(_ns(output="afile"), "example1.md")
     # the source tree's docs/ is reached only when named
-    doc, figs = all_locations(_ns(), "example1.md")
+    doc, _ = all_locations(_ns(), "example1.md")
     assert ROOT / "docs" not in doc.parents and ROOT not in doc.parents
 
 

@@ -21,7 +21,7 @@ def flexsid(cwd, *args, cache=None, timeout=120):
     if cache is not None:
         env["FLEXSID_CACHE_DIR"] = str(cache)
     return subprocess.run([sys.executable, "-m", "flexsid.cli", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+                          text=True, timeout=timeout, check=False)
 
 
 def _sid_files_in_source_tree() -> set:
@@ -42,7 +42,7 @@ def test_cantilever_by_name_from_a_temporary_folder(tmp_path):
     sids = list((cache / "systems").glob("paper_beam_T2_*.sid.h5"))
     assert len(sids) == 1, list(cache.rglob("*"))
     assert f"cache folder {cache}" in r.stderr and "reducing paper_beam with mode set T2" in r.stderr
-    assert f"wrote results (JSON): out.json" in r.stdout
+    assert "wrote results (JSON): out.json" in r.stdout
     assert "tip: [2, -0.042" in r.stdout and "] m" in r.stdout  # outputs with their unit
     assert sorted(p.name for p in work.iterdir()) == ["out.json"]  # no CSV unless asked
     assert _sid_files_in_source_tree() == before

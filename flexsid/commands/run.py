@@ -66,48 +66,32 @@ def _write_csv(path: Path, ts: dict) -> None:
     atomic.write_csv(path, header, rows)
 
 
-# units of the values that outputs and results carry, by key (SI)
-_UNITS = {"F": "N", "F_inertial": "N", "F_n": "N", "F_n_left": "N", "F_n_right": "N", "Q": "N", "Q_left": "N",
-          "Q_right": "N", "N_linear_left": "N", "N_linear_right": "N", "force": "N", "normal": "N",
-          "L": "N m", "L_inertial": "N m", "L_b": "N m", "L_b_left": "N m", "L_b_right": "N m", "torque": "N m",
-          "drive_torque": "N m",
-          "x": "m", "position": "m", "point_inertial": "m", "displacement": "m", "length": "m",
-          "alpha3": "rad", "rotation_vector": "rad", "theta": "rad", "angle": "rad", "w2_prime": "rad",
-          "velocity": "m/s", "angular_velocity_inertial": "rad/s", "EA": "N",
-          "kinetic": "J", "elastic": "J", "gravity": "J", "springs": "J", "total": "J", "potential": "J"}
-# units of an output's value that is a bare number or list, by output type
-_TYPE_UNITS = {"position": "m", "angle": "rad", "energy": "J"}
+def _short(v, typ: str, path: str = "", depth: int = 0, siblings=()) -> str:
+    """A value of an output of type ``typ`` for one summary line, each number with its unit
+    (:func:`mbs.outputs.unit_of`; ``path`` is the value's place within the output, e.g. ``i.F``)."""
+    from mbs.outputs import unit_of
 
+    def tail(text):
+        u = unit_of(typ, path, siblings)
+        return f"{text} {u}" if u else text
 
-def _unit(key: str, context: dict | None = None) -> str:
-    if key == "rate" and context is not None:
-        return "rad/s" if "angle" in context else "m/s"
-    if key.startswith("q") and key[1:].isdigit():
-        return "(modal coordinate)"
-    return _UNITS.get(key, "")
-
-
-def _with_unit(text: str, unit: str) -> str:
-    return f"{text} {unit}" if unit and text not in ("{...}",) and not text.startswith("{") else text
-
-
-def _short(v, depth: int = 0, unit: str = "") -> str:
-    """A value for one summary line, each number with its unit."""
     if isinstance(v, bool):
         return str(v)
     if isinstance(v, (int, float)):
-        return _with_unit(f"{v:.6g}", unit)
+        return tail(f"{v:.6g}")
     if isinstance(v, list):
         if len(v) > 6:
-            return _with_unit(f"[{len(v)} values]", unit)
+            return tail(f"[{len(v)} values]")
         if all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v):
-            return _with_unit("[" + ", ".join(f"{a:.6g}" for a in v) + "]", unit)
-        return "[" + ", ".join(_short(a, depth + 1, unit) for a in v) + "]"
+            return tail("[" + ", ".join(f"{a:.6g}" for a in v) + "]")
+        return "[" + ", ".join(_short(a, typ, path, depth + 1) for a in v) + "]"
     if isinstance(v, dict):
         if depth >= 2:
             return "{...}"
-        items = [(k, a) for k, a in v.items() if not isinstance(a, str) and "inertial" not in k and k not in ("rows", "multipliers")]
-        return "{" + ", ".join(f"{k}: {_short(a, depth + 1, _unit(k, v) or unit)}" for k, a in items[:8]) + "}"
+        items = [(k, a) for k, a in v.items()
+                 if not isinstance(a, str) and "inertial" not in k and k not in ("rows", "multipliers")]
+        return "{" + ", ".join(f"{k}: {_short(a, typ, f'{path}.{k}' if path else str(k), depth + 1, list(v))}"
+                               for k, a in items[:8]) + "}"
     return str(v)
 
 
@@ -121,14 +105,17 @@ def stability_text(r: dict) -> str | None:
     src = r if "stable" in r else r.get("stability") if isinstance(r.get("stability"), dict) else None
     if not src or "stable" not in src:
         return None
+    low, unit = src.get("lowest_eigenvalue"), src.get("lowest_eigenvalue_unit")
+    lowest = f" (lowest eigenvalue of the tangent stiffness {low:.4g} {unit})" \
+        if isinstance(low, (int, float)) and not isinstance(low, bool) and unit else ""
     if src["stable"]:
-        return "stable"
+        return "stable" + lowest
     n = src.get("negative_eigenvalues")
     if isinstance(n, list):
         n = len(n)
     if isinstance(n, int) and not isinstance(n, bool):
-        return f"UNSTABLE: {n} negative eigenvalue{'s' if n != 1 else ''} of the tangent stiffness"
-    return "UNSTABLE: the tangent stiffness is not positive definite"
+        return f"UNSTABLE: {n} negative eigenvalue{'s' if n != 1 else ''} of the tangent stiffness" + lowest
+    return "UNSTABLE: the tangent stiffness is not positive definite" + lowest
 
 
 def _say(line: str) -> None:
@@ -163,7 +150,7 @@ def _print_result(name: str, r: dict, types: dict | None = None) -> None:
     if r["redundant_constraints"]:
         _say(f"    redundant constraint rows switched off: {', '.join(r['redundant_constraints'])}")
     for oname, val in fin["outputs"].items():
-        _say(f"    {oname}: {_short(val, unit=_TYPE_UNITS.get(types.get(oname, ''), ''))}")
+        _say(f"    {oname}: {_short(val, types.get(oname, ''))}")
 
 
 def _plot_outputs(text: str | None, doc) -> list[str] | None:
