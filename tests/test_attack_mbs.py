@@ -338,7 +338,7 @@ method = "DOP853"
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
     with open(out_txt, "w") as fh:
         proc = subprocess.Popen([sys.executable, "-m", "flexsid.cli", "run", str(tmp_path / FILE), "--no-progress",
-                                 "--json", str(tmp_path / "out.json")], stdout=fh, stderr=subprocess.PIPE, text=True,
+                                 "--json", str(tmp_path / "out.json"), "--csv", str(tmp_path / "out.csv")], stdout=fh, stderr=subprocess.PIPE, text=True,
                                 cwd=tmp_path, env=env,
                                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         try:
@@ -365,7 +365,7 @@ method = "DOP853"
     assert swing["status"] == "interrupted" and signal.Signals(sig).name in swing["error"]
     n = len(swing["time_series"]["t"])
     assert n >= 1 and swing["samples"] == n and swing["time_series"]["t"][-1] < 1000.0
-    rows = list(csv.reader((tmp_path / "out_long_swing.csv").open()))
+    rows = list(csv.reader((tmp_path / "out.csv").open()))  # one dynamic analysis: the --csv file itself
     assert rows[0][0] == "t" and len(rows) == n + 1
     assert "INTERRUPTED" in out_txt.read_text()
     assert not [f for f in tmp_path.iterdir() if ".part" in f.name or f.name.startswith(".")]
@@ -409,7 +409,7 @@ def test_numerical_failure_in_a_later_analysis_keeps_the_first(tmp_path, cid):
     extra, first, second, what = LATER_FAILURES[cid]
     head = HEAD.replace("markers = { O = { position = [0.0, 0.0, 0.0] } }",
                         "markers = { O = { position = [0.0, 0.0, 0.0] }, P = { position = [1.0, 0.0, 0.0] } }")
-    rc, out, err = run_cli(tmp_path, head + extra, "--json", str(tmp_path / "out.json"))
+    rc, out, err = run_cli(tmp_path, head + extra, "--json", str(tmp_path / "out.json"), "--csv", str(tmp_path / "out.csv"))
     assert rc == 3 and "Traceback" not in err, err
     assert what in err.strip().splitlines()[-1]
     d = _strict_json(tmp_path / "out.json")
@@ -426,9 +426,9 @@ def test_numerical_failure_in_a_later_analysis_keeps_the_first(tmp_path, cid):
 
 def test_csv_names_with_commas_and_quotes_are_quoted(tmp_path):
     text = _edit(PENDULUM, [('name = "tip"', 'name = "tip, \\"x\\""')])
-    rc, out, err = run_cli(tmp_path, text, "--json", str(tmp_path / "out.json"))
+    rc, out, err = run_cli(tmp_path, text, "--json", str(tmp_path / "out.json"), "--csv", str(tmp_path / "out.csv"))
     assert rc == 0, err
-    rows = list(csv.reader((tmp_path / "out_swing.csv").open()))
+    rows = list(csv.reader((tmp_path / "out.csv").open()))
     assert rows[0][:4] == ["t", 'tip, "x".x', 'tip, "x".y', 'tip, "x".z']
     assert all(len(r) == len(rows[0]) for r in rows) and len(rows) == 4
     d = _strict_json(tmp_path / "out.json")

@@ -72,7 +72,8 @@ t_end = 1.0
 output_step = 0.01
 method = "generalized-alpha"
 """
-    r = run(tmp_path, ROD.format(name="blowup", extra=extra), "--json", str(tmp_path / "out.json"))
+    r = run(tmp_path, ROD.format(name="blowup", extra=extra), "--json", str(tmp_path / "out.json"),
+            "--csv", str(tmp_path / "out.csv"))
     assert r.returncode == 3
     msg = r.stderr.strip().splitlines()[-1]
     assert "integration failed at t =" in msg and "state there" in msg and "samples" in msg, msg
@@ -80,4 +81,4 @@ method = "generalized-alpha"
     a = out["analyses"]["swing"]
     assert a["status"] == "failed" and "integration failed" in a["error"] and out["status"] == "failed"
     assert len(a["time_series"]["t"]) >= 1
-    assert (tmp_path / "out_swing.csv").is_file()
+    assert (tmp_path / "out.csv").is_file()  # one dynamic analysis: the --csv file itself
