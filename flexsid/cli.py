@@ -102,18 +102,18 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"flexsid: error: {message}\n")
 
 
-def _global_flags(parser: argparse.ArgumentParser, suppress: bool) -> None:
+def global_flags(parser: argparse.ArgumentParser, suppress: bool) -> None:
     """The flags every command takes, before or after the command's name (``-q``, ``-v``,
     ``--traceback``). On sub-commands their defaults are suppressed, so that a flag given before the
     command's name is not reset by the sub-command's parser."""
     d = {"default": argparse.SUPPRESS} if suppress else {}
     g = parser.add_argument_group("output (any position on the line)")
     g.add_argument("-q", "--quiet", action="store_true",
-                   help="print only results and errors: no progress bars, notes, warnings or 'wrote' lines.", **d)
+                   help="Print only results and errors: no progress bars, notes, warnings or 'wrote' lines.", **d)
     g.add_argument("-v", "--verbose", action="count",
-                   help="say more (notes of the library, passing checks); -vv adds debug lines.", **d)
+                   help="Say more (notes of the library, passing checks); -vv adds debug lines.", **d)
     g.add_argument("--traceback", action="store_true",
-                   help="show Python tracebacks of errors (for debugging).", **d)
+                   help="Show Python tracebacks of errors (for debugging).", **d)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -121,8 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
                 epilog="Run 'flexsid COMMAND --help' for the options of one command. Exit codes: 0 ok, "
                        "1 invalid input or failed check, 2 usage, 3 numerical failure.")
     p.add_argument("-V", "--version", action="version", version=f"flexsid {__version__}",
-                   help="print flexsid's version and exit.")
-    _global_flags(p, suppress=False)
+                   help="Print flexsid's version and exit.")
+    global_flags(p, suppress=False)
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, (modname, help_) in COMMANDS.items():
         try:
@@ -134,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp = sub.add_parser(name, help=help_, description=(mod.__doc__ or help_).strip().splitlines()[0])
         mod.add_arguments(sp)
         if not any("--quiet" in a.option_strings for a in sp._actions):
-            _global_flags(sp, suppress=True)
+            global_flags(sp, suppress=True)
         sp.set_defaults(_run=mod.run)
     return p
 

@@ -24,17 +24,26 @@ class PeakRSS:
 
     @staticmethod
     def rss_mb() -> float:
+        """Resident memory [MiB]: /proc on Linux; elsewhere the peak from getrusage (kilobytes on
+        BSDs, bytes on macOS); NaN where neither exists (Windows)."""
+        import sys
+
         try:
             with open("/proc/self/statm") as fh:
                 return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-        except OSError:
-            import resource
-
-            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        except (OSError, ValueError, AttributeError):
+            try:
+                import resource
+            except ImportError:
+                return float("nan")
+            peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+            return peak / 2**20 if sys.platform == "darwin" else peak / 1024
 
     def _run(self):
         while not self._stop.is_set():
-            self.peak = max(self.peak, self.rss_mb())
+            rss = self.rss_mb()
+            if rss == rss:  # not NaN
+                self.peak = max(self.peak, rss)
             self._stop.wait(self.interval)
 
     def __enter__(self):

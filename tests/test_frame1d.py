@@ -20,7 +20,7 @@ def test_bending_frequencies_match_euler_bernoulli(paper_beam, bc):
     assert ib.size == 4
     exact = bending_frequencies(bc, 4, L, E, I, RHO, A)
     rel = modes.frequencies_hz[ib] / exact - 1
-    # issue bar: 0.1 %; 40 Hermite elements reach ~1e-5 (error ~ (beta h)^4)
+    # acceptance bar: 0.1 %; 40 Hermite elements reach ~1e-5 (error ~ (beta h)^4)
     assert np.all(np.abs(rel) < 1e-3), rel
     assert np.all(np.abs(rel) < 2e-5), rel
     assert np.all(rel > -1e-9)  # consistent-mass Ritz bound: from above

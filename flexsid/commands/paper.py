@@ -52,7 +52,7 @@ def _common(sp, example: str) -> None:
 
 
 def add_arguments(p):
-    from flexsid.cli import _global_flags
+    from flexsid.cli import global_flags
 
     sub = p.add_subparsers(dest="example", metavar="EXAMPLE", parser_class=type(p))
     e1 = sub.add_parser("example1", help="The rotating beam supported by a spring (Table 1, eqs. (8)-(11)).",
@@ -79,7 +79,7 @@ def add_arguments(p):
     e2.add_argument("--csv", metavar="OUT.csv", help="With --config motion: write the time series (SI units) as CSV.")
     _common(e2, "example2")
     for sp, name in ((e1, "example1"), (e2, "example2")):
-        _global_flags(sp, suppress=True)
+        global_flags(sp, suppress=True)
         sp.set_defaults(example=name)
 
 
