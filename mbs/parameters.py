@@ -186,10 +186,9 @@ def resolve_parameters(raw: dict, overrides: dict, *, file: str) -> dict:
         raise InputError("must be a table", file=file, field="parameters")
     unknown = [k for k in overrides if k not in table]
     if unknown:
-        import difflib
+        from flexsid.schema import did_you_mean
 
-        close = difflib.get_close_matches(unknown[0], list(table), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        hint = did_you_mean(unknown[0], list(table))
         raise InputError(f"--param {unknown[0]} is not a parameter of this file{hint}", file=file, field="parameters")
     for name, v in table.items():
         if name in overrides:

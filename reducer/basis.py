@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexsid.errors import InputError
-from preprocess.eigen import Modes, classify, solve_modes
+from preprocess.eigen import Modes, check_direction, classify, solve_modes
 from preprocess.fe_model import DOF_U, DOF_V, FEModel
 from preprocess.supports import make_support
 from preprocess.symmetry import projector
@@ -104,6 +104,7 @@ def _eigen_columns(model, ms: ModeSet, g: EigenGroup, mc: _ModeCache):
     for key in ("root", "tip"):
         if getattr(g, key) is not None:
             model.node(getattr(g, key), file=ms.file, field=f"{g.field}.{key}")
+    check_direction(model, g.direction, file=ms.file, field=f"{g.field}.direction")  # before any solve
     support = make_support(model, g.support, root=g.root, tip=g.tip)
     modes, idx = mc.get(support, g.direction, g.count, g, ms.file)
     X = modes.shapes[:, idx]

@@ -135,12 +135,11 @@ DAMPING_KEYS = ("kind", "alpha", "beta", "ratios", "ratio")
 
 def _known(t: Table, keys: tuple[str, ...]) -> None:
     """Reject unknown keys first, so that a misspelt key is named as such (with a hint)."""
-    import difflib
+    from flexsid.schema import did_you_mean
 
     for k in t.keys():
         if k not in keys:
-            close = difflib.get_close_matches(str(k), [a for a in keys if a not in t], n=1, cutoff=0.6)
-            raise t.error(k, "is not a known key" + (f" (did you mean {close[0]!r}?)" if close else ""))
+            raise t.error(k, "is not a known key" + did_you_mean(str(k), [a for a in keys if a not in t]))
 
 
 def _label(t: Table, key: str, default=None):
