@@ -24,7 +24,7 @@ from flexsid.cli import main
 from flexsid.errors import InputError
 
 MODES = ["modes", "paper_beam", "--bc", "cantilever", "--count", "2"]
-root_only = pytest.mark.skipif(os.geteuid() != 0, reason="needs root")
+root_only = pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="needs root (POSIX)")
 
 
 def cli(*args, **kw):
