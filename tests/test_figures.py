@@ -179,35 +179,7 @@ def test_modes_command_plot_of_the_shipped_bracket(tmp_path, monkeypatch, capsys
 # configurations of a run
 # ------------------------------------------------------------------------------------------
 
-CANTILEVER = """
-[system]
-name = "fig_cantilever"
-gravity = [0.0, 0.0, 0.0]
-[parameters]
-sid = "x.sid.h5"
-[[bodies]]
-name = "beam"
-type = "flexible"
-sid = "$sid"
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "clamp"
-type = "fixed"
-markers = ["ground.O", "beam.ROOT"]
-[[forces]]
-name = "push"
-type = "node_load"
-marker = "beam.TIP"
-force = [0.0, FY, 0.0]
-[[outputs]]
-name = "tip"
-type = "position"
-marker = "beam.TIP"
-[[analyses]]
-name = "loaded"
-type = "static"
-"""
+CANTILEVER = (Path(__file__).parent / "data" / "clamped_push.toml").read_text()  # ROOT, TIP, FY replaced
 
 
 def _static_run(tmp_path, model, modeset, root, tip, fy, fields=True):

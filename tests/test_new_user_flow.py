@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -29,37 +30,7 @@ MASS = (0.3 * 0.05 + 0.05 * 0.15) * 0.005 * 7850.0
 COM = (0.015 * np.array([0.15, 0.025]) + 0.0075 * np.array([0.275, 0.125])) / 0.0225
 ROOT_NODE = np.array([0.0, 0.025])  # the root interface's node: the centroid of the face x = 0
 
-PENDULUM = """# The L-bracket hanging from a pin at its root interface, under gravity.
-[system]
-name = "bracket_pendulum"
-gravity = [0.0, -9.81, 0.0]
-
-[parameters]
-angle0_deg = -80.0   # initial angle of the body frame about z [deg]
-
-[[bodies]]
-name = "bracket"
-type = "flexible"
-sid = "bracket.sid.h5"
-angle_deg = "$angle0_deg"
-
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-
-[[joints]]
-name = "pin"
-type = "revolute"
-markers = ["ground.O", "bracket.root"]
-
-[[outputs]]
-name = "tip"
-type = "position"
-marker = "bracket.tip"
-
-[[analyses]]
-name = "hang"
-type = "static"
-"""
+DATA = Path(__file__).parent / "data"  # the files the new user writes: a mode set and a system
 
 
 def flexsid(cwd, *args, ok=True):
@@ -100,24 +71,7 @@ def test_new_user_flow(tmp_path):
     assert len(modes["frequencies_hz"]) == 4 and modes["frequencies_hz"][0] > 0
 
     # 2. a mode set of the user's own: 4 eigenmodes + static modes at the tip interface
-    (work / "bracket_set.toml").write_text("""name = "bracket_set"
-description = "tangent frame: 4 cantilever eigenmodes + unit forces x, y and a unit torque at the tip"
-frame = "tangent"
-[[eigenmodes]]
-support = "cantilever"
-count = 4
-[[static]]
-name = "tip forces"
-support = "cantilever"
-load = "node_force"
-node = "tip"
-direction = "*"
-[[static]]
-name = "tip torque"
-support = "cantilever"
-load = "node_torque"
-node = "tip"
-""")
+    shutil.copy(DATA / "bracket_set.toml", work)
     # 3. reduce and validate
     r = flexsid(work, "reduce", "l_bracket", "--modeset", "bracket_set.toml", "-o", "bracket.sid.h5")
     assert "7 elastic coordinates" in r.stdout and "wrote" in r.stdout
@@ -131,7 +85,7 @@ node = "tip"
     assert float(info["mass_kg"]) == pytest.approx(MASS, rel=1e-10)
 
     # 4. the bracket as a pendulum, run from the stable side and from the other one
-    (work / "pendulum.toml").write_text(PENDULUM)
+    shutil.copy(DATA / "bracket_pendulum.toml", work / "pendulum.toml")
     r = flexsid(work, "run", "pendulum.toml", "-o", "hang.json", "--plot", "hang.png")
     assert "stable" in r.stdout and "UNSTABLE" not in r.stdout and "warning" not in r.stderr
     hang = json.loads((work / "hang.json").read_text())["analyses"]["hang"]
