@@ -330,7 +330,7 @@ def history_figure(results: dict, outputs=None, title: str = ""):
     n = len(names)
     ncols = 1 if n <= 5 else (2 if n <= 12 else 3)
     nrows = math.ceil(n / ncols)
-    fig, axs = plt.subplots(nrows, ncols, figsize=(8.5 * ncols, 2.2 * nrows + 0.8), squeeze=False, sharex=True)
+    fig, axs = plt.subplots(nrows, ncols, figsize=(10.5 * ncols, 2.2 * nrows + 0.8), squeeze=False, sharex=True)
     styles = ["-", "--", ":", "-."]
     multi = len(dyn) > 1
     for p, name in enumerate(names):
@@ -373,7 +373,9 @@ def history_figure(results: dict, outputs=None, title: str = ""):
         ax.grid(True, alpha=0.3)
         ax.set_title(f"{name} ({typ or 'output'})", fontsize=8, loc="left")
         if handles:
-            ax.legend(handles=handles, fontsize=6, loc="best", ncol=min(3, len(handles)))
+            # outside the axes, right of any extra y axes: it hides no curve
+            right = 1.02 + (0.1 + 0.09 * (len(units) - 2) if len(units) > 1 else 0.0)
+            ax.legend(handles=handles, fontsize=6, loc="upper left", bbox_to_anchor=(right, 1.0), borderaxespad=0.0)
         else:
             log.warning("time history plot: output %r has no values in the time series; its panel notes it", name)
             ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes, color="C3")

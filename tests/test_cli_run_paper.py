@@ -95,20 +95,20 @@ def test_plot_outputs(tmp_path, capsys):
 
 
 def test_plot_outputs_reach_plot_histories(tmp_path, monkeypatch):
-    """The chosen outputs are passed as outputs=[...] when mbs.plots takes them (and only then)."""
+    """The chosen outputs reach mbs.plots.plot_histories as outputs=[...], with the system's name as title."""
     import mbs.plots
 
     seen = {}
 
-    def fake(results, path, outputs=None):
-        seen["outputs"] = outputs
+    def fake(results, path, outputs=None, title=""):
+        seen["outputs"], seen["title"] = outputs, title
         return False
 
     monkeypatch.setattr(mbs.plots, "plot_histories", fake)
     monkeypatch.setattr(mbs.plots, "plot_configurations", lambda *a, **k: None)
     assert _main("run", _system(tmp_path), "--plot", tmp_path / "p.png", "--plot-outputs", "tip, energy",
                  "--no-progress") == 0
-    assert seen["outputs"] == ["tip", "energy"]
+    assert seen["outputs"] == ["tip", "energy"] and seen["title"]
 
 
 def test_stability_text():

@@ -234,15 +234,7 @@ def run(args) -> int:
         console.wrote(args.plot, "configurations (PNG)")
         p = Path(args.plot)
         hist = p.with_name(p.stem + "_history" + (p.suffix or ".png"))
-        kw = {}
-        if plot_outputs is not None:
-            import inspect
-
-            if "outputs" in inspect.signature(plot_histories).parameters:
-                kw["outputs"] = plot_outputs
-            else:  # an mbs.plots without the choice of outputs
-                console.note("flexsid run: this mbs.plots cannot choose outputs; the history shows them all")
-        if plot_histories(results, hist, **kw) is not False:
+        if plot_histories(results, hist, outputs=plot_outputs, title=doc.name):
             console.wrote(hist, "time histories (PNG)")
     if failure is not None:
         raise failure
