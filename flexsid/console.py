@@ -109,8 +109,40 @@ def note(message: str) -> None:
 
 
 def wrote(path, what: str | None = None) -> None:
-    """Tell the user a file was written: ``wrote <what>: <path>`` on stdout (not with ``-q``)."""
-    if quiet():
+    """Tell the user a file was written: ``wrote <what>: <path>`` on stdout (not with ``-q``, and not
+    when the file is standard output itself: the line would land inside the data)."""
+    if quiet() or _is_stdout(path):
         return
     label = f"wrote {what}: " if what else "wrote "
     print(f"{label}{path}", flush=True)
+
+
+def _is_stdout(path) -> bool:
+    """Whether ``path`` is this process's standard output (/dev/stdout, a link to it, the same file)."""
+    p = str(path)
+    if p in ("-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"):
+        return True
+    try:  # the writer's own reading of descriptor links (flexsid.atomic writes them through)
+        from flexsid.atomic import _fd_of
+
+        if _fd_of(p) == 1:
+            return True
+    except (ImportError, OSError, ValueError):
+        pass
+    try:
+        st = os.stat(p)
+    except (OSError, ValueError):
+        return False
+    fds = {1}
+    try:
+        fds.add(sys.stdout.fileno())
+    except (AttributeError, OSError, ValueError):
+        pass
+    for fd in fds:
+        try:
+            so = os.fstat(fd)
+        except OSError:
+            continue
+        if (st.st_dev, st.st_ino) == (so.st_dev, so.st_ino):
+            return True
+    return False

@@ -1,5 +1,4 @@
-"""Progress over the named stages of a command (assembly, eigen solve, ..., write), and the
-'wrote' lines of the SID commands (never into a file that is standard output itself).
+"""Progress over the named stages of a command (assembly, eigen solve, ..., write).
 
 A tqdm bar on stderr (:func:`flexsid.console.progress`: on a terminal, never with ``-q``; shown
 only once a run has taken over half a second, so small models stay silent) and, with ``-v``, one
@@ -52,46 +51,3 @@ class Stages:
         else:  # an error: no 'took' line for the stage that failed
             self.current = None
             self.bar.close()
-
-
-def _is_stdout(path) -> bool:
-    """Whether ``path`` is this process's standard output (/dev/stdout, a link to it, the same file)."""
-    import os
-    import sys
-
-    p = str(path)
-    if p in ("-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"):
-        return True
-    try:  # the writer's own reading of descriptor links (flexsid.atomic writes them through)
-        from flexsid.atomic import _fd_of
-
-        if _fd_of(p) == 1:
-            return True
-    except (ImportError, OSError, ValueError):
-        pass
-    try:
-        st = os.stat(p)
-    except (OSError, ValueError):
-        return False
-    fds = {1}
-    try:
-        fds.add(sys.stdout.fileno())
-    except (AttributeError, OSError, ValueError):
-        pass
-    for fd in fds:
-        try:
-            so = os.fstat(fd)
-        except OSError:
-            continue
-        if (st.st_dev, st.st_ino) == (so.st_dev, so.st_ino):
-            return True
-    return False
-
-
-def wrote(path, what: str | None = None) -> None:
-    """:func:`flexsid.console.wrote`, except for a file that is standard output itself: a 'wrote'
-    line there would land inside the data (JSON written to /dev/stdout stays valid JSON)."""
-    from flexsid import console
-
-    if not _is_stdout(path):
-        console.wrote(path, what)

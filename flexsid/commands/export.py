@@ -13,7 +13,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from flexsid.commands._stages import wrote
+    from flexsid.console import wrote
     from flexsid.sid import read_sid_hdf5
 
     sid = read_sid_hdf5(args.file)

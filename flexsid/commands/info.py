@@ -198,7 +198,7 @@ def _order_text(name, t) -> str:
 
 def run(args) -> int:
     from flexsid.atomic import write_json
-    from flexsid.commands._stages import wrote
+    from flexsid.console import wrote
     from flexsid.sid import read_sid_hdf5
 
     sid = read_sid_hdf5(args.file)

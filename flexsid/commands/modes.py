@@ -31,7 +31,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from flexsid.commands._stages import Stages
-    from flexsid.commands._stages import wrote
+    from flexsid.console import wrote
     from preprocess.eigen import beam_check, kind_rule, solve_modes
     from preprocess.interface import describe_ties, ties_lines
     from preprocess.model_file import load_model

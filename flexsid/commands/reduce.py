@@ -38,7 +38,7 @@ def _overrides(items: list[str]) -> dict:
 
 def run(args) -> int:
     from flexsid.commands._stages import Stages
-    from flexsid.commands._stages import wrote
+    from flexsid.console import wrote
     from flexsid.sid import printable
     from preprocess.interface import ties_lines
     from preprocess.model_file import load_model

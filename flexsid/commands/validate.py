@@ -28,7 +28,7 @@ def add_arguments(p):
 
 def _write(args, rec: dict) -> None:
     from flexsid.atomic import write_json
-    from flexsid.commands._stages import wrote
+    from flexsid.console import wrote
 
     write_json(args.output, rec)
     wrote(args.output, "JSON")
