@@ -514,6 +514,9 @@ def read_sid_hdf5_checked(path) -> tuple[SID, str | None]:
             r = _Reader(f, path)
             specs = _declared(r)
             r.read_all()
+            # HDF5's own walk over every object header (their metadata checksums): damage in a
+            # structure the reads above did not need still marks the file as damaged
+            h5py.h5o.visit(f.id, lambda name: None)
             problem = r.digest_problem()
             try:
                 sid = _build(r, specs)
