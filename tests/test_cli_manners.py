@@ -185,3 +185,20 @@ def c1_sid(tmp_path_factory):
     out = tmp_path_factory.mktemp("sid") / "c1.sid.h5"
     assert main(["-q", "reduce", "paper_beam", "--modeset", "C1", "-o", str(out)]) == 0
     return out
+
+
+def test_repository_is_self_contained():
+    """No file of the project names the development workspace's folders or its issue tracker
+    (users have neither): code, docs, data, tests and benchmarks, every text file."""
+    needles = ("shared" + "/", "the " + "issue")  # split, so that this file does not match itself
+    hits = []
+    for top in ("README.md", "pyproject.toml", "flexsid", "preprocess", "reducer", "mbs", "data", "docs", "tests",
+                "benchmarks"):
+        base = ROOT / top
+        for p in ([base] if base.is_file() else base.rglob("*")):
+            if not p.is_file() or p.suffix not in (".py", ".md", ".toml", ".txt", ".json", ".inp", ".cfg"):
+                continue
+            for n, line in enumerate(p.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+                if any(s in line for s in needles):
+                    hits.append(f"{p.relative_to(ROOT)}:{n}: {line.strip()[:100]}")
+    assert not hits, "\n".join(hits)
