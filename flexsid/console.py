@@ -51,6 +51,17 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     logging.getLogger("flexsid").warning(text)
 
 
+def _attach(name: str, handler: logging.Handler, level: int) -> None:
+    """Logger ``name`` writes through ``handler`` (replacing an earlier flexsid handler) at ``level``."""
+    lg = logging.getLogger(name)
+    for h in list(lg.handlers):
+        if getattr(h, "_flexsid", False):
+            lg.removeHandler(h)
+    lg.addHandler(handler)
+    lg.setLevel(level)
+    lg.propagate = False
+
+
 def configure(level: int = NORMAL, stream=None) -> None:
     """Set this process's verbosity and route logging and warnings to one line each on ``stream``
     (stderr). Repeated calls replace the earlier setting."""
@@ -60,21 +71,9 @@ def configure(level: int = NORMAL, stream=None) -> None:
     handler._flexsid = True  # type: ignore[attr-defined]
     own = {QUIET: logging.ERROR, NORMAL: logging.WARNING, VERBOSE: logging.INFO, DEBUG: logging.DEBUG}
     for name in OWN_LOGGERS:
-        lg = logging.getLogger(name)
-        for h in list(lg.handlers):
-            if getattr(h, "_flexsid", False):
-                lg.removeHandler(h)
-        lg.addHandler(handler)
-        lg.setLevel(own[_state["verbosity"]])
-        lg.propagate = False
-    for name in THIRD_PARTY_LOGGERS:
-        lg = logging.getLogger(name)
-        for h in list(lg.handlers):
-            if getattr(h, "_flexsid", False):
-                lg.removeHandler(h)
-        lg.addHandler(handler)
-        lg.setLevel(logging.DEBUG if _state["verbosity"] >= DEBUG else logging.ERROR)
-        lg.propagate = False
+        _attach(name, handler, own[_state["verbosity"]])
+    for name in THIRD_PARTY_LOGGERS:  # their lines only with -vv
+        _attach(name, handler, logging.DEBUG if _state["verbosity"] >= DEBUG else logging.ERROR)
     warnings.showwarning = _show_warning
     _state["configured"] = True
 
