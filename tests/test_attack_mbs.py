@@ -269,7 +269,7 @@ def test_overflowing_products_found_at_the_start(tmp_path, monkeypatch, capsys, 
 @pytest.fixture(scope="module")
 def cantilever_sid():
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from test_mbs_helpers import sid_file
+    from mbs_helpers import sid_file
 
     return sid_file("T2")
 

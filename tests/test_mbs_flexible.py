@@ -5,64 +5,15 @@ import json
 import numpy as np
 import pytest
 
-from test_mbs_helpers import crossing_times, run_file, sid_file, write_system
+from mbs_helpers import crossing_times, fixture_text, run_file, sid_file, write_system
 
 G = 9.81
 BEAM_MASS = 2.0 * 6.0e-4 * 8400.0  # paper beam: L A rho = 10.08 kg
 
-CANTILEVER = """
-[system]
-gravity = [0.0, 0.0, 0.0]
-[parameters]
-sid = "x.sid.h5"
-[[bodies]]
-name = "beam"
-type = "flexible"
-sid = "$sid"
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "clamp"
-type = "fixed"
-markers = ["ground.O", "beam.1"]
-[[forces]]
-name = "push"
-type = "node_load"
-marker = "beam.3"
-force = [0.0, -0.5, 0.0]
-[[outputs]]
-name = "q"
-type = "coordinates"
-body = "beam"
-[[outputs]]
-name = "tip"
-type = "position"
-marker = "beam.3"
-[[analyses]]
-name = "loaded"
-type = "static"
-[[analyses]]
-name = "release"
-type = "dynamic"
-from = "loaded"
-remove = ["push"]
-t_end = 6.0
-output_step = 0.01
-method = "Radau"
-rtol = 1e-7
-atol = 1e-9
-"""
+CANTILEVER = fixture_text("mbs_flexible_cantilever.toml")
 
 
-BENDING3 = """
-name = "T_bending3"
-description = "tangent frame: 3 bending cantilever eigenmodes"
-frame = "tangent"
-[[eigenmodes]]
-support = "cantilever"
-direction = "bending"
-count = 3
-"""
+BENDING3 = fixture_text("modeset_tangent_bending3.toml")
 
 
 @pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow

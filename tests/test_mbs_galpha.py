@@ -12,9 +12,11 @@
 import numpy as np
 import pytest
 
-from test_mbs_flexible import BENDING3, CANTILEVER
-from test_mbs_helpers import crossing_times, run_file, sid_file, write_system
-from test_mbs_rigid import PENDULUM
+from mbs_helpers import crossing_times, fixture_text, run_file, sid_file, write_system
+
+PENDULUM = fixture_text("mbs_rigid_pendulum.toml")
+CANTILEVER = fixture_text("mbs_flexible_cantilever.toml")
+BENDING3 = fixture_text("modeset_tangent_bending3.toml")
 
 G = 9.81
 

@@ -4,49 +4,11 @@ reactions at rest, constraint drift."""
 import numpy as np
 import pytest
 
-from test_mbs_helpers import crossing_times, run_file, write_system
+from mbs_helpers import crossing_times, fixture_text, run_file, write_system
 
 G = 9.81
 
-PENDULUM = """
-[system]
-gravity = [0.0, -9.81, 0.0]
-[parameters]
-mass = 2.0
-length = 1.0
-angle0 = -1.5
-t_end = 10.0
-rtol = 1e-10
-[[bodies]]
-name = "rod"
-type = "rigid"
-mass = "$mass"
-com = ["${length / 2}", 0.0, 0.0]
-inertia = [1.0e-4, "${mass * length**2 / 12}", "${mass * length**2 / 12}"]
-angle = "$angle0"
-points = { tip = ["$length", 0.0, 0.0] }
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "pivot"
-type = "revolute"
-markers = ["ground.O", "rod.origin"]
-[[outputs]]
-name = "angle"
-type = "angle"
-marker = "rod.origin"
-[[outputs]]
-name = "energy"
-type = "energy"
-[[analyses]]
-name = "swing"
-type = "dynamic"
-t_end = "$t_end"
-output_step = 0.002
-method = "DOP853"
-rtol = "$rtol"
-atol = "$rtol"
-"""
+PENDULUM = fixture_text("mbs_rigid_pendulum.toml")
 
 
 @pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow

@@ -5,7 +5,7 @@ spun faster than its first bending frequency, diverges (centrifugal softening on
 import numpy as np
 import pytest
 
-from test_mbs_helpers import KANE_MODEL, run_file, sid_file, write_system
+from mbs_helpers import KANE_MODEL, run_file, sid_file, write_system
 
 KANE_BENDING = """
 name = "kane_bending"

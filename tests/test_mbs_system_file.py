@@ -5,7 +5,7 @@ import json
 import pytest
 
 from flexsid.errors import InputError, UsageError
-from test_mbs_helpers import tmp_dir, write_system
+from mbs_helpers import tmp_dir, write_system
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 PENDULUM = ROOT / "data" / "systems" / "pendulum_rigid.toml"
@@ -156,7 +156,7 @@ angle0 = 1.5707963267948966
 name = "eq"
 type = "static"
 """
-    from test_mbs_helpers import run_file
+    from mbs_helpers import run_file
 
     p = write_system(text, "fourbar")
     res = run_file(p)["eq"]

@@ -40,16 +40,23 @@ def case(model, config, **kw):
 
 
 def check_table1(c, paper, pos_tol_mm, ang_tol_mrad, skip=()):
+    """Every entry of ``paper`` within the acceptance tolerance (``pos_tol_mm`` for positions,
+    ``ang_tol_mrad`` for angles) and within the regression bound :data:`TIGHT`; the message says
+    which of the two an entry misses."""
     bad = []
     for k, pval in paper.items():
         if k in skip:
             continue
         got = ex.paper_units(k, c.values[k])
         pval = PREDICTED.get((c.model, c.config, k), pval)
-        tol = pos_tol_mm if k.startswith("rho") else ang_tol_mrad
-        tol = min(tol, TIGHT["rho" if k.startswith("rho") else "alpha3"])
-        if abs(got - pval) > tol:
-            bad.append(f"{k}: {got:.1f} vs paper {pval} (tol {tol})")
+        position = k.startswith("rho")
+        accept, tight = (pos_tol_mm, TIGHT["rho"]) if position else (ang_tol_mrad, TIGHT["alpha3"])
+        dev = abs(got - pval)
+        if dev > accept:
+            bad.append(f"{k}: {got:.1f} vs paper {pval}, outside the acceptance tolerance {accept}")
+        elif dev > tight:
+            bad.append(f"{k}: {got:.1f} vs paper {pval}, within the acceptance tolerance {accept} but beyond "
+                       f"the regression bound {tight}")
     assert not bad, f"{c.model} configuration {c.config}: " + "; ".join(bad)
 
 

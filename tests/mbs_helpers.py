@@ -1,4 +1,4 @@
-"""Helpers of the mbs tests (no tests here): SID files made by the reducer, system files in TOML.
+"""Helpers of the mbs tests (no tests here; its fixtures are files in tests/data): SID files made by the reducer, system files in TOML.
 
 SID files are made once per test session with ``reducer.reduce.reduce_to_file`` (tests may use
 the reducer; ``mbs`` itself reads only the SID file) and cached in a temporary folder.
@@ -17,41 +17,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 _DIR = Path(tempfile.mkdtemp(prefix="flexsid_mbs_tests_"))
 atexit.register(shutil.rmtree, _DIR, True)
 _CACHE: dict = {}
+DATA = Path(__file__).resolve().parent / "data"
 
-KANE_MODEL = """
-[model]
-name = "kane_beam"
-family = "frame1d"
-description = "Kane, Ryan, Banerjee (1987) spin-up beam: L 10 m, rho A 1.2 kg/m, EI 14000 N m^2, EA 2.8e7 N"
-[geometry]
-length = 10.0
-[section]
-area = 4.0e-4
-izz = 2.0e-7
-height = 0.0489897948556636
-[material]
-youngs_modulus = 7.0e10
-density = 3000.0
-[discretisation]
-elements = 20
-[nodes]
-"root" = { x = 0.0 }
-"tip" = { x = 10.0 }
-"""
 
-KANE_MODESET = """
-name = "kane_T"
-description = "tangent frame: 1 axial + 3 bending cantilever eigenmodes"
-frame = "tangent"
-[[eigenmodes]]
-support = "cantilever"
-direction = "axial"
-count = 1
-[[eigenmodes]]
-support = "cantilever"
-direction = "bending"
-count = 3
-"""
+def fixture_text(name: str) -> str:
+    """The text of the fixture file ``tests/data/<name>``."""
+    return (DATA / name).read_text(encoding="utf-8")
+
+
+KANE_MODEL = fixture_text("kane_beam.toml")
+
+KANE_MODESET = fixture_text("modeset_kane.toml")
 
 
 def tmp_dir() -> Path:
