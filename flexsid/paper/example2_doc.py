@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .example2 import KEYS, MODELS, comparison, run_case, run_motion, unit
+from .example2 import KEYS, MODELS, comparison, unit
 
 TOL = {"m": 5e-3, "rad": 10e-3, "N m": 0.5}
 # printed entries that the explanation below replaces: (model, key) -> what the explanation predicts
