@@ -37,7 +37,7 @@ from pathlib import Path
 from .errors import FlexsidError, InputError
 
 STALE_AGE_S = 24 * 3600
-_HOST = hashlib.sha1(socket.gethostname().encode()).hexdigest()[:6]
+_HOST = hashlib.sha1(socket.gethostname().encode(), usedforsecurity=False).hexdigest()[:6]  # a tag, not security
 _TMP_RE = re.compile(r"^\..+\.(?P<pid>\d+)-(?P<host>[0-9a-f]{6})\.[A-Za-z0-9_]{6,}\.part(\..*)?$")
 # a link into a process's file descriptors: /dev/fd/N, /proc/self/fd/N, /proc/<pid>/fd/N, /dev/stdout
 _FD_LINK = re.compile(r"^/(?:dev|proc/(?:self|thread-self|\d+(?:/task/\d+)?))/fd/(?P<fd>\d+)$")

@@ -161,7 +161,8 @@ class BodyGroup:
         self.datas = datas
         self.nb = len(datas)
         self.nq = datas[0].nq
-        assert all(d.nq == self.nq for d in datas)
+        if any(d.nq != self.nq for d in datas):
+            raise ValueError("bodies of one group must have the same number of elastic coordinates")
         nq = self.nq
         self.nx = 7 + nq
         self.nv = 6 + nq

@@ -136,7 +136,8 @@ class PlaneSpace:
     def vector_basis(self) -> Basis:
         """Vector Basis (ElementVector) with the same quadrature; DOF 2 s + c as this space."""
         vb = Basis(self.mesh, ElementVector(self.elem), mapping=self.mapping, intorder=self.intorder)
-        assert np.array_equal(vb.element_dofs[0::2], 2 * self.element_dofs)
+        if not np.array_equal(vb.element_dofs[0::2], 2 * self.element_dofs):
+            raise RuntimeError("scikit-fem numbers the vector DOFs differently than this space assumes")
         return vb
 
     def grads(self) -> tuple[np.ndarray, np.ndarray]:

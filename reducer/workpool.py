@@ -14,6 +14,7 @@ call ends too. The resource tracker ends when the last process holding its pipe 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import threading
@@ -33,10 +34,8 @@ def _stop(signum, frame):
 
 def _watchdog(alive) -> None:
     """Block on the alive pipe; when the main process is gone, stop this worker."""
-    try:
+    with contextlib.suppress(Exception):  # EOFError: the main process is gone
         alive.recv()
-    except Exception:  # EOFError: the main process is gone
-        pass
     os.kill(os.getpid(), signal.SIGTERM)  # a clean stop between two bytecodes ...
     time.sleep(GRACE_S)
     os._exit(1)  # ... or a hard one if the task is inside a long C call
@@ -187,11 +186,9 @@ def run_pool(payloads, workers: int, finished, target=None, retries: int = 1) ->
         clean = True
     except BaseException:  # Ctrl-C, SIGTERM: first record the results already sent
         for w in pool:
-            try:
+            with contextlib.suppress(Exception):  # a dead worker's pipe: nothing to record
                 if w.payload is not None and w.conn.poll(0):
                     finished(w.conn.recv())
-            except Exception:
-                pass
         raise
     finally:
         how = "stop" if clean else "term"

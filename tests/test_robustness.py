@@ -96,15 +96,24 @@ def test_failed_reduction_leaves_previous_output(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.sid.h5", "bad_ms.toml"]
 
 
-def test_no_code_execution_on_inputs():
-    # inputs are parsed as data only: no pickle, eval or exec anywhere in the package code
-    import re
+def test_no_code_execution_on_inputs(tmp_path):
+    """Inputs are parsed as data only: ruff's bandit rules (eval S307, exec S102, pickle S301, yaml.load
+    S506, shell=True S602/S604, ...; configured in pyproject.toml) find nothing in the project, and no
+    numpy load allows pickles (which no lint rule covers)."""
+    import shutil
 
-    pattern = re.compile(r"\b(pickle|eval|exec)\s*\(|import pickle|allow_pickle=True")
-    hits = []
-    for pkg in ("flexsid", "preprocess", "reducer", "mbs"):
-        for f in (ROOT / pkg).rglob("*.py"):
-            for i, line in enumerate(f.read_text().splitlines(), 1):
-                if pattern.search(line.split("#")[0]):
-                    hits.append(f"{f.relative_to(ROOT)}:{i}: {line.strip()}")
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    if not Path(ruff).exists():
+        pytest.skip("ruff is not installed (pip install -e '.[test]')")
+    r = subprocess.run([ruff, "check", "--no-cache", str(ROOT)], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-1000:]
+    # the same configuration flags what it is there for
+    bad = tmp_path / "bad.py"
+    bad.write_text("import pickle\n\n\ndef f(text, blob):\n    return eval(text), pickle.loads(blob)\n")
+    r = subprocess.run([ruff, "check", "--no-cache", "--config", str(ROOT / "pyproject.toml"), str(bad)],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 1 and "S307" in r.stdout and "S301" in r.stdout, r.stdout
+    hits = [f"{f.relative_to(ROOT)}:{i}" for pkg in ("flexsid", "preprocess", "reducer", "mbs")
+            for f in (ROOT / pkg).rglob("*.py")
+            for i, line in enumerate(f.read_text().splitlines(), 1) if "allow_pickle=True" in line.split("#")[0]]
     assert not hits, hits
