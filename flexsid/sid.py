@@ -23,7 +23,8 @@ import numpy as np
 SCHEMA_FORMAT = "flexsid SID"
 SCHEMA_VERSION = 1
 M1_INDEX_ORDER = "row, col, mode"
-OE_COLUMNS = ("xx", "yy", "zz", "xy", "yz", "zx")
+OE_COLUMNS = ("xx", "yy", "zz", "xy", "yz", "zx")  # the Oe column order, defined here only
+OE_PAIRS = tuple(("xyz".index(c[0]), "xyz".index(c[1])) for c in OE_COLUMNS)  # (a, b): column w_a w_b
 BODY_OBJECTS = ("mdCM", "J", "Ct", "Cr", "Me", "Gr", "Ge", "Oe", "ksigma", "Ke", "De")
 NODE_OBJECTS = ("origin", "phi", "psi", "AP", "sigma")
 REQUIRED_CONVENTIONS = ("units", "frame_type", "mode_normalisation", "ap_convention", "oe_column_order",
@@ -51,9 +52,33 @@ class SIDSchemaError(ValueError):
 
 
 def skew(v) -> np.ndarray:
-    """x~ with x~ v = x cross v."""
-    x, y, z = np.asarray(v, dtype=float).ravel()
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    """x~ with x~ y = x cross y; v (..., 3) -> (..., 3, 3) (the one skew of flexsid)."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def omega_products(w) -> np.ndarray:
+    """The Oe column products of angular velocities w (..., 3) [rad/s] -> (..., 6) [rad^2/s^2], in the
+    order :data:`OE_COLUMNS` (w1^2, w2^2, w3^2, w1 w2, w2 w3, w1 w3)."""
+    w = np.asarray(w, dtype=float)
+    return np.stack([w[..., a] * w[..., b] for a, b in OE_PAIRS], axis=-1)
+
+
+def oe_matrices() -> dict[str, np.ndarray]:
+    """E_i with omega~ omega~ = sum_i Omega_i E_i (Omega = :func:`omega_products`), by column name:
+    e_a e_a^T - I for a square, e_a e_b^T + e_b e_a^T for a product of two components."""
+    eye = np.eye(3)
+    out = {}
+    for name, (a, b) in zip(OE_COLUMNS, OE_PAIRS):
+        out[name] = np.outer(eye[a], eye[a]) - eye if a == b else np.outer(eye[a], eye[b]) + np.outer(eye[b], eye[a])
+    return out
 
 
 def structure_of(M0: np.ndarray, symmetric: bool = False) -> int:

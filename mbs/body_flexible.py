@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexsid.sid import omega_products
+
 from .rotations import cross, quat_to_matrix, skew as _skew
 
 OMEGA_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))  # Oe columns xx yy zz xy yz zx
@@ -267,6 +269,5 @@ def _mv(A, v):
 
 
 def _omega_products(w: np.ndarray) -> np.ndarray:
-    """Omega = (w1^2, w2^2, w3^2, w1 w2, w2 w3, w1 w3), (nb, 6)."""
-    return np.stack([w[:, 0] ** 2, w[:, 1] ** 2, w[:, 2] ** 2, w[:, 0] * w[:, 1], w[:, 1] * w[:, 2],
-                     w[:, 0] * w[:, 2]], axis=1)
+    """Omega (nb, 6) in the SID's Oe column order (:func:`flexsid.sid.omega_products`)."""
+    return omega_products(w)

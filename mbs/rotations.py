@@ -18,18 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """x~ with x~ y = x cross y; v (..., 3) -> (..., 3, 3)."""
-    v = np.asarray(v, dtype=float)
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1] = -v[..., 2]
-    out[..., 0, 2] = v[..., 1]
-    out[..., 1, 0] = v[..., 2]
-    out[..., 1, 2] = -v[..., 0]
-    out[..., 2, 0] = -v[..., 1]
-    out[..., 2, 1] = v[..., 0]
-    return out
+from flexsid.sid import skew  # noqa: F401  (re-exported: the one skew of flexsid)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from flexsid.errors import InputError
+from flexsid.sid import skew
 
 from .body_flexible import BodyData, NodeData
 
@@ -52,7 +53,7 @@ def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
         scale = max(1.0, float(np.abs(phi0).max(initial=0.0)))
         if np.abs(o1 - phi0).max(initial=0.0) > 1e-8 * scale:
             raise InputError("origin.M1 differs from phi.M0", file=source, field=f"frame/{label}/origin")
-        want = np.stack([_skew1(psi0[:, k]) @ AP0 for k in range(n)], axis=2) if n else AP1
+        want = np.stack([skew(psi0[:, k]) @ AP0 for k in range(n)], axis=2) if n else AP1
         if np.abs(AP1 - want).max(initial=0.0) > 1e-8 * max(1.0, float(np.abs(psi0).max(initial=0.0))):
             raise InputError("AP.M1 differs from skew(psi.M0) AP0 (columns convention)", file=source,
                              field=f"frame/{label}/AP")
@@ -112,7 +113,3 @@ def load_sid_body(path, name: str) -> BodyData:
         _CACHE[key] = sid
     return body_data_from_sid(sid, name, source=str(path))
 
-
-def _skew1(v):
-    x, y, z = v
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from flexsid.sid import oe_matrices
 from preprocess.fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
 
 
@@ -121,11 +122,4 @@ def theta_dofs(model: FEModel) -> np.ndarray:
 
 # Ẽ_i of the Oe columns (docs/sid.md#oe): omega~ omega~ = sum_i Omega_i E_i with
 # Omega = (w1^2, w2^2, w3^2, w1 w2, w2 w3, w1 w3) and e_a~ e_b~ = e_b e_a^T - (e_a . e_b) I.
-OE_MATRICES = {
-    "xx": np.diag([0.0, -1.0, -1.0]),
-    "yy": np.diag([-1.0, 0.0, -1.0]),
-    "zz": np.diag([-1.0, -1.0, 0.0]),
-    "xy": np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
-    "yz": np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]),
-    "zx": np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
-}
+OE_MATRICES = oe_matrices()
