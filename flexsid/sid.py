@@ -25,6 +25,14 @@ SCHEMA_VERSION = 1
 M1_INDEX_ORDER = "row, col, mode"
 OE_COLUMNS = ("xx", "yy", "zz", "xy", "yz", "zx")  # the Oe column order, defined here only
 OE_PAIRS = tuple(("xyz".index(c[0]), "xyz".index(c[1])) for c in OE_COLUMNS)  # (a, b): column w_a w_b
+# side groups of a SID file beside the standard's objects (docs/sid.md#side-groups): the names that
+# the reducer writes and mbs reads, defined here only
+GROUP_MODES = "modes"                    # per-column names, kinds, types, frequencies
+GROUP_STIFFENING = "stiffening"          # geometric parts of Cr.M1 and Oe.M1, the load names
+GROUP_SECTION_FORCES = "section_forces"  # beam section forces per unit q at the element ends
+GROUP_MESH = "mesh"                      # points and cells of the FE mesh
+GROUP_FIELDS = "fields"                  # full-field mode shapes on the mesh points
+SIDE_GROUPS = (GROUP_MODES, GROUP_STIFFENING, GROUP_SECTION_FORCES)
 BODY_OBJECTS = ("mdCM", "J", "Ct", "Cr", "Me", "Gr", "Ge", "Oe", "ksigma", "Ke", "De")
 NODE_OBJECTS = ("origin", "phi", "psi", "AP", "sigma")
 REQUIRED_CONVENTIONS = ("units", "frame_type", "mode_normalisation", "ap_convention", "oe_column_order",
@@ -329,18 +337,18 @@ def _side_group_problems(sid: SID) -> list[tuple[str, str]]:
     """Side groups whose shapes disagree with nq: [(where, message)]."""
     n = sid.nq
     out = []
-    geo = sid.groups.get("stiffening") or {}
+    geo = sid.groups.get(GROUP_STIFFENING) or {}
     for key, cols in (("Cr", 3), ("Oe", 6)):
         if key in geo and np.shape(geo[key]) != (n, cols, n):
             out.append((f"stiffening/{key}", f"has shape {np.shape(geo[key])}, expected {(n, cols, n)}"))
-    sf = sid.groups.get("section_forces") or {}
+    sf = sid.groups.get(GROUP_SECTION_FORCES) or {}
     if sf:
         ns = np.shape(sf["x"])[0] if "x" in sf and np.ndim(sf["x"]) == 1 else None
         if ns is None:
             out.append(("section_forces/x", "is missing or not a list of stations"))
         lacking = [k for k in SECTION_FORCE_KEYS if k not in sf]
         if lacking:
-            out.append(("section_forces", f"lacks {', '.join(lacking)}"))
+            out.append((GROUP_SECTION_FORCES, f"lacks {', '.join(lacking)}"))
         for key, v in sf.items():
             if ns is None or isinstance(v, str) or key == "x":
                 continue
@@ -407,7 +415,7 @@ def check_identities(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]
 
     mdcm1 = _m1(sid.mdCM, n)
     rel("mdCM.M1 = Ct.M0^T", mdcm1[:, 0, :], sid.Ct.M0.T, "mdCM.M1[:, 0, k] - Ct.M0[k, :]")
-    geo = sid.groups.get("stiffening")
+    geo = sid.groups.get(GROUP_STIFFENING)
     side = _side_group_problems(sid)
     for where, message in side:
         add(f"side group {where}", False, message)

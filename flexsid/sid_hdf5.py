@@ -32,8 +32,8 @@ import numpy as np
 
 from .errors import InputError
 from .schema import file_kind
-from .sid import (BODY_OBJECTS, CONVENTIONS, M1_INDEX_ORDER, NODE_OBJECTS, OE_COLUMNS, REQUIRED_CONVENTIONS,
-                  SCHEMA_FORMAT, SCHEMA_VERSION, SID, Refmod, SIDNode, SIDSchemaError, Taylor, printable)
+from .sid import (BODY_OBJECTS, CONVENTIONS, M1_INDEX_ORDER, GROUP_FIELDS, GROUP_MESH, GROUP_MODES, NODE_OBJECTS, OE_COLUMNS,
+                  REQUIRED_CONVENTIONS, SIDE_GROUPS, SCHEMA_FORMAT, SCHEMA_VERSION, SID, Refmod, SIDNode, SIDSchemaError, Taylor, printable)
 
 DIGEST_ATTR = "sha256"
 NAME_LIMIT = 10_000  # characters of a node label, mode name, kind or load name
@@ -43,7 +43,6 @@ MAX_DEPTH = 16
 VLEN_BYTES = 64  # memory estimate [bytes] per variable-length string element
 STRING_DATASETS = {"refmod/ielastq", "modes/kinds", "modes/names", "modes/types", "modes/groups", "stiffening/loads"}
 TAYLOR_KEYS = ("order", "nrow", "ncol", "nq", "nqn", "structure")
-SIDE_GROUPS = ("modes", "stiffening", "section_forces")
 NODE_SHAPES = {"origin": (3, 1), "AP": (3, 3), "sigma": (6, 1)}  # phi, psi: (3, nq)
 
 
@@ -165,7 +164,7 @@ def sid_image(sid: SID) -> bytes:
                 _write_taylor(ng.create_group(oname), t)
         for name in BODY_OBJECTS:
             _write_taylor(f.create_group(name), getattr(sid, name))
-        m = f.create_group("modes")
+        m = f.create_group(GROUP_MODES)
         if sid.frequencies_hz is not None:
             m.create_dataset("frequencies_hz", data=np.asarray(sid.frequencies_hz, dtype=float))
         if sid.mode_kinds is not None:
@@ -176,13 +175,13 @@ def sid_image(sid: SID) -> bytes:
         for k, v in sid.provenance.items():
             p.attrs[k] = v if isinstance(v, str) else json.dumps(v)
         if sid.mesh is not None:
-            mg = f.create_group("mesh")
+            mg = f.create_group(GROUP_MESH)
             mg.create_dataset("points", data=np.asarray(sid.mesh["points"], dtype=float))
             cg = mg.create_group("cells")
             for ctype, conn in sid.mesh.get("cells", {}).items():
                 cg.create_dataset(ctype, data=np.asarray(conn, dtype=np.int64))
         if sid.fields:
-            fg = f.create_group("fields")
+            fg = f.create_group(GROUP_FIELDS)
             fg.attrs["index_order"] = "mode, point, component"
             for k, v in sid.fields.items():
                 fg.create_dataset(k, data=np.asarray(v))
@@ -615,8 +614,8 @@ def _declared(r: _Reader) -> dict:
     body = {name: r.taylor_spec(r.group(name), name, shapes[name], nq) for name in BODY_OBJECTS}
 
     extras = {}
-    if "modes" in f:
-        r.group("modes")
+    if GROUP_MODES in f:
+        r.group(GROUP_MODES)
         for key, kind in (("frequencies_hz", "num"), ("kinds", "str"), ("names", "str")):
             if f"modes/{key}" in r.datasets:
                 r.expect(f"modes/{key}", (nq,), kind)
@@ -628,8 +627,8 @@ def _declared(r: _Reader) -> dict:
 
     npoints = None
     cells = []
-    if "mesh" in f:
-        r.group("mesh")
+    if GROUP_MESH in f:
+        r.group(GROUP_MESH)
         r.expect("mesh/points", (None, 3), "num")
         npoints = r.datasets["mesh/points"].shape[0]
         if "mesh/cells" in f:
@@ -642,8 +641,8 @@ def _declared(r: _Reader) -> dict:
                 r.expect(p, (None, None), "int")
                 cells.append(k)
     fields = []
-    if "fields" in f:
-        fg = r.group("fields")
+    if GROUP_FIELDS in f:
+        fg = r.group(GROUP_FIELDS)
         for k in fg:
             p = f"fields/{k}"
             ds = r.datasets.get(p)

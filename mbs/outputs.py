@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from flexsid.errors import InputError
+from flexsid.sid import GROUP_SECTION_FORCES
 
 from .parameters import short
 from .rotations import planar_angle, rotvec_from_matrix
@@ -152,7 +153,7 @@ def _axial_stiffness(sid, g, xs):
 def internal_forces(bd, q):
     """F_n(x), L_b(x), Q(x) along a flexible beam at the SID's stations (both sides of each)."""
     sid = bd.sid
-    g = sid.groups.get("section_forces") if sid is not None else None
+    g = sid.groups.get(GROUP_SECTION_FORCES) if sid is not None else None
     if g is None:
         # node sigma only
         xs, Fn, Lb, Qs, labels = [], [], [], [], []

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from flexsid.errors import InputError
-from flexsid.sid import skew
+from flexsid.sid import GROUP_STIFFENING, skew
 
 from .body_flexible import BodyData, NodeData
 
@@ -66,7 +66,7 @@ def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
     gr1 = None if sid.Gr.order < 1 else _m1(sid.Gr, n).reshape(3, n, 3, n)
     ge1 = None if sid.Ge.order < 1 else _m1(sid.Ge, n).reshape(n, n, 3, n)
     geo = {}
-    stiff = sid.groups.get("stiffening", {}) if getattr(sid, "groups", None) else {}
+    stiff = sid.groups.get(GROUP_STIFFENING, {}) if getattr(sid, "groups", None) else {}
     for key in ("Cr", "Oe"):
         if key in stiff and not isinstance(stiff[key], str):
             geo[key] = np.asarray(stiff[key], dtype=float)

@@ -18,7 +18,8 @@ import numpy as np
 
 from flexsid import __version__
 from flexsid.errors import InputError
-from flexsid.sid import CONVENTIONS, SID, Refmod, write_sid_hdf5
+from flexsid.sid import (CONVENTIONS, GROUP_MODES, GROUP_SECTION_FORCES, GROUP_STIFFENING, SID, Refmod,
+                         write_sid_hdf5)
 from preprocess.eigen import check_direction, kind_rule, kind_scheme
 from preprocess.fe_model import FEModel
 from preprocess.interface import describe_ties
@@ -222,11 +223,11 @@ def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True
     if "overrides" in model.meta:
         provenance["model_overrides"] = json.dumps(model.meta["overrides"], default=str)
     groups = {
-        "modes": {"types": basis.types, "groups": basis.groups, "ritz_frequencies_hz": ritz_hz},
-        "stiffening": {"Cr": geo["Cr"], "Oe": geo["Oe"], "loads": [ld.name for ld in loads],
+        GROUP_MODES: {"types": basis.types, "groups": basis.groups, "ritz_frequencies_hz": ritz_hz},
+        GROUP_STIFFENING: {"Cr": geo["Cr"], "Oe": geo["Oe"], "loads": [ld.name for ld in loads],
                        "description": "geometric parts of Cr.M1 and Oe.M1 (the rest is their mass part); "
                                       "phi, psi, Ct M1 are geometric only"},
-        "section_forces": {**stress.element_end_forces(model, Se), "index_order": "station, mode",
+        GROUP_SECTION_FORCES: {**stress.element_end_forces(model, Se), "index_order": "station, mode",
                            "description": "section forces N, Q [N], M [N m] per unit q at the element ends, "
                                           "on each side; " + SIGMA_CONVENTION.split(": ", 1)[1]},
     }
