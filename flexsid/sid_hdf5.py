@@ -32,8 +32,9 @@ import numpy as np
 
 from .errors import InputError
 from .schema import file_kind
-from .sid import (BODY_OBJECTS, CONVENTIONS, M1_INDEX_ORDER, GROUP_FIELDS, GROUP_MESH, GROUP_MODES, NODE_OBJECTS, OE_COLUMNS,
-                  REQUIRED_CONVENTIONS, SIDE_GROUPS, SCHEMA_FORMAT, SCHEMA_VERSION, SID, Refmod, SIDNode, SIDSchemaError, Taylor, printable)
+from .sid import (BODY_OBJECTS, CONVENTIONS, GROUP_FIELDS, GROUP_MESH, GROUP_MODES, M1_INDEX_ORDER, NODE_OBJECTS,
+                  OE_COLUMNS, REQUIRED_CONVENTIONS, SCHEMA_FORMAT, SCHEMA_VERSION, SID, SIDE_GROUPS, Refmod, SIDNode,
+                  SIDSchemaError, Taylor, printable)
 
 DIGEST_ATTR = "sha256"
 NAME_LIMIT = 10_000  # characters of a node label, mode name, kind or load name
