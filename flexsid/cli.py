@@ -161,9 +161,23 @@ def main(argv: list[str] | None = None) -> int:
         restore_signal_handlers(previous)
 
 
+OUTPUT_ARGS = ("output", "json", "csv", "plot", "vtu", "doc")  # argument names that name files the command writes
+
+
+def _data_to_stdout(args) -> bool:
+    """Whether a file the command writes is standard output itself (``-o /dev/stdout``): then the
+    command's report goes to stderr, so that stdout carries the data alone."""
+    from .console import _is_stdout
+
+    return any(isinstance(getattr(args, k, None), str) and _is_stdout(getattr(args, k)) for k in OUTPUT_ARGS)
+
+
 def _run(args) -> int:
+    import contextlib
+
     try:
-        rc = int(args._run(args) or 0)
+        with contextlib.redirect_stdout(sys.stderr) if _data_to_stdout(args) else contextlib.nullcontext():
+            rc = int(args._run(args) or 0)
         if _handled.get("signum"):  # the command caught the signal and kept its finished work
             return _report_signal(args)
         return rc

@@ -202,3 +202,15 @@ def test_repository_is_self_contained():
                 if any(s in line for s in needles):
                     hits.append(f"{p.relative_to(ROOT)}:{n}: {line.strip()[:100]}")
     assert not hits, "\n".join(hits)
+
+
+@pytest.mark.parametrize("argv", [["run", "pendulum_rigid", "--analysis", "hanging", "-o", "/dev/stdout"],
+                                  ["modes", "paper_beam", "--bc", "free", "--count", "2", "-o", "/dev/stdout"]])
+def test_data_to_stdout_is_data_alone(argv, tmp_path):
+    """With -o /dev/stdout the JSON record is all that stdout carries; the report goes to stderr."""
+    import json
+
+    r = subprocess.run([sys.executable, "-m", "flexsid.cli", *argv], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert isinstance(json.loads(r.stdout), dict)
+    assert r.stderr.strip() and "wrote" not in r.stderr  # the report, without a 'wrote' line for stdout
