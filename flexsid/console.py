@@ -101,6 +101,14 @@ def progress(iterable=None, total=None, desc: str | None = None, unit: str = "it
                 dynamic_ncols=True, file=sys.stderr, **kw)
 
 
+def say(line: str) -> None:
+    """A report line on stdout that leaves a progress bar on stderr intact (flushed)."""
+    from tqdm import tqdm
+
+    tqdm.write(line, file=sys.stdout)
+    sys.stdout.flush()
+
+
 def note(message: str) -> None:
     """An informational line on stderr (not with ``-q``)."""
     if not quiet():

@@ -6,7 +6,6 @@ forces) for the models C7 and ref against the paper's Table 1 and eqs. (10)-(11)
 
 from __future__ import annotations
 
-import sys
 
 from flexsid.errors import UsageError
 
@@ -61,9 +60,7 @@ def _example1():
     """The paper's example 1 for C7 (configurations I and II) and the nodal ref (II)."""
     import time
 
-    from tqdm import tqdm
-
-    from flexsid.console import progress
+    from flexsid.console import progress, say
     from flexsid.paper.example1 import comparison_rows, paper_values, run_case
 
     print("\nexample 1 (Schwertassek, v. Dombrowski, Wallrapp 1999): beam + bracketed body + spring;")
@@ -72,8 +69,8 @@ def _example1():
     for model, cfg in progress((("C7", "I"), ("C7", "II"), ("ref", "II")), desc="demo: example 1", unit="case"):
         t0 = time.perf_counter()
         cases[(model, cfg)] = run_case(model, cfg)
-        tqdm.write(f"  {model:>3} configuration {cfg:<2} ({cases[(model, cfg)].route} route): "
-                   f"{time.perf_counter() - t0:5.1f} s wall", file=sys.stdout)
+        say(f"  {model:>3} configuration {cfg:<2} ({cases[(model, cfg)].route} route): "
+            f"{time.perf_counter() - t0:5.1f} s wall")
     rows = comparison_rows(paper_values(), cases)
     print(f"\n{'source':<14} {'model':>5} {'quantity':<13} {'unit':<5} {'paper':>9} {'flexsid':>9} {'dev':>7}"
           "  (paper, flexsid, deviation in the unit of the row)")

@@ -18,11 +18,11 @@ nothing goes into the source tree unless named).
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from flexsid.console import say
 from flexsid.errors import UsageError
 
 EXAMPLES = ("example1", "example2")
@@ -185,13 +185,6 @@ def _doc_and_figures(args, name: str, make_figures):
     return doc, out
 
 
-def _say(line: str) -> None:
-    from tqdm import tqdm
-
-    tqdm.write(line, file=sys.stdout)
-    sys.stdout.flush()
-
-
 def _run_all(args, params) -> int:
     import time
 
@@ -203,7 +196,7 @@ def _run_all(args, params) -> int:
     t0 = time.perf_counter()
     all_locations(args, "example1.md")  # a bad output folder is refused before minutes of work
     print("example 1: running every model of Table 1 and eqs. (8)-(11)", flush=True)
-    cases = ex.run_all(params, log=_say)
+    cases = ex.run_all(params, log=say)
     pv = ex.paper_values()
     rows = ex.comparison_rows(pv, cases)
     print(ex.format_table(rows))
@@ -312,7 +305,7 @@ def _run_all2(args, params, stiff) -> int:
     t0 = time.perf_counter()
     all_locations(args, "example2.md")  # a bad output folder is refused before minutes of work
     print("example 2: Table 3 (configuration I of every model), configuration II, the motion", flush=True)
-    res = run_all(params, stiffening=stiff, log=_say)
+    res = run_all(params, stiffening=stiff, log=say)
     pv = ex.paper_values()
     for model in ex.MODELS:
         case = res["cases"][(model, "I")]

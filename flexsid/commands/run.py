@@ -20,8 +20,9 @@ finished, the stopped one (its samples so far) and a ``status`` per analysis (``
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
+
+from flexsid.console import say
 
 
 def add_arguments(p):
@@ -118,21 +119,13 @@ def stability_text(r: dict) -> str | None:
     return "UNSTABLE: the tangent stiffness is not positive definite" + lowest
 
 
-def _say(line: str) -> None:
-    """A line on stdout that leaves a progress bar on stderr intact."""
-    from tqdm import tqdm
-
-    tqdm.write(line, file=sys.stdout)
-    sys.stdout.flush()
-
-
 def _print_result(name: str, r: dict, types: dict | None = None) -> None:
     """The summary lines of one analysis (stdout, flushed: a long run shows each as it finishes)."""
     types = types or {}
     if r.get("status") in ("failed", "interrupted"):
         n = len(r.get("time_series", {}).get("t", []))
         kept = f", {n} samples kept" if r["type"] == "dynamic" else ""
-        _say(f"  {name} ({r['type']}): {r['status'].upper()}{kept}")
+        say(f"  {name} ({r['type']}): {r['status'].upper()}{kept}")
         return
     fin = r["final"]
     line = f"  {name} ({r['type']}"
@@ -143,14 +136,14 @@ def _print_result(name: str, r: dict, types: dict | None = None) -> None:
         line += (f", t = {r['t']:.6g} s, {st['steps']} steps, {st['wall_s']:.2f} s wall, "
                  f"max constraint violation {r['constraint_violation_max']:.1e} (m, rad)")
     line += f"): energy {fin['energy']['total']:.6g} J"
-    _say(line)
+    say(line)
     stab = stability_text(r) if r["type"] == "static" else None
     if stab:
-        _say(f"    {stab}")
+        say(f"    {stab}")
     if r["redundant_constraints"]:
-        _say(f"    redundant constraint rows switched off: {', '.join(r['redundant_constraints'])}")
+        say(f"    redundant constraint rows switched off: {', '.join(r['redundant_constraints'])}")
     for oname, val in fin["outputs"].items():
-        _say(f"    {oname}: {_short(val, types.get(oname, ''))}")
+        say(f"    {oname}: {_short(val, types.get(oname, ''))}")
 
 
 def _plot_outputs(text: str | None, doc) -> list[str] | None:
