@@ -30,6 +30,16 @@ def shipped_file(name: str, subdir: str, suffix: str = ".toml") -> Path | None:
     return cand if cand.is_file() else None
 
 
+def resolve_near(name: str, base: Path, subdir: str, suffix: str = ".toml") -> Path | None:
+    """A file named in another file: ``name`` relative to ``base`` (that file's folder) or absolute when
+    it exists, else the shipped one of that name (:func:`shipped_file`), else None."""
+    p = Path(name).expanduser()
+    local = p if p.is_absolute() else Path(base) / p
+    if local.exists():
+        return local
+    return shipped_file(name, subdir, suffix)
+
+
 def resolve_data_file(name_or_path: str, subdir: str, suffix: str = ".toml") -> Path:
     """A path as given if it exists, else the shipped ``data/<subdir>/<name><suffix>`` (see
     :func:`shipped_file`), else the path as given (the reader then says it is missing)."""

@@ -19,7 +19,7 @@ import logging
 from pathlib import Path
 
 from flexsid.errors import InputError
-from flexsid.paths import data_dir, shipped_file
+from flexsid.paths import data_dir, resolve_near, shipped_file
 
 log = logging.getLogger(__name__)
 
@@ -28,13 +28,13 @@ CACHE_SUB = "systems"
 
 def _find(name: str, base: Path, subdir: str, what: str, file: str, field: str) -> Path:
     """A model or mode-set file: relative to ``base`` (the system file's folder) or absolute, else shipped."""
+    found = resolve_near(name, base, subdir)
+    if found is not None and not found.is_file():  # a folder of that name beside the system file
+        found = shipped_file(name, subdir)
+    if found is not None:
+        return found
     p = Path(name).expanduser()
     local = p if p.is_absolute() else base / p
-    if local.is_file():
-        return local
-    shipped = shipped_file(name, subdir)
-    if shipped is not None:
-        return shipped
     names = sorted(f.stem for f in (data_dir() / subdir).glob("*.toml"))
     raise InputError(f"names {what} {name!r}, found neither the file {local} nor a shipped {what} "
                      f"(shipped: {', '.join(names)})", file=file, field=field)

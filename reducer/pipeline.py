@@ -44,7 +44,7 @@ from pathlib import Path
 
 from flexsid.errors import InputError
 from flexsid.limits import check_count
-from flexsid.paths import is_shipped, resolve_data_file, shipped_file
+from flexsid.paths import is_shipped, resolve_data_file, resolve_near
 from flexsid.schema import Table, load_toml
 
 
@@ -85,10 +85,7 @@ def safe_name(text: str) -> str:
 def _resolve(name: str, base: Path, subdir: str) -> Path:
     """A file relative to the pipeline's folder if it exists there, else a shipped data name
     (data/<subdir>/<name>.toml), else the name relative to the current folder."""
-    local = base / name
-    if local.exists():
-        return local
-    return shipped_file(name, subdir) or resolve_data_file(name, subdir)
+    return resolve_near(name, base, subdir) or resolve_data_file(name, subdir)
 
 
 def pipeline_file(name_or_path: str | Path) -> Path:
