@@ -19,25 +19,7 @@ from flexsid.paths import data_dir
 from flexsid.sid import read_sid_hdf5, write_sid_hdf5
 
 MESH = data_dir() / "meshes" / "stocky_strip_quad9.msh"
-MESH_MODEL = """
-[model]
-name = "stocky_mesh"
-family = "mesh"
-
-[material]
-youngs_modulus = 7.0e10
-density = 8400.0
-poisson_ratio = 0.3
-
-[mesh]
-file = "{file}"
-thickness = 0.2
-
-[nodes]
-"1" = {{ set = "left" }}
-"2" = {{ x = 1.0 }}
-"3" = {{ set = "right" }}
-"""
+MESH_MODEL = (Path(__file__).parent / "data" / "mesh_model_template.toml").read_text()  # {file}, {left}, {extra}
 ANY2 = 'frame = "tangent"\n[[eigenmodes]]\nsupport = "cantilever"\ncount = 2\n'
 AXIAL1 = 'frame = "tangent"\n[[eigenmodes]]\nsupport = "cantilever"\ndirection = "axial"\ncount = 1\n'
 BEAM_KINDS = {"axial", "bending", "other"}
@@ -54,7 +36,7 @@ def _restore_console():
 @pytest.fixture(scope="module")
 def work(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("sidcmd")
-    (d / "mesh_model.toml").write_text(MESH_MODEL.format(file=MESH.as_posix()))
+    (d / "mesh_model.toml").write_text(MESH_MODEL.format(file=MESH.as_posix(), left="left", extra=""))
     (d / "any2.toml").write_text(ANY2)
     (d / "axial1.toml").write_text(AXIAL1)
     return d

@@ -17,26 +17,7 @@ from preprocess.model_file import load_model
 
 SUPPORTS = ("cantilever", "simply-supported", "free")
 
-MODEL = """
-[model]
-name = "imported"
-family = "mesh"
-
-[material]
-youngs_modulus = 7.0e10
-density = 8400.0
-poisson_ratio = 0.3
-
-[mesh]
-file = "{file}"
-thickness = 0.2
-{extra}
-
-[nodes]
-"1" = {{ set = "{left}" }}
-"2" = {{ x = 1.0 }}
-"3" = {{ set = "right" }}
-"""
+MODEL = (Path(__file__).parent / "data" / "mesh_model_template.toml").read_text()  # {file}, {left}, {extra}
 
 
 def write_model(tmp_path: Path, file, left="left", extra="", nodes=None) -> Path:
