@@ -1,21 +1,8 @@
 """File output that loses nothing: every writer of flexsid goes through this module.
 
-A regular file (new or existing) is written to a temporary file in the target's folder, the data
-fsynced, then renamed over the target and the folder fsynced. An interruption or failure (an
-exception, Ctrl-C, SIGTERM through :func:`flexsid.cli.install_signal_handlers`) leaves the previous
-file untouched and no temporary file behind. The target's permission bits (and, as root, owner)
-are kept; a new file gets ``0666 & ~umask``. A symlink stays a link: the file it points to is
-written atomically.
-
-Targets that are not regular files are never replaced: a character device (``/dev/null``), a
-FIFO or a link to a file descriptor (``/dev/stdout``, ``/dev/fd/3``, ``/proc/self/fd/1``) is
-written through (opened and streamed, no rename); a block device, a socket or a folder is
-refused. Any ``OSError`` (full disk, read-only file system, no permission, a folder or a file
-where a folder is needed) becomes one :class:`~flexsid.errors.InputError` line naming the target
-(``out.json: cannot write: No space left on device``).
-
-Temporary files are named ``.NAME.<pid>-<host>.<random>.part<ext>``; :func:`sweep_stale` removes
-those whose process is gone (or older than a day). A write sweeps its folder (at most once a minute).
+A file is written to a temporary file beside it, fsynced and renamed over the target, so an
+interruption leaves the previous file whole; devices, FIFOs and ``/dev/stdout`` are written through;
+an ``OSError`` becomes one InputError line naming the target. Details: docs/robustness.md#atomic-files.
 """
 
 from __future__ import annotations
@@ -24,6 +11,7 @@ import contextlib
 import csv
 import hashlib
 import io
+import json
 import math
 import os
 import re
@@ -52,7 +40,7 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc) or type(exc).__name__
 
 
-def _fd_of(path: str) -> int | None:
+def fd_of(path: str) -> int | None:
     """The descriptor number when ``path`` (or a link on its way) names one of this process's descriptors."""
     p = os.path.abspath(path)
     for _ in range(40):
@@ -77,7 +65,7 @@ def _classify(target: Path):
     """``("file", real_path)`` for a regular or new file, ``("through", None)`` for a sink to stream into."""
     if "\0" in str(target):
         raise _fail(target.name.replace("\0", "\\0"), "the name holds a NUL character")
-    if _fd_of(str(target)) is not None:
+    if fd_of(str(target)) is not None:
         return "through", None
     real = Path(os.path.realpath(target))
     try:
@@ -102,7 +90,7 @@ def _open_through(target: Path) -> int:
     for f in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             f.flush()
-    fd = _fd_of(str(target))
+    fd = fd_of(str(target))
     if fd is not None and fd >= 0:
         return os.dup(fd)
     return os.open(target, os.O_WRONLY | getattr(os, "O_CLOEXEC", 0))
@@ -324,8 +312,6 @@ def _json_key(k):
 
 def write_json(target: str | os.PathLike, obj) -> Path:
     """Write ``obj`` as indented JSON to ``target`` atomically; NaN and infinities become ``null``."""
-    import json
-
     return write_text(target, json.dumps(json_safe(obj), indent=2, sort_keys=False, allow_nan=False) + "\n")
 
 

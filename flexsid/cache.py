@@ -11,6 +11,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from .console import note
 from .errors import InputError
 
 ENV_CACHE = "FLEXSID_CACHE_DIR"
@@ -48,8 +49,6 @@ def cache_dir(sub: str | None = None, announce: bool = True) -> Path:
         if os.access(d, os.W_OK):
             if announce and base not in _announced:
                 _announced.add(base)
-                from .console import note
-
                 note(f"flexsid: cache folder {base}")
             return d
         tried.append(f"{d} (not writable)")

@@ -16,8 +16,10 @@ import importlib
 import os
 import signal
 import sys
+import threading
 
 from . import __version__
+from .console import configure
 from .errors import FlexsidError
 
 # name -> (module, one-line help)
@@ -61,8 +63,6 @@ def install_signal_handlers() -> dict:
 
     Returns the previous handlers, for :func:`restore_signal_handlers`.
     """
-    import threading
-
     previous = {}
     if threading.current_thread() is not threading.main_thread():
         return previous
@@ -151,8 +151,6 @@ def main(argv: list[str] | None = None) -> int:
     args.traceback = bool(getattr(args, "traceback", False))
     if args.quiet and args.verbose:
         parser.error("-q/--quiet and -v/--verbose exclude each other")
-    from .console import configure
-
     configure(-1 if args.quiet else args.verbose)
     previous = install_signal_handlers()
     try:

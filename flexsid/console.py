@@ -15,6 +15,10 @@ import os
 import sys
 import warnings
 
+from tqdm import tqdm
+
+from flexsid.atomic import fd_of
+
 QUIET, NORMAL, VERBOSE, DEBUG = -1, 0, 1, 2
 OWN_LOGGERS = ("flexsid", "preprocess", "reducer", "mbs")
 THIRD_PARTY_LOGGERS = ("skfem", "meshio", "h5py", "matplotlib", "distributed", "numba", "PIL", "filelock")
@@ -93,9 +97,26 @@ def progress_enabled() -> bool:
 
 def progress(iterable=None, total=None, desc: str | None = None, unit: str = "it", enabled: bool | None = None,
              leave: bool = False, **kw):
-    """A tqdm progress bar on stderr (a disabled one when not :func:`progress_enabled`)."""
-    from tqdm import tqdm
+    """A tqdm progress bar on stderr (a disabled one when not :func:`progress_enabled`).
 
+    Parameters
+    ----------
+    iterable : iterable, optional
+        What to iterate over (None for a bar updated by hand).
+    total : int, optional
+        The number of steps (default: ``len(iterable)`` where it has one).
+    desc : str, optional
+        The label in front of the bar.
+    unit : str
+        The name of one step ("it", "step", "task").
+    enabled : bool, optional
+        Force the bar on or off; default :func:`progress_enabled` (a terminal, not ``-q``,
+        ``FLEXSID_PROGRESS`` not 0).
+    leave : bool
+        Keep the finished bar on screen.
+    **kw
+        Passed to :class:`tqdm.tqdm`.
+    """
     on = progress_enabled() if enabled is None else bool(enabled)
     return tqdm(iterable, total=total, desc=desc, unit=unit, disable=not on, leave=leave,
                 dynamic_ncols=True, file=sys.stderr, **kw)
@@ -103,8 +124,6 @@ def progress(iterable=None, total=None, desc: str | None = None, unit: str = "it
 
 def say(line: str) -> None:
     """A report line on stdout that leaves a progress bar on stderr intact (flushed)."""
-    from tqdm import tqdm
-
     tqdm.write(line, file=sys.stdout)
     sys.stdout.flush()
 
@@ -130,11 +149,9 @@ def _is_stdout(path) -> bool:
     if p in ("-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"):
         return True
     try:  # the writer's own reading of descriptor links (flexsid.atomic writes them through)
-        from flexsid.atomic import _fd_of
-
-        if _fd_of(p) == 1:
+        if fd_of(p) == 1:
             return True
-    except (ImportError, OSError, ValueError):
+    except (OSError, ValueError):
         pass
     try:
         st = os.stat(p)
