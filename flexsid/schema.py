@@ -242,8 +242,25 @@ class Table:
         within: tuple[float, float] | None = None,
         unit: str = "",
     ) -> Any:
-        """A finite number of magnitude <= :data:`MAX_ABS`; ``within`` = (lo, hi): its physical
-        range (inclusive, in ``unit``)."""
+        """The number at ``key``: finite, of magnitude <= :data:`MAX_ABS`, else an InputError line.
+
+        Parameters
+        ----------
+        key : str
+            The key in this table (the error names ``<table path>.<key>``).
+        default : optional
+            Returned when the key is absent; without one the key is required.
+        positive, nonnegative : bool
+            Require > 0, >= 0.
+        lt, gt : float, optional
+            Require < lt, > gt.
+        integer : bool
+            Require an integer (a float such as 2.0 is refused).
+        within : (float, float), optional
+            The physical range (lo, hi), inclusive, in ``unit``.
+        unit : str
+            The unit that the range's message names (SI, e.g. "Pa").
+        """
         v = self.raw(key, default)
         if v is None:
             return None

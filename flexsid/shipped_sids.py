@@ -18,7 +18,10 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+from flexsid.cache import cache_dir
+from flexsid.console import note
 from flexsid.errors import InputError
+from flexsid.paper.sid_cache import cached_sid
 from flexsid.paths import data_dir, resolve_near, shipped_file
 
 log = logging.getLogger(__name__)
@@ -52,16 +55,10 @@ class SidResolver:
     @property
     def folder(self) -> Path:
         if self._folder is None:
-            from flexsid.cache import cache_dir
-
             self._folder = cache_dir(CACHE_SUB)
         return self._folder
 
     def __call__(self, spec: dict, *, base: Path, file: str | None = None, field: str = "sid") -> Path:
-        from flexsid.console import note
-
-        from .paper.sid_cache import cached_sid
-
         model = _find(spec["model"], Path(base), "models", "model", file, f"{field}.model")
         modeset = _find(spec["modeset"], Path(base), "modesets", "mode set", file, f"{field}.modeset")
         overrides = dict(spec.get("overrides") or {})

@@ -7,11 +7,27 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+from flexsid import __version__
+from flexsid.errors import InputError
+from flexsid.sid import read_sid_hdf5
+from preprocess.model_file import load_model
+from reducer.reduce import reduce_to_file
+
 
 def cached_path(model_file: Path, modeset_file: Path, overrides: dict, folder: Path, stem: str) -> Path:
-    """Where :func:`cached_sid` keeps the SID of these inputs (the name carries a hash of their content)."""
-    from flexsid import __version__
+    """Where :func:`cached_sid` keeps the SID of these inputs (the name carries a hash of their content).
 
+    Parameters
+    ----------
+    model_file, modeset_file : Path
+        The model and mode-set files (TOML); their text enters the hash.
+    overrides : dict
+        Dotted model-file fields and their values (they enter the hash).
+    folder : Path
+        The cache folder.
+    stem : str
+        The file name's first part (``<stem>_<16 hex digits>.sid.h5``).
+    """
     h = hashlib.sha256()
     for part in (__version__, Path(model_file).read_text(), Path(modeset_file).read_text(),
                  repr(sorted(overrides.items(), key=str))):
@@ -21,11 +37,15 @@ def cached_path(model_file: Path, modeset_file: Path, overrides: dict, folder: P
 
 def cached_sid(model_file: Path, modeset_file: Path, overrides: dict, folder: Path, stem: str,
                on_make=None) -> Path:
-    """The SID of ``model_file`` (with ``overrides``) reduced with ``modeset_file``, in ``folder``;
-    ``on_make(path)`` is called before a reduction (not when the cached file is usable)."""
-    from preprocess.model_file import load_model
-    from reducer.reduce import reduce_to_file
+    """The SID of ``model_file`` (with ``overrides``) reduced with ``modeset_file``, in ``folder``.
 
+    Parameters
+    ----------
+    model_file, modeset_file, overrides, folder, stem
+        As :func:`cached_path`.
+    on_make : callable, optional
+        ``on_make(path)`` is called before a reduction (not when the cached file is usable).
+    """
     out = cached_path(model_file, modeset_file, overrides, folder, stem)
     if not _usable(out):  # written atomically: a crash never leaves a half file in the cache
         if on_make is not None:
@@ -37,9 +57,6 @@ def cached_sid(model_file: Path, modeset_file: Path, overrides: dict, folder: Pa
 def _usable(path: Path) -> bool:
     """True for a cached SID that reads back (checksum and schema): a damaged, edited or older
     file (one written before SID files carried their checksum) is made again."""
-    from flexsid.errors import InputError
-    from flexsid.sid import read_sid_hdf5
-
     if not path.is_file():
         return False
     try:
