@@ -257,8 +257,8 @@ class System:
             MiGt = sla.cho_solve(cf, G.T)
         except np.linalg.LinAlgError:
             MiGt = np.linalg.lstsq(M, G.T, rcond=None)[0]
-        S = G @ MiGt
-        y = np.linalg.lstsq(S, r, rcond=None)[0]
+        GMiGt = G @ MiGt
+        y = np.linalg.lstsq(GMiGt, r, rcond=None)[0]
         return -MiGt @ y
 
     def project_positions(self, t: float, x: np.ndarray, tol: float = 1e-12, maxiter: int = 50,

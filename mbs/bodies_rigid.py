@@ -35,9 +35,9 @@ def rigid_body_data(name: str, mass: float, com, inertia, about: str = "com",
     for label, pos in (nodes or {}).items():
         nd[label] = NodeData.rigid(label, np.asarray(pos, dtype=float).reshape(3))
     return BodyData(
-        name=name, kind="rigid", nq=0, mass=float(mass), S0=mass * c, S1=z((3, 0)), J0=J0, J1=z((3, 3, 0)),
+        name=name, kind="rigid", nq=0, mass=float(mass), mdCM0=mass * c, mdCM1=z((3, 0)), J0=J0, J1=z((3, 3, 0)),
         Ct0=z((0, 3)), Ct1=z((0, 3, 0)), Cr0=z((0, 3)), Cr1=z((0, 3, 0)), Me=z((0, 0)), Gr0=z((3, 0, 3)), Gr1=None,
-        Ge0=z((0, 0, 3)), Ge1=None, Oe0=z((0, 6)), Oe1=z((0, 6, 0)), ks0=z(0), ks1=z((0, 0)), Ke=z((0, 0)),
+        Ge0=z((0, 0, 3)), Ge1=None, Oe0=z((0, 6)), Oe1=z((0, 6, 0)), ksigma0=z(0), ksigma1=z((0, 0)), Ke=z((0, 0)),
         De=z((0, 0)), nodes=nd,
     )
 

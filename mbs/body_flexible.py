@@ -38,22 +38,20 @@ import numpy as np
 
 from flexsid.sid import omega_products
 
-from .rotations import cross, quat_to_matrix, skew as _skew
-
-OMEGA_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))  # Oe columns xx yy zz xy yz zx
+from .rotations import cross, quat_to_matrix, skew
 
 
 @dataclass
 class NodeData:
-    """One SID node frame: origin(q) = o0 + o1 q, phi(q), psi(q), AP(q), sigma(q).
+    """One SID node frame: origin(q) = origin0 + origin1 q, phi(q), psi(q), AP(q), sigma(q).
 
-    Shapes: o0 (3,), o1 (3, nq), phi0/psi0 (3, nq), phi1/psi1 (3, nq, nq), AP0 (3, 3),
+    Shapes: origin0 (3,), origin1 (3, nq), phi0/psi0 (3, nq), phi1/psi1 (3, nq, nq), AP0 (3, 3),
     AP1 (3, 3, nq), sigma0 (6,), sigma1 (6, nq) (None where the SID has no sigma).
     """
 
     label: str
-    o0: np.ndarray
-    o1: np.ndarray
+    origin0: np.ndarray
+    origin1: np.ndarray
     phi0: np.ndarray
     phi1: np.ndarray
     psi0: np.ndarray
@@ -74,10 +72,10 @@ class NodeData:
 class BodyData:
     """The objects of one body as plain arrays (the SID's Taylor objects split into M0 and M1).
 
-    mass; S0 (3,), S1 (3, nq): mdCM; J0 (3, 3), J1 (3, 3, nq); Ct0, Cr0 (nq, 3); Ct1, Cr1
+    mass; mdCM0 (3,), mdCM1 (3, nq): mdCM; J0 (3, 3), J1 (3, 3, nq); Ct0, Cr0 (nq, 3); Ct1, Cr1
     (nq, 3, nq); Me, Ke, De (nq, nq); Gr0 (3, nq, 3) = Gr.M0 as [a, k, c] (block k, column c);
     Gr1 (3, nq, 3, nq) or None; Ge0 (nq, nq, 3) = Ge.M0 as [j, l, c]; Ge1 or None;
-    Oe0 (nq, 6), Oe1 (nq, 6, nq); ks0 (nq,), ks1 (nq, nq): ksigma. ``geometric`` holds the
+    Oe0 (nq, 6), Oe1 (nq, 6, nq); ksigma0 (nq,), ksigma1 (nq, nq): ksigma. ``geometric`` holds the
     geometric (stiffening) parts of Cr.M1 and Oe.M1 where the SID states them.
     """
 
@@ -85,8 +83,8 @@ class BodyData:
     kind: str
     nq: int
     mass: float
-    S0: np.ndarray
-    S1: np.ndarray
+    mdCM0: np.ndarray
+    mdCM1: np.ndarray
     J0: np.ndarray
     J1: np.ndarray
     Ct0: np.ndarray
@@ -100,8 +98,8 @@ class BodyData:
     Ge1: np.ndarray | None
     Oe0: np.ndarray
     Oe1: np.ndarray
-    ks0: np.ndarray
-    ks1: np.ndarray
+    ksigma0: np.ndarray
+    ksigma1: np.ndarray
     Ke: np.ndarray
     De: np.ndarray
     nodes: dict[str, NodeData] = field(default_factory=dict)
@@ -130,7 +128,7 @@ class BodyData:
         out.stiffening = False
         n = self.nq
         out.Ct1 = np.zeros_like(self.Ct1)
-        out.ks1 = np.zeros_like(self.ks1)
+        out.ksigma1 = np.zeros_like(self.ksigma1)
         for name in ("Oe", "Cr"):
             total = getattr(self, name + "1")
             geo = self.geometric.get(name)
@@ -169,8 +167,8 @@ class BodyGroup:
         self.nx = 7 + nq
         self.nv = 6 + nq
         self.m = np.array([d.mass for d in datas])
-        for name in ("S0", "S1", "J0", "J1", "Ct0", "Ct1", "Cr0", "Cr1", "Me", "Gr0", "Ge0", "Oe0", "Oe1",
-                     "ks0", "ks1", "Ke", "De"):
+        for name in ("mdCM0", "mdCM1", "J0", "J1", "Ct0", "Ct1", "Cr0", "Cr1", "Me", "Gr0", "Ge0", "Oe0", "Oe1",
+                     "ksigma0", "ksigma1", "Ke", "De"):
             setattr(self, name, _stack(datas, name))
         self.Gr1 = None
         if any(d.Gr1 is not None and np.any(d.Gr1) for d in datas):
@@ -184,14 +182,14 @@ class BodyGroup:
 
     # ------------------------------------------------------------------------------------
     def objects(self, q: np.ndarray) -> dict:
-        """The objects at q (nb, nq): S, J, Ct, Cr, Oe, ksigma."""
-        S = self.S0 + np.einsum("bak,bk->ba", self.S1, q)
+        """The objects at q (nb, nq): mdCM, J, Ct, Cr, Oe, ksigma."""
+        mdCM = self.mdCM0 + np.einsum("bak,bk->ba", self.mdCM1, q)
         J = self.J0 + np.einsum("bcak,bk->bca", self.J1, q)
         Ct = self.Ct0 + np.einsum("bjak,bk->bja", self.Ct1, q) if self.has_ct1 else self.Ct0
         Cr = self.Cr0 + np.einsum("bjak,bk->bja", self.Cr1, q)
         Oe = self.Oe0 + np.einsum("bjik,bk->bji", self.Oe1, q) if self.has_oe1 else self.Oe0
-        ks = self.ks0 + np.einsum("bjk,bk->bj", self.ks1, q)
-        return {"S": S, "J": J, "Ct": Ct, "Cr": Cr, "Oe": Oe, "ks": ks}
+        ksigma = self.ksigma0 + np.einsum("bjk,bk->bj", self.ksigma1, q)
+        return {"mdCM": mdCM, "J": J, "Ct": Ct, "Cr": Cr, "Oe": Oe, "ksigma": ksigma}
 
     def evaluate(self, X: np.ndarray, U: np.ndarray, gravity: np.ndarray, load_factor: float = 1.0):
         """Mass matrices M (nb, nv, nv), right-hand sides Q (nb, nv), rotations R (nb, 3, 3).
@@ -206,27 +204,27 @@ class BodyGroup:
         if nq:
             q, qd = X[:, 7:], U[:, 6:]
             ob = self.objects(q)
-            S, J, Ct, Cr, Oe = ob["S"], ob["J"], ob["Ct"], ob["Cr"], ob["Oe"]
+            mdCM, J, Ct, Cr, Oe = ob["mdCM"], ob["J"], ob["Ct"], ob["Cr"], ob["Oe"]
         else:
-            S, J = self.S0, self.J0
+            mdCM, J = self.mdCM0, self.J0
         M = np.zeros((nb, nv, nv))
         m = self.m
         M[:, 0, 0] = m
         M[:, 1, 1] = m
         M[:, 2, 2] = m
-        RS = _mv(R, S)  # mdCM in inertial coordinates
-        mst = -(_skew(RS) @ R)  # R mdCM~^T = -(R S)~ R
+        R_mdCM = _mv(R, mdCM)  # mdCM in inertial coordinates
+        mst = -(skew(R_mdCM) @ R)  # R mdCM~^T = -(R mdCM)~ R
         M[:, :3, 3:6] = mst
         M[:, 3:6, :3] = mst.transpose(0, 2, 1)
         M[:, 3:6, 3:6] = J
         g = np.asarray(gravity, dtype=float) * load_factor
         gb = g @ R  # R^T g, (nb, 3)
         Q = np.empty((nb, nv))
-        wS = cross(w, S)
-        ht_b = cross(w, wS)
+        w_mdCM = cross(w, mdCM)
+        ht_b = cross(w, w_mdCM)
         Jw = _mv(J, w)
         Q[:, :3] = m[:, None] * g[None, :]
-        Q[:, 3:6] = cross(S, gb) - cross(w, Jw)
+        Q[:, 3:6] = cross(mdCM, gb) - cross(w, Jw)
         if nq:
             RCt = R @ Ct.transpose(0, 2, 1)  # R Ct^T (nb, 3, nq)
             M[:, :3, 6:] = RCt
@@ -239,8 +237,8 @@ class BodyGroup:
             Gr = self.Gr0 if self.Gr1 is None else self.Gr0 + np.einsum("bakcl,bl->bakc", self.Gr1, q)
             Q[:, 3:6] -= np.einsum("bakc,bk,bc->ba", Gr, qd, w)
             Ge = self.Ge0 if self.Ge1 is None else self.Ge0 + np.einsum("bjlcm,bm->bjlc", self.Ge1, q)
-            Om = _omega_products(w)
-            Q[:, 6:] = (_mv(Ct, gb) - np.einsum("bjlc,bl,bc->bj", Ge, qd, w) - _mv(Oe, Om) - ob["ks"]
+            Om = omega_products(w)
+            Q[:, 6:] = (_mv(Ct, gb) - np.einsum("bjlc,bl,bc->bj", Ge, qd, w) - _mv(Oe, Om) - ob["ksigma"]
                         - _mv(self.Ke, q) - _mv(self.De, qd))
         Q[:, :3] -= _mv(R, ht_b)
         return M, Q, R
@@ -255,10 +253,10 @@ class BodyGroup:
         R = quat_to_matrix(X[:, 3:7])
         kin = 0.5 * np.einsum("bi,bij,bj->b", U, M, U)
         ela = 0.5 * np.einsum("bj,bjk,bk->b", q, self.Ke, q)
-        S = self.S0 + np.einsum("bak,bk->ba", self.S1, q)
+        mdCM = self.mdCM0 + np.einsum("bak,bk->ba", self.mdCM1, q)
         g = np.asarray(gravity, dtype=float)
         gb = np.einsum("bji,j->bi", R, g)
-        pot = -(self.m * (X[:, :3] @ g) + np.einsum("ba,ba->b", S, gb))
+        pot = -(self.m * (X[:, :3] @ g) + np.einsum("ba,ba->b", mdCM, gb))
         if self.has_ct1:
             pot = pot - 0.5 * np.einsum("bjak,bj,bk,ba->b", self.Ct1, q, q, gb)
         return {"kinetic": kin, "elastic": ela, "gravity": pot}
@@ -267,7 +265,3 @@ class BodyGroup:
 def _mv(A, v):
     return (A @ v[..., None])[..., 0]
 
-
-def _omega_products(w: np.ndarray) -> np.ndarray:
-    """Omega (nb, 6) in the SID's Oe column order (:func:`flexsid.sid.omega_products`)."""
-    return omega_products(w)

@@ -1,7 +1,7 @@
 """Markers: frames at SID nodes (or points of rigid bodies, or of the ground) where joints and force
 elements attach.
 
-A marker on a flexible body sits at a SID node: position origin(q) = o0 + o1 q and axes
+A marker on a flexible body sits at a SID node: position origin(q) = origin0 + origin1 q and axes
 A_b(q) R_m in body coordinates (columns = marker axes), R_m a fixed rotation of the marker relative
 to the node frame (e.g. the paper's Gamma^{3,1}). A bracket at a deformed node therefore carries the
 node's rotation. In the inertial frame p = r + R o and A = R A_b.
@@ -24,14 +24,14 @@ For every marker the evaluation gives (leading axis: marker):
   u_dot = 0, i.e. the velocity-dependent part: what joints need for gamma);
 - the kinematic Jacobian MJ (12, nv_body) of the 12 marker coordinates (p, a_0, a_1, a_2) with
   respect to the body's velocity coordinates, the exact derivative of the position-level
-  expressions: d p = [I, -R o~, R o1] du, d a_c = [0, -(R a_c)~ R, R AP1_c] du;
-- the force Jacobian MJf: as MJ with phi(q) = phi0 + phi1 q in place of o1 and a rotation
+  expressions: d p = [I, -R o~, R origin1] du, d a_c = [0, -(R a_c)~ R, R AP1_c] du;
+- the force Jacobian MJf: as MJ with phi(q) = phi0 + phi1 q in place of origin1 and a rotation
   psi1 q added for the axes: joint reactions enter the body equations through MJf^T, so that
   phi(q)^T F (and psi(q)^T L) carry the stiffening by node forces;
 - the wrench map W (6, nv_body) = [[I, -R o~, R phi(q)], [0, R, R psi(q)]] (``exponential``: with
-  J(theta) Psi + psi.M1 q for psi(q), J the left Jacobian of exp): generalized force of
+  J(theta) psi0 + psi.M1 q for psi(q), J the left Jacobian of exp): generalized force of
   a force F and a torque L (inertial) applied at the marker is W^T [F; L];
-- the inertial angular velocity of the marker, R (omega + psi0 q_dot) (``exponential``: J(theta) Psi q_dot).
+- the inertial angular velocity of the marker, R (omega + psi0 q_dot) (``exponential``: J(theta) psi0 q_dot).
 
 Columns are padded to the largest nv of all bodies; ``cols`` maps them to global velocity
 columns (padding and ground markers map to a dummy column, dropped by the assembly).
@@ -96,7 +96,7 @@ class MarkerSet:
         cols = np.full((self.nM, self.nvmax), nv_total, dtype=np.int64)
         ground = [i for i, m in enumerate(markers) if m.body < 0]
         self.ground = np.array(ground, dtype=np.int64)
-        self.ground_p = np.array([markers[i].node.o0 for i in ground]).reshape(-1, 3)
+        self.ground_p = np.array([markers[i].node.origin0 for i in ground]).reshape(-1, 3)
         self.ground_A = np.array([markers[i].node.AP0 @ markers[i].rotation for i in ground]).reshape(-1, 3, 3)
         self.per_group = []
         for gi, g in enumerate(groups):
@@ -109,20 +109,20 @@ class MarkerSet:
             d = {
                 "ids": np.array(ids, dtype=np.int64),
                 "slot": np.array([body_slot[markers[i].body] for i in ids], dtype=np.int64),
-                "o0": np.array([n.o0 for n in nodes]),
-                "o1": np.array([n.o1 for n in nodes]).reshape(len(ids), 3, g.nq),
+                "origin0": np.array([n.origin0 for n in nodes]),
+                "origin1": np.array([n.origin1 for n in nodes]).reshape(len(ids), 3, g.nq),
                 "phi0": np.array([n.phi0 for n in nodes]).reshape(len(ids), 3, g.nq),
                 "phi1": np.array([n.phi1 for n in nodes]).reshape(len(ids), 3, g.nq, g.nq),
                 "psi0": np.array([n.psi0 for n in nodes]).reshape(len(ids), 3, g.nq),
                 "psi1": np.array([n.psi1 for n in nodes]).reshape(len(ids), 3, g.nq, g.nq),
-                "A0": np.einsum("mij,mjk->mik", np.array([n.AP0 for n in nodes]), Rm),
-                "A1": np.einsum("mijq,mjk->mikq", np.array([n.AP1 for n in nodes]).reshape(len(ids), 3, 3, g.nq), Rm),
+                # AP0 R_m, AP1 R_m: the node axes turned into the marker axes
+                "AP0": np.einsum("mij,mjk->mik", np.array([n.AP0 for n in nodes]), Rm),
+                "AP1": np.einsum("mijq,mjk->mikq", np.array([n.AP1 for n in nodes]).reshape(len(ids), 3, 3, g.nq), Rm),
             }
             if node_rotation == "exponential":
                 # the node's rotation vector per unit q: psi.M0 (mbs.sid_adapter checks AP.M1 = skew(psi.M0) AP0,
                 # so the Taylor frame and the rotation agree to first order)
-                d["Psi"] = d["psi0"]
-                d["planar"] = not np.any(d["Psi"][:, :2, :])  # node rotations about z only (a planar SID)
+                d["planar"] = not np.any(d["psi0"][:, :2, :])  # node rotations about z only (a planar SID)
             d["has_phi1"] = bool(np.any(d["phi1"]))
             d["has_psi1"] = bool(np.any(d["psi1"]))
             for k, i in enumerate(ids):
@@ -157,40 +157,40 @@ class MarkerSet:
             expo = nq and self.node_rotation == "exponential"
             if nq:
                 q, qd = X[s, 7:], U[s, 6:]
-                o = d["o0"] + _mv(d["o1"], q)
-                oq = _mv(d["o1"], qd)  # o_dot in body coordinates
+                o = d["origin0"] + _mv(d["origin1"], q)
+                oq = _mv(d["origin1"], qd)  # o_dot in body coordinates
                 if expo and d["planar"]:
                     # rotations about z: exp is the plane rotation, J = I, and the rate term vanishes
-                    psz = d["Psi"][:, 2, :]
+                    psz = d["psi0"][:, 2, :]
                     thz, thdz = (psz * q).sum(axis=-1), (psz * qd).sum(axis=-1)
                     cz, sz = np.cos(thz), np.sin(thz)
                     E = np.zeros((len(ids), 3, 3))
                     E[:, 0, 0] = E[:, 1, 1] = cz
                     E[:, 0, 1], E[:, 1, 0], E[:, 2, 2] = -sz, sz, 1.0
                     Jl = None
-                    Ab = E @ d["A0"]
+                    Ab = E @ d["AP0"]
                     Om = np.zeros((len(ids), 3))
                     Om[:, 2] = thdz
-                    S = skew(Om)
-                    aq = S @ Ab
-                    bdd = S @ aq
+                    Omt = skew(Om)
+                    aq = Omt @ Ab
+                    bdd = Omt @ aq
                 elif expo:
-                    th, thd = _mv(d["Psi"], q), _mv(d["Psi"], qd)
+                    th, thd = _mv(d["psi0"], q), _mv(d["psi0"], qd)
                     E, Jl = exp_map(th)
-                    Ab = E @ d["A0"]
+                    Ab = E @ d["AP0"]
                     Om = _mv(Jl, thd)  # angular velocity of the node relative to the body (body coords)
-                    S = skew(Om)
-                    aq = S @ Ab  # A_b_dot (elastic part)
+                    Omt = skew(Om)
+                    aq = Omt @ Ab  # A_b_dot (elastic part)
                     # velocity part of A_b_ddot: (Om_dot_v x) A_b + Om x (Om x A_b)
                     Omd = left_jacobian_rate(th, thd)
-                    bdd = (skew(Omd) + S @ S) @ Ab
+                    bdd = (skew(Omd) + Omt @ Omt) @ Ab
                 else:
-                    Ab = d["A0"] + (d["A1"] @ q[:, None, :, None])[..., 0]
-                    aq = (d["A1"] @ qd[:, None, :, None])[..., 0]  # A_b_dot (elastic part)
+                    Ab = d["AP0"] + (d["AP1"] @ q[:, None, :, None])[..., 0]
+                    aq = (d["AP1"] @ qd[:, None, :, None])[..., 0]  # A_b_dot (elastic part)
                     Om = _mv(d["psi0"], qd)
             else:
-                o = d["o0"]
-                Ab = d["A0"]
+                o = d["origin0"]
+                Ab = d["AP0"]
             Ro = _mv(R, o)
             p[ids] = X[s, :3] + Ro
             Ai = R @ Ab
@@ -226,12 +226,12 @@ class MarkerSet:
             Wm[:, 0:3, :6] = J[:, 0:3, :6]
             Wm[:, 3:6, 3:6] = R
             if nq:
-                J[:, 0:3, 6:] = R @ d["o1"]
+                J[:, 0:3, 6:] = R @ d["origin1"]
                 if expo:
-                    rot = d["Psi"] if Jl is None else Jl @ d["Psi"]  # d(node rotation)/dq, body coordinates
+                    rot = d["psi0"] if Jl is None else Jl @ d["psi0"]  # d(node rotation)/dq, body coordinates
                     J[:, 3:12, 6:] = -(sk[:, 1:] @ (R @ rot)[:, None]).reshape(nm, 9, nq)
                 else:
-                    RA1 = (R[:, None] @ d["A1"].transpose(0, 2, 1, 3))  # (nm, c, 3, nq)
+                    RA1 = (R[:, None] @ d["AP1"].transpose(0, 2, 1, 3))  # (nm, c, 3, nq)
                     J[:, 3:12, 6:] = RA1.reshape(nm, 9, nq)
                 Jf[:, 3:12, 6:] = J[:, 3:12, 6:]
                 phi = d["phi0"] + (d["phi1"] @ q[:, None, :, None])[..., 0] if d["has_phi1"] else d["phi0"]

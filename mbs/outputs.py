@@ -161,7 +161,7 @@ def internal_forces(bd, q):
             if nd.sigma1 is None:
                 continue
             s = nd.sigma0 + nd.sigma1 @ q
-            xs.append(float(nd.o0[0]))
+            xs.append(float(nd.origin0[0]))
             Fn.append(float(s[0]))
             Qs.append(float(s[1]))
             Lb.append(float(s[5]))

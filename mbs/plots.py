@@ -120,8 +120,8 @@ def body_drawing(bd, r, R, q, deformation_scale: float = 1.0) -> dict:
         return out
     pts = [np.zeros(3)]
     if bd.mass > 0:
-        pts.append(bd.S0 / bd.mass)
-    pts.extend(nd.o0 for nd in bd.nodes.values())
+        pts.append(bd.mdCM0 / bd.mass)
+    pts.extend(nd.origin0 for nd in bd.nodes.values())
     out["lines"] = [r + np.array(pts) @ R.T]
     out["source"] = "rigid"
     return out
@@ -131,21 +131,21 @@ def _node_drawing(bd, r, R, q, k: float = 1.0) -> dict:
     """A flexible body without a mesh, from its node fields: Hermite curves through collinear
     nodes, otherwise dots (and a warning)."""
     nodes = list(bd.nodes.values())
-    o0 = np.array([nd.o0 for nd in nodes]) if nodes else np.zeros((0, 3))
-    el = np.array([nd.o1 @ q for nd in nodes]) if nodes else np.zeros((0, 3))
-    pos = o0 + k * el
+    origin0 = np.array([nd.origin0 for nd in nodes]) if nodes else np.zeros((0, 3))
+    el = np.array([nd.origin1 @ q for nd in nodes]) if nodes else np.zeros((0, 3))
+    pos = origin0 + k * el
     big = float(np.linalg.norm(el, axis=1).max(initial=0.0))
     if len(nodes) >= 2:
-        c = o0 - o0.mean(axis=0)
+        c = origin0 - origin0.mean(axis=0)
         _, s, vt = np.linalg.svd(c, full_matrices=False)
         span = float(s[0]) if s.size else 0.0
         if span > 0 and (s.size < 2 or s[1] <= 1e-9 * span):
             e = vt[0]
-            order = np.argsort(o0 @ e)
+            order = np.argsort(origin0 @ e)
             # deformed tangent at each node: the undeformed line direction turned by psi q
             tang = np.array([e + k * np.cross(nodes[i].psi0 @ q, e) for i in order])
             P, T = pos[order], tang
-            L = np.linalg.norm(np.diff(o0[order], axis=0), axis=1)
+            L = np.linalg.norm(np.diff(origin0[order], axis=0), axis=1)
             s_ = np.linspace(0.0, 1.0, _HERMITE_SAMPLES + 1)[:, None]
             h00, h10 = 2 * s_**3 - 3 * s_**2 + 1, s_**3 - 2 * s_**2 + s_
             h01, h11 = -2 * s_**3 + 3 * s_**2, s_**3 - s_**2

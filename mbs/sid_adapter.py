@@ -45,13 +45,13 @@ def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
         raise InputError(f"has AP convention {ap!r}; mbs needs columns = node axes in body coordinates", file=source)
     nodes = {}
     for label, nd in sid.frames.items():
-        o1 = _m1(nd.origin, n)[:, 0, :]
+        origin1 = _m1(nd.origin, n)[:, 0, :]
         phi0 = _m0(nd.phi)
         psi0 = _m0(nd.psi)
         AP0 = _m0(nd.AP)
         AP1 = _m1(nd.AP, n)
         scale = max(1.0, float(np.abs(phi0).max(initial=0.0)))
-        if np.abs(o1 - phi0).max(initial=0.0) > 1e-8 * scale:
+        if np.abs(origin1 - phi0).max(initial=0.0) > 1e-8 * scale:
             raise InputError("origin.M1 differs from phi.M0", file=source, field=f"frame/{label}/origin")
         want = np.stack([skew(psi0[:, k]) @ AP0 for k in range(n)], axis=2) if n else AP1
         if np.abs(AP1 - want).max(initial=0.0) > 1e-8 * max(1.0, float(np.abs(psi0).max(initial=0.0))):
@@ -61,7 +61,7 @@ def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
         if nd.sigma is not None:
             sig0 = _m0(nd.sigma)[:, 0]
             sig1 = _m1(nd.sigma, n)[:, 0, :]
-        nodes[str(label)] = NodeData(str(label), _m0(nd.origin)[:, 0], o1, phi0, _m1(nd.phi, n), psi0, _m1(nd.psi, n),
+        nodes[str(label)] = NodeData(str(label), _m0(nd.origin)[:, 0], origin1, phi0, _m1(nd.phi, n), psi0, _m1(nd.psi, n),
                                      AP0, AP1, sig0, sig1)
     gr1 = None if sid.Gr.order < 1 else _m1(sid.Gr, n).reshape(3, n, 3, n)
     ge1 = None if sid.Ge.order < 1 else _m1(sid.Ge, n).reshape(n, n, 3, n)
@@ -72,14 +72,14 @@ def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
             geo[key] = np.asarray(stiff[key], dtype=float)
     return BodyData(
         name=name, kind="flexible", nq=n, mass=float(sid.mass),
-        S0=_m0(sid.mdCM)[:, 0], S1=_m1(sid.mdCM, n)[:, 0, :],
+        mdCM0=_m0(sid.mdCM)[:, 0], mdCM1=_m1(sid.mdCM, n)[:, 0, :],
         J0=_m0(sid.J), J1=_m1(sid.J, n),
         Ct0=_m0(sid.Ct), Ct1=_m1(sid.Ct, n), Cr0=_m0(sid.Cr), Cr1=_m1(sid.Cr, n),
         Me=_m0(sid.Me),
         Gr0=_m0(sid.Gr).reshape(3, n, 3), Gr1=gr1,
         Ge0=_m0(sid.Ge).reshape(n, n, 3), Ge1=ge1,
         Oe0=_m0(sid.Oe), Oe1=_m1(sid.Oe, n),
-        ks0=_m0(sid.ksigma)[:, 0], ks1=_m1(sid.ksigma, n)[:, 0, :],
+        ksigma0=_m0(sid.ksigma)[:, 0], ksigma1=_m1(sid.ksigma, n)[:, 0, :],
         Ke=_m0(sid.Ke), De=_m0(sid.De),
         nodes=nodes, geometric=geo, source=source,
         frequencies_hz=None if sid.frequencies_hz is None else np.asarray(sid.frequencies_hz, dtype=float),

@@ -401,7 +401,7 @@ def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, f
                                                    f"{MAX_ABS:g} [m], got {short(pv)}")
                 points[lab] = pa
             bd = rigid_body_data(name, mass, com, inertia, about=about, nodes=points)
-            if not (np.all(np.isfinite(bd.J0)) and np.all(np.isfinite(bd.S0))):
+            if not (np.all(np.isfinite(bd.J0)) and np.all(np.isfinite(bd.mdCM0))):
                 raise t.error(None, "mass, com and inertia give a non-finite inertia about the body origin "
                                     "(values too large: the products overflow)")
             if np.linalg.eigvalsh(bd.J0).min() < -1e-12 * max(1.0, np.abs(bd.J0).max()):
