@@ -102,7 +102,7 @@ def beam_check(model: FEModel) -> tuple[bool, str]:
 
 
 def _beam_check(model: FEModel) -> tuple[bool, str]:
-    if model.family == "frame1d":
+    if model.fe.line_elements:
         return True, "1D frame elements along x"
     pts = model.mesh_points
     t = model.meta.get("thickness")

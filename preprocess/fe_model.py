@@ -13,10 +13,15 @@ linear constraints ``G x = 0`` that every analysis applies (see :mod:`preprocess
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import scipy.sparse as sp
+
+from flexsid.errors import InputError
+
+if TYPE_CHECKING:  # annotations only: the family modules import this one
+    from .family import ElementFamily
 
 DOF_U, DOF_V, DOF_THETA = 0, 1, 2
 DOF_NAMES = ("u", "v", "theta")
@@ -69,7 +74,10 @@ class FEModel:
     dof_xy : (ndof, 2) float, where each DOF sits [m]
     named_nodes : label -> NamedNode, in file order
     constraints : (m, ndof) sparse, interface ties G x = 0 applied in every analysis
-    family : "frame1d" or "plane2d"
+    family : "frame1d" or "plane2d", the name of ``fe``'s family (written to SID files)
+    fe : the family object (:class:`preprocess.family.ElementFamily`) that answers for the fields
+    mesh_points, mesh_cells, point_dofs : the mesh of plots and VTU files, from ``fe.geometry()``
+    meta : descriptive bookkeeping (file digest, element counts, ...) and per-analysis caches
     """
 
     name: str
@@ -84,14 +92,11 @@ class FEModel:
     section: Section | None = None
     constraints: sp.csr_matrix | None = None
     length: float | None = None
-    # family hooks, set by the builder
-    line_load: Callable | None = None  # (direction, q(x) -> N/m) -> (ndof,) load vector
-    geometric_stiffness: Callable | None = None  # (u: (ndof,)) -> sparse K_G for the stress of u
-    section_forces: Callable | None = None  # (u: (ndof, k)) -> dict of section forces
     mesh_points: np.ndarray | None = None  # (npoints, 2) for plots / VTU
     mesh_cells: dict = field(default_factory=dict)  # meshio cell blocks {"line": conn, ...}
     point_dofs: np.ndarray | None = None  # (npoints, 3) DOF index per point and kind, -1 if none
     meta: dict = field(default_factory=dict)
+    fe: ElementFamily | None = None
 
     @property
     def ndof(self) -> int:
@@ -105,8 +110,6 @@ class FEModel:
 
     def node(self, label: str, *, file: str | None = None, field: str = "node") -> NamedNode:
         """The named node ``label`` or an InputError naming the known labels."""
-        from flexsid.errors import InputError
-
         key = str(label)
         if key not in self.named_nodes:
             known = ", ".join(self.named_nodes) or "none"
@@ -128,6 +131,18 @@ class FEModel:
         R[kind == DOF_V, 1] = 1.0
         R[:, 2] = np.where(kind == DOF_U, -dy, np.where(kind == DOF_V, dx, 1.0))
         return R
+
+    def section_forces(self, u: np.ndarray, xq=None, side: str = "right", recovery: str | None = None) -> dict:
+        """Section forces of the family (:meth:`preprocess.family.ElementFamily.section_forces`)."""
+        return self.fe.section_forces(u, xq=xq, side=side, recovery=recovery)
+
+    def line_load(self, direction: int, q: Callable) -> np.ndarray:
+        """Load vector of a line load q(x) [N/m] (:meth:`preprocess.family.ElementFamily.line_load`)."""
+        return self.fe.line_load(direction, q)
+
+    def geometric_stiffness(self, u: np.ndarray | None = None, normal_force: Callable | None = None) -> sp.csr_matrix:
+        """K_G of the family (:meth:`preprocess.family.ElementFamily.geometric_stiffness`)."""
+        return self.fe.geometric_stiffness(u=u, normal_force=normal_force)
 
     def dofs_of_kind(self, kind: int) -> np.ndarray:
         return np.flatnonzero(self.dof_kind == kind)

@@ -162,7 +162,7 @@ def describe_ties(model) -> list[dict]:
     frame node), ``position_m`` ([x, y] of the node [m, model frame]); 2D ties add the section's
     extent ``section_x_m`` and ``section_y_m`` ([min, max] of its mesh nodes [m, model frame]).
     """
-    ties = model.meta.get("ties") or {}
+    ties = model.fe.ties
     out = []
     for label, nd in model.named_nodes.items():
         rec = {"node": str(label), "position_m": [float(v) for v in np.asarray(nd.position, float)[:2]]}

@@ -49,8 +49,6 @@ def line_load(model: FEModel, direction, q0: float, q1: float | None = None, x0:
               x1: float | None = None) -> np.ndarray:
     """A line load along x or y, q(x) linear from q0 at x0 to q1 at x1 [N/m] (uniform if q1 is None),
     zero outside [x0, x1] (default the whole beam)."""
-    if model.line_load is None:
-        raise InputError(f"line loads are not available for the {model.family} family", field="load")
     L = model.length or float(np.ptp(model.dof_xy[:, 0]))
     x1 = L if x1 is None else x1
     q1 = q0 if q1 is None else q1
@@ -60,7 +58,10 @@ def line_load(model: FEModel, direction, q0: float, q1: float | None = None, x0:
         inside = (x >= x0 - 1e-12) & (x <= x1 + 1e-12)
         return np.where(inside, q0 + (q1 - q0) * (x - x0) / span, 0.0)
 
-    return model.line_load(_direction(direction), q)
+    try:
+        return model.line_load(_direction(direction), q)
+    except NotImplementedError:
+        raise InputError(f"line loads are not available for the {model.family} family", field="load") from None
 
 
 def field_values(model: FEModel, a0=(0.0, 0.0), B=None, origin=(0.0, 0.0)) -> np.ndarray:

@@ -24,18 +24,24 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import meshio
 import numpy as np
 from scipy.spatial import cKDTree
 from skfem import MeshQuad1, MeshTri1
 
 from flexsid.errors import InputError
+from flexsid.limits import check_memory
+from flexsid.schema import file_kind
 
-from .fe_model import Section
+from .family import register_family
+from .fe_model import FEModel, Section
 from .interface import Tie, check_tie, dofs_at_x, section_nodes
-from .plane2d import ELEMENTS, PlaneSpace, plane_model
+from .plane2d import ELEMENTS, PlaneFamily, PlaneSpace, plane_model
 
 # meshio 2D cell type -> (cell shape, corner count, default field element)
 SUPPORTED_CELLS = {
@@ -76,14 +82,6 @@ def read_mesh(path: str | Path):
     meshio prints its reader errors and calls sys.exit when no reader accepts a file: both are
     captured here and become the message.
     """
-    import meshio
-
-    import os
-    import stat
-
-    from flexsid.limits import check_memory
-    from flexsid.schema import file_kind
-
     p = Path(path)
     try:
         st = os.stat(p)
@@ -157,7 +155,7 @@ def _checked_arrays(mio, solid, file, field_name):
     """Connectivity (nel, k) int64 and points (n, 2|3) float of the 2D cells, checked before the FE
     model is built: element count and assembly memory within the limits, finite coordinates of
     magnitude <= 1e6 m, every point index in range."""
-    from .model_file import RANGES, assembly_check
+    from .model_file import RANGES, assembly_check  # import cycle: model_file imports this module to register it
 
     nel = sum(len(b.data) for b in solid)
     npts = len(mio.points)
@@ -254,7 +252,7 @@ def _named_sets(mio) -> dict[str, np.ndarray]:
     return {k: np.unique(np.concatenate(v)) for k, v in sets.items() if v}
 
 
-def build_from_mesh(spec) -> "FEModel":  # noqa: F821
+def build_from_mesh(spec) -> FEModel:
     """Assemble the plane-stress model of a ``family = "mesh"`` model spec."""
     mt = spec.mesh
     mt.allow("file", "thickness", "element")
@@ -317,9 +315,26 @@ def build_from_mesh(spec) -> "FEModel":  # noqa: F821
     section = Section(area=s.area if s else thickness * height, izz=s.izz if s else izz,
                       height=(s.height if s and s.height else height), thickness=thickness)
     return plane_model(space, material=spec.material, thickness=thickness, ties=ties, name=spec.name,
-                       source=spec.file, section=section, length=length, height=height,
+                       source=spec.file, section=section, length=length, height=height, family_cls=MeshFamily,
                        meta={"mesh_file": str(path), "source_family": "mesh", "cell_type": imp.cell_type,
                              "mesh_sets": sorted(imp.sets)})
+
+
+@register_family
+class MeshFamily(PlaneFamily):
+    """The plane-stress family of a mesh read from a file (``family = "mesh"`` model files): its
+    models are plane2d models; nodes are node sets of the mesh or section cuts x."""
+
+    file_family = "mesh"
+    needs_section = False
+    needs_geometry = False
+    needs_mesh = True
+    layer_section = False
+    nodes_by_set = True
+
+    @classmethod
+    def build(cls, spec) -> FEModel:
+        return build_from_mesh(spec)
 
 
 def to_meshio(model, sections: dict[str, float] | None = None, line_cells: bool = True):
@@ -329,9 +344,7 @@ def to_meshio(model, sections: dict[str, float] | None = None, line_cells: bool 
     Abaqus .inp (node sets; element sets of the lines). Write it with
     ``meshio.write(path, mesh, file_format=...)``; Gmsh needs the line cells.
     """
-    import meshio
-
-    space = model.meta["space"]
+    space = model.fe.space
     pts = np.column_stack([space.doflocs.T, np.zeros(space.N)])
     (ctype, conn), = space.meshio_cells().items()
     cells = [(ctype, conn)]

@@ -20,16 +20,19 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexsid.errors import InputError
+from flexsid.limits import check_count, check_memory
 from flexsid.paths import resolve_data_file
 from flexsid.schema import REQUIRED, Table, read_toml
 
+from . import frame1d, mesh_import, plane2d  # noqa: F401  (the shipped families register themselves)
+from .family import family_class, family_names
 from .fe_model import FEModel, Material, Section
 
-FAMILIES = ("frame1d", "plane2d", "mesh")
 # physical ranges of the schema's numbers (SI); docs/model-files.md lists them
 RANGES = {
     "length": ((1e-6, 1e6), "m"),
@@ -113,9 +116,10 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     mt = top.table("model")
     mt.allow(*MODEL_KEYS)
     name = mt.string("name", p.stem)
-    family = mt.string("family", choices=FAMILIES)
+    family = mt.string("family", choices=family_names())
     description = mt.string("description", "")
     mt.finish()
+    fam = family_class(family)
 
     mat_t = top.table("material")
     mat_t.allow(*MATERIAL_KEYS)
@@ -127,7 +131,7 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
     mat_t.finish()
 
     section = None
-    sec_t = top.table("section", required=family != "mesh")
+    sec_t = top.table("section", required=fam.needs_section)
     if sec_t is not None:
         sec_t.allow(*SECTION_KEYS)
         height = ranged(sec_t, "height", "size", None)
@@ -137,26 +141,24 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
         area = ranged(sec_t, "area", "area", width * height if rect else REQUIRED)
         izz = ranged(sec_t, "izz", "izz", width * height**3 / 12 if rect else REQUIRED)
         thickness = ranged(sec_t, "thickness", "size", width)
-        if family == "plane2d" and height is None:
-            raise sec_t.missing("height", "is required for a plane2d model")
-        if family == "plane2d" and thickness is None:
+        if fam.layer_section and height is None:
+            raise sec_t.missing("height", f"is required for a {family} model")
+        if fam.layer_section and thickness is None:
             thickness = area / height
         section = Section(area=area, izz=izz, height=height, thickness=thickness)
         sec_t.finish()
 
     length = None
-    geo_t = top.table("geometry", required=family != "mesh")
+    geo_t = top.table("geometry", required=fam.needs_geometry)
     if geo_t is not None:
         length = ranged(geo_t, "length", "length")
         geo_t.finish()
     _check_products(file, material, section, length)
 
     disc = top.table("discretisation", required=False) or Table({}, file, "discretisation")
-    mesh = top.table("mesh", required=family == "mesh")
+    mesh = top.table("mesh", required=fam.needs_mesh)
 
     nodes_t = top.table("nodes")
-    from flexsid.limits import check_count
-
     check_count(len(nodes_t.keys()), "nodes", file=file, field="nodes")
     nodes: list[NodeSpec] = []
     for label in list(nodes_t.keys()):
@@ -188,9 +190,9 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
             interface=nt.string("interface", None, choices=INTERFACES),
         )
         nt.finish()
-        if family != "mesh" and spec.x is None:
+        if not fam.nodes_by_set and spec.x is None:
             raise InputError("needs x (position along the beam axis, m)", file=file, field=fld)
-        if family == "mesh" and spec.set is None and spec.x is None:
+        if fam.nodes_by_set and spec.set is None and spec.x is None:
             raise InputError("needs set (a node set or physical group of the mesh) or x", file=file, field=fld)
         if length is not None and spec.x is not None and not (-1e-12 <= spec.x <= length * (1 + 1e-12)):
             raise InputError(f"x must lie in [0, {length}], got {spec.x}", file=file, field=fld + ".x")
@@ -217,8 +219,6 @@ def read_model_spec(path: str | Path, overrides: dict | None = None) -> ModelSpe
 
 def _check_products(file: str, material: Material, section: Section | None, length: float | None) -> None:
     """The stiffness and mass products the assembly forms (E A, E I, rho A, E I / l^3) must be finite and > 0."""
-    import math
-
     if section is None:
         return
     E, rho, A, I = material.youngs_modulus, material.density, section.area, section.izz
@@ -236,8 +236,6 @@ def assembly_check(nel: int, ndof: int, dofs_per_element: int, *, file: str, fie
     against the "elements" cap, and the memory of the stiffness and mass assembly (COO triplets of
     both matrices, 24 bytes per entry, and their CSR forms) against the memory budget. ``asked``:
     the element count the file gives (default ``nel``), checked against the cap."""
-    from flexsid.limits import check_count, check_memory
-
     check_count(nel if asked is None else asked, "elements", file=file, field=field)
     entries = float(nel) * dofs_per_element**2
     estimate = 2 * entries * (24 + 12) + 16.0 * ndof
@@ -248,18 +246,7 @@ def assembly_check(nel: int, ndof: int, dofs_per_element: int, *, file: str, fie
 def load_model(path: str | Path, overrides: dict | None = None) -> FEModel:
     """Read a model file and assemble its FE model (K, M, named nodes, interface ties)."""
     spec = read_model_spec(path, overrides)
-    if spec.family == "frame1d":
-        from .frame1d import build_frame1d
-
-        model = build_frame1d(spec)
-    elif spec.family == "plane2d":
-        from .plane2d import build_plane2d
-
-        model = build_plane2d(spec)
-    else:
-        from .mesh_import import build_from_mesh
-
-        model = build_from_mesh(spec)
+    model = family_class(spec.family).build(spec)
     model.meta.setdefault("file_sha256", spec.sha256)
     model.meta.setdefault("description", spec.description)
     return model

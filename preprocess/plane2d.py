@@ -39,7 +39,9 @@ from skfem.quadrature import get_quadrature
 from flexsid.errors import InputError
 
 from .constraints import stack
+from .family import ElementFamily, register_family
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel, Material, NamedNode, Section
+from .frame1d import axial_grid
 from .interface import INTERFACES, Tie, check_tie, dofs_at_x, section_nodes, tie_rows
 
 # name -> (cell shape, scikit-fem element class, meshio cell type)
@@ -54,6 +56,17 @@ PLANE2D_ELEMENTS = ("quad9", "quad8", "tri6")
 # local point order flipping a clockwise cell to counterclockwise (meshio / VTK order)
 _FLIP = {"quad": [0, 3, 2, 1, 7, 6, 5, 4, 8], "tri": [0, 2, 1, 5, 4, 3]}
 AFFINE_INTORDER = 4
+
+
+def plane_stress_moduli(E: float, nu: float) -> tuple[float, float]:
+    """The plane-stress Lame constants (lambda*, mu) = (E nu / (1 - nu^2), E / (2 (1 + nu))) [Pa]."""
+    return E * nu / (1.0 - nu**2), E / (2.0 * (1.0 + nu))
+
+
+def plane_stress(exx, eyy, gxy, lam: float, mu: float):
+    """The plane-stress law: (sxx, syy, sxy) [Pa] of the strains exx, eyy and the engineering
+    shear strain gxy = du_x/dy + du_y/dx [1]: sxx = (lam + 2 mu) exx + lam eyy, sxy = mu gxy."""
+    return (lam + 2 * mu) * exx + lam * eyy, (lam + 2 * mu) * eyy + lam * exx, mu * gxy
 
 
 def element_name(elem) -> str:
@@ -75,8 +88,6 @@ def beam_mesh(length: float, height: float, nx: int, ny: int, element: str = "qu
     lies at each station, see :func:`preprocess.frame1d.axial_grid`), ny (even: a node row on
     y = 0) across. ``tri6`` splits every rectangle into two triangles.
     """
-    from .frame1d import axial_grid
-
     if element_name(element) not in PLANE2D_ELEMENTS + ("quad4", "tri3"):
         raise ValueError(f"element must be one of {', '.join(PLANE2D_ELEMENTS)}")
     if nx < 1 or ny < 2 or ny % 2:
@@ -227,8 +238,7 @@ class PlaneSpace:
     # -- physics -------------------------------------------------------------------------------
     def plane_stress_matrices(self, E: float, nu: float, rho: float, thickness: float):
         """Stiffness and consistent mass (2N, 2N) [N/m, kg] of a plane-stress layer of thickness t."""
-        lam = E * nu / (1.0 - nu**2)  # plane-stress Lame constant
-        mu = E / (2.0 * (1.0 + nu))
+        lam, mu = plane_stress_moduli(E, nu)
         A = self.element_integrals()
         t = thickness
         kuv = t * (lam * A["xy"] + mu * A["xy"].transpose(0, 2, 1))
@@ -254,11 +264,11 @@ class PlaneSpace:
             out[c, 1] = np.einsum("ej,ejq->eq", ue, Gy)
         return out
 
-    def element_forces(self, U: np.ndarray, elements: np.ndarray, D: tuple[float, float, float],
+    def element_forces(self, U: np.ndarray, elements: np.ndarray, lam: float, mu: float,
                        thickness: float) -> tuple[np.ndarray, np.ndarray]:
         """Local internal forces (K_e u_e) of ``elements``: fx, fy (nb, ne, k) [N] at their nodes
-        (scalar DOFs ``element_dofs[:, elements]``) for mesh displacements U (2N, k); D = (D11,
-        D12, D33) the plane-stress moduli [Pa]."""
+        (scalar DOFs ``element_dofs[:, elements]``) for mesh displacements U (2N, k); lam, mu the
+        plane-stress Lame constants [Pa] (:func:`plane_stress_moduli`)."""
         Gx, Gy = self.grads()
         Gx, Gy = Gx[elements], Gy[elements]
         ed = self.element_dofs[:, elements]  # (nb, ne)
@@ -266,9 +276,9 @@ class PlaneSpace:
         exx = np.einsum("jek,ejq->eqk", ux, Gx)
         eyy = np.einsum("jek,ejq->eqk", uy, Gy)
         gxy = np.einsum("jek,ejq->eqk", ux, Gy) + np.einsum("jek,ejq->eqk", uy, Gx)
-        d11, d12, d33 = D
         w = thickness * self.basis.dx[elements][:, :, None]  # (ne, nq, 1)
-        sxx, syy, sxy = w * (d11 * exx + d12 * eyy), w * (d11 * eyy + d12 * exx), w * d33 * gxy
+        s_xx, s_yy, _ = plane_stress(exx, eyy, gxy, lam, mu)
+        sxx, syy, sxy = w * s_xx, w * s_yy, w * mu * gxy  # (w mu) gxy: the order the golden numbers keep
         fx = np.einsum("ejq,eqk->jek", Gx, sxx) + np.einsum("ejq,eqk->jek", Gy, sxy)
         fy = np.einsum("ejq,eqk->jek", Gx, sxy) + np.einsum("ejq,eqk->jek", Gy, syy)
         return fx, fy
@@ -471,8 +481,7 @@ def assemble_plane_stress(mesh, elem, E: float, nu: float, rho: float, thickness
 
 def plane_stress_form(E: float, nu: float, thickness: float) -> BilinearForm:
     """The plane-stress bilinear form written out on u.grad components (reference for tests)."""
-    lam = E * nu / (1.0 - nu**2)
-    mu = E / (2.0 * (1.0 + nu))
+    lam, mu = plane_stress_moduli(E, nu)
 
     @BilinearForm
     def form(u, v, w):
@@ -491,12 +500,33 @@ def _pad(A: sp.csr_matrix, n: int) -> sp.csr_matrix:
 
 
 def plane_model(space: PlaneSpace, *, material: Material, thickness: float, ties: list[Tie], name: str,
-                source: str, section: Section, length: float, height: float, family: str = "plane2d",
+                source: str, section: Section, length: float, height: float, family_cls=None,
                 meta: dict | None = None) -> FEModel:
     """Assemble the FE model of a plane-stress layer on ``space`` with named nodes tied by ``ties``.
 
-    height [m]: the section height used to spread line loads and normal forces over the section
-    (uniform: q / (t h) per volume, sigma_xx = N / (t h)).
+    Parameters
+    ----------
+    space : PlaneSpace
+        The scalar field space on the mesh.
+    material : Material
+        E [Pa], nu [-], rho [kg/m^3].
+    thickness : float
+        Out-of-plane thickness t [m].
+    ties : list of Tie
+        The named nodes and the mesh sections they are tied to.
+    name, source : str
+        The model's name and the file it came from.
+    section : Section
+        The section recorded on the model.
+    length : float
+        Extent along x [m].
+    height : float
+        The section height [m] used to spread line loads and normal forces over the section
+        (uniform: q / (t h) per volume, sigma_xx = N / (t h)).
+    family_cls : type, optional
+        The family class of the model (default :class:`PlaneFamily`; imported meshes their own).
+    meta : dict, optional
+        Descriptive entries added to the model's ``meta``.
     """
     E, nu, rho = material.youngs_modulus, material.poisson_ratio, material.density
     t = float(thickness)
@@ -518,52 +548,87 @@ def plane_model(space: PlaneSpace, *, material: Material, thickness: float, ties
         named[tie.label] = NamedNode(tie.label, np.asarray(tie.position, float), master, tie.kind)
         rows.append(tie_rows(tie, master, ndof))
     G = stack(*rows, n=ndof)
-    lam_ps = E * nu / (1.0 - nu**2)
-    mu = E / (2.0 * (1.0 + nu))
-    area = t * height
+    fe = (family_cls or PlaneFamily)(space, E=E, nu=nu, thickness=t, height=float(height), ties=ties)
+    points, cells, point_dofs = fe.geometry()
+    return FEModel(
+        name=name, source=str(source), family=fe.name, K=K, M=M, dof_kind=dof_kind, dof_xy=dof_xy,
+        named_nodes=named, material=material, section=section, constraints=G, length=float(length),
+        mesh_points=points, mesh_cells=cells, point_dofs=point_dofs,
+        meta={"element": space.name, "elements": int(space.mesh.t.shape[1]), "intorder": space.intorder,
+              "affine": space.affine, "thickness": t, "height": float(height), **(meta or {})},
+        fe=fe,
+    )
 
-    def _stress(u):
-        gu = space.displacement_gradients(np.asarray(u, dtype=float)[: 2 * N])
+
+@register_family
+class PlaneFamily(ElementFamily):
+    """Plane-stress layer of thickness t [m] on a PlaneSpace, with 2D reference nodes tied to
+    mesh sections: mesh DOFs 2 s + c, then (u, v, theta) per tie (module docstring)."""
+
+    name = "plane2d"
+    layer_section = True
+    curve_recovery = "auto"
+
+    def __init__(self, space: PlaneSpace, *, E: float, nu: float, thickness: float, height: float, ties: list[Tie]):
+        self.space = space
+        self.N = space.N
+        self.nm = 3 * len(ties)
+        self.t = thickness
+        self.height = height
+        self.area = thickness * height
+        self.lam, self.mu = plane_stress_moduli(E, nu)
+        self._ties = {tie.label: tie for tie in ties}
+        self._node_x = np.array([np.asarray(tie.position, float)[0] for tie in ties])
+
+    @classmethod
+    def build(cls, spec) -> FEModel:
+        return build_plane2d(spec)
+
+    @property
+    def ties(self) -> dict:
+        return self._ties
+
+    # -- geometry ----------------------------------------------------------------------------
+    def geometry(self):
+        space, N = self.space, self.N
+        point_dofs = np.column_stack([2 * np.arange(N), 2 * np.arange(N) + 1, -np.ones(N, dtype=int)])
+        return space.doflocs.T.copy(), space.meshio_cells(), point_dofs
+
+    def stations(self) -> np.ndarray:
+        """The vertex columns x [m] of the mesh."""
+        pts = self.space.mesh.p[0]
+        scale = max(float(np.ptp(pts)), 1e-300)
+        return np.unique(np.round(pts / scale, 12)) * scale
+
+    def force_stations(self, n: int) -> np.ndarray:
+        """Mesh node columns (about n of them, ends included), where the nodal section cuts are exact."""
+        xs = np.unique(np.round(self.space.doflocs[0], 12))
+        if xs.size > n:  # at most about n mesh columns, ends included
+            xs = xs[np.unique(np.round(np.linspace(0, xs.size - 1, n)).astype(int))]
+        return xs
+
+    # -- fields --------------------------------------------------------------------------------
+    def _stress(self, u):
+        """(sxx, sxy, syy) [Pa] at the quadrature points of the displacement u (ndof,)."""
+        gu = self.space.displacement_gradients(np.asarray(u, dtype=float)[: 2 * self.N])
         exx, eyy, gxy = gu[0, 0], gu[1, 1], gu[0, 1] + gu[1, 0]
-        return (lam_ps + 2 * mu) * exx + lam_ps * eyy, mu * gxy, (lam_ps + 2 * mu) * eyy + lam_ps * exx
+        sxx, syy, sxy = plane_stress(exx, eyy, gxy, self.lam, self.mu)
+        return sxx, sxy, syy
 
-    def geometric_stiffness(u=None, normal_force=None):
-        """K_G (ndof x ndof) = t int sigma0_ij du_k/dx_i dv_k/dx_j dA for the plane-stress
-        stress of displacement u (ndof,), or sigma0_xx = normal_force(x) / (t h) [N -> Pa]."""
-        if normal_force is not None:
-            xq = space.quad_x()[0]
-            sxx = np.asarray(normal_force(xq), dtype=float) * np.ones_like(xq) / area
-            sxy = syy = 0.0
-        elif u is not None:
-            sxx, sxy, syy = _stress(u)
-        else:
-            raise ValueError("give u or normal_force")
-        return _pad(space.geometric_matrix(sxx, sxy, syy, t), nm)
-
-    def line_load(direction, q):
-        """Consistent load vector (ndof,) of a line load q(x) [N/m] along x (0) or y (1), spread
-        over the section as the body force q(x) / (t h) per volume."""
-        if direction not in (0, 1):
-            raise ValueError("direction must be 0 (x) or 1 (y)")
-        xq = space.quad_x()[0]
-        f = np.asarray(q(xq), dtype=float) * np.ones_like(xq) / height
-        return np.concatenate([space.body_load(direction, f), np.zeros(nm)])
-
-    D = (lam_ps + 2 * mu, lam_ps, mu)
-
-    def _cut_stress(U, xq, side):
+    def _cut_stress(self, U, xq, side):
+        space, t = self.space, self.t
         st, pts, cells, w = space.cut_points(xq, side=side)
         Px, Py = space.grad_probes(pts, cells)
         ux, uy = U[0::2], U[1::2]
         exx, eyy, gxy = Px @ ux, Py @ uy, Py @ ux + Px @ uy
-        sxx = D[0] * exx + D[1] * eyy
-        sxy = D[2] * gxy
+        sxx, _, sxy = plane_stress(exx, eyy, gxy, self.lam, self.mu)
         S = sp.csr_matrix((w, (st, np.arange(st.size))), shape=(xq.size, st.size))
         y_axis = (S @ pts[1]) / (S @ np.ones(st.size))
         Sy = sp.csr_matrix((w * (pts[1] - y_axis[st]), (st, np.arange(st.size))), shape=S.shape)
         return t * (S @ sxx), t * (S @ sxy), -t * (Sy @ sxx)
 
-    def _cut_nodal(U, xq, side):
+    def _cut_nodal(self, U, xq, side):
+        space = self.space
         k = U.shape[1]
         out = np.zeros((3, xq.size, k))
         ok = space.is_cut_line(xq)
@@ -578,7 +643,7 @@ def plane_model(space: PlaneSpace, *, material: Material, thickness: float, ties
                 use, sign = (right, -1.0) if right.size else (left, 1.0)
             else:
                 use, sign = (left, 1.0) if left.size else (right, -1.0)
-            fx, fy = space.element_forces(U, use, D, t)  # (nb, ne, k)
+            fx, fy = space.element_forces(U, use, self.lam, self.mu, self.t)  # (nb, ne, k)
             ed = space.element_dofs[:, use]
             on = np.isin(ed, cut)[:, :, None]
             dxs = (space.doflocs[0, ed] - x0)[:, :, None]
@@ -588,62 +653,103 @@ def plane_model(space: PlaneSpace, *, material: Material, thickness: float, ties
             out[2, i] = sign * (on * (dxs * fy - dys * fx)).sum(axis=(0, 1))
         return out[0], out[1], out[2]
 
-    def section_forces(u, xq=None, side="right", method="auto"):
+    def section_forces(self, u, xq=None, side="right", recovery=None):
         """Section forces at stations xq [m] (default: the named nodes' x) for u (ndof,) or
         (ndof, k): dict x, N [N], Q [N], M [N m] on the x^- part from the x^+ part (tension +,
         M = EI v'', dM/dx = -Q), moments about the cut's centroid.
 
-        method "stress": cut of the FE stress field, N = t int sigma_xx dy, Q = t int sigma_xy dy,
+        recovery "stress": cut of the FE stress field, N = t int sigma_xx dy, Q = t int sigma_xy dy,
         M = -t int (y - y_axis) sigma_xx dy with the exact FE gradient at 4 Gauss points per cell
         crossed; at an element boundary the cells on ``side`` ("right" or "left"; the other one
         at the mesh ends). Displacement-based stresses on element edges carry the quadratic
         element's parasitic shear and end-zone errors (docs/plane2d.md: Q of the thin paper strip
         is 3.2x too large on its element edges).
-        method "nodal": free-body cut at an element boundary (a line x = const of mesh nodes that
-        no element straddles): the resultant of the
-        internal forces that the elements on the x^+ side exert on the cut nodes ("right": the
-        cut nodes and their loads belong to x^-; "left": to x^+). In equilibrium with the
-        applied loads to round-off.
-        method "auto" (default): "nodal" at element boundaries (every named node of a plane2d
-        strip), "stress" elsewhere.
+        recovery "nodal": free-body cut at an element boundary (a line x = const of mesh nodes that
+        no element straddles): the resultant of the internal forces that the elements on the x^+
+        side exert on the cut nodes ("right": the cut nodes and their loads belong to x^-; "left":
+        to x^+). In equilibrium with the applied loads to round-off.
+        recovery "auto" (the default, None): "nodal" at element boundaries (every named node of a
+        plane2d strip), "stress" elsewhere.
         """
+        recovery = "auto" if recovery is None else recovery
         if side not in ("right", "left"):
             raise ValueError("side must be 'right' or 'left'")
-        if method not in ("auto", "stress", "nodal"):
-            raise ValueError("method must be 'auto', 'stress' or 'nodal'")
+        if recovery not in ("auto", "stress", "nodal"):
+            raise ValueError("recovery must be 'auto', 'stress' or 'nodal'")
         if xq is None:
-            xq = np.array([nd.position[0] for nd in named.values()])
+            xq = self._node_x
         xq = np.atleast_1d(np.asarray(xq, dtype=float))
         U = np.asarray(u, dtype=float)
         one = U.ndim == 1
-        U = U.reshape(U.shape[0], -1)[: 2 * N]
-        if method == "auto":
-            on_line = space.is_cut_line(xq)
+        U = U.reshape(U.shape[0], -1)[: 2 * self.N]
+        if recovery == "auto":
+            on_line = self.space.is_cut_line(xq)
         else:
-            on_line = np.full(xq.size, method == "nodal")
+            on_line = np.full(xq.size, recovery == "nodal")
         res = np.zeros((3, xq.size, U.shape[1]))
         if on_line.any():
-            res[:, on_line] = _cut_nodal(U, xq[on_line], side)
+            res[:, on_line] = self._cut_nodal(U, xq[on_line], side)
         if (~on_line).any():
-            res[:, ~on_line] = _cut_stress(U, xq[~on_line], side)
+            res[:, ~on_line] = self._cut_stress(U, xq[~on_line], side)
         out = {"x": xq, "N": res[0], "Q": res[1], "M": res[2]}
         if one:
             out = {k: (v[:, 0] if k != "x" else v) for k, v in out.items()}
         return out
 
-    cells = space.meshio_cells()
-    point_dofs = np.column_stack([2 * np.arange(N), 2 * np.arange(N) + 1, -np.ones(N, dtype=int)])
-    model = FEModel(
-        name=name, source=str(source), family=family, K=K, M=M, dof_kind=dof_kind, dof_xy=dof_xy,
-        named_nodes=named, material=material, section=section, constraints=G, length=float(length),
-        line_load=line_load, geometric_stiffness=geometric_stiffness, section_forces=section_forces,
-        mesh_points=space.doflocs.T.copy(), mesh_cells=cells, point_dofs=point_dofs,
-        meta={"element": space.name, "elements": int(space.mesh.t.shape[1]), "intorder": space.intorder,
-              "affine": space.affine, "thickness": t, "height": float(height), "space": space,
-              "ties": {tie.label: tie for tie in ties}, **(meta or {})},
-    )
-    model.meta["vector_basis"] = space.vector_basis
-    return model
+    def point_stress(self, u):
+        """(k, npoints, 3) plane stress (sxx, syy, sxy) [Pa] at the mesh points for u (ndof, k),
+        averaged over the cells that share a point (exact FE gradients at each cell's own nodes)."""
+        space = self.space
+        ed = space.element_dofs  # (nb, nel) scalar DOFs = mesh points
+        nb, nel = ed.shape
+        pts_idx = ed.T.ravel()
+        cells = np.repeat(np.arange(nel), nb)
+        Px, Py = space.grad_probes(space.doflocs[:, pts_idx], cells)
+        N = space.N
+        U = u[: 2 * N]
+        ux, uy = U[0::2], U[1::2]
+        exx, eyy, gxy = Px @ ux, Py @ uy, Py @ ux + Px @ uy
+        comp = np.stack(plane_stress(exx, eyy, gxy, self.lam, self.mu), axis=0)
+        count = np.bincount(pts_idx, minlength=N).astype(float)
+        avg = sp.csr_matrix((1.0 / count[pts_idx], (pts_idx, np.arange(pts_idx.size))), shape=(N, pts_idx.size))
+        return np.stack([avg @ comp[c] for c in range(3)], axis=2).transpose(1, 0, 2)  # (k, N, 3)
+
+    def mass_cross(self, model: FEModel, Mxx: sp.csr_matrix) -> sp.csr_matrix:
+        """Mxy = Mxx P with (P b)[u_p] = b[v_p]: u and v share one scalar interpolation per point."""
+        pd = model.point_dofs
+        ok = (pd[:, 0] >= 0) & (pd[:, 1] >= 0)
+        n = model.ndof
+        P = sp.csr_matrix((np.ones(int(ok.sum())), (pd[ok, 0], pd[ok, 1])), shape=(n, n))
+        Myy = sp.csr_matrix(model.M)[pd[ok, 1]][:, pd[ok, 1]]
+        Mu = Mxx[pd[ok, 0]][:, pd[ok, 0]]
+        diff = abs(Mu - Myy).max() if Mu.nnz else 0.0
+        if diff > 1e-10 * max(abs(Mu).max(), 1e-300):
+            raise ValueError(f"the {model.family} model's u and v DOFs do not share one interpolation; "
+                             "its family needs its own mass_cross")
+        return (Mxx @ P).tocsr()
+
+    # -- loads and stiffening ------------------------------------------------------------------
+    def geometric_stiffness(self, u=None, normal_force=None):
+        """K_G (ndof x ndof) = t int sigma0_ij du_k/dx_i dv_k/dx_j dA for the plane-stress
+        stress of displacement u (ndof,), or sigma0_xx = normal_force(x) / (t h) [N -> Pa]."""
+        if normal_force is not None:
+            xq = self.space.quad_x()[0]
+            sxx = np.asarray(normal_force(xq), dtype=float) * np.ones_like(xq) / self.area
+            sxy = syy = 0.0
+        elif u is not None:
+            sxx, sxy, syy = self._stress(u)
+        else:
+            raise ValueError("give u or normal_force")
+        return _pad(self.space.geometric_matrix(sxx, sxy, syy, self.t), self.nm)
+
+    def line_load(self, direction, q):
+        """Consistent load vector (ndof,) of a line load q(x) [N/m] along x (0) or y (1), spread
+        over the section as the body force q(x) / (t h) per volume."""
+        if direction not in (0, 1):
+            raise ValueError("direction must be 0 (x) or 1 (y)")
+        xq = self.space.quad_x()[0]
+        f = np.asarray(q(xq), dtype=float) * np.ones_like(xq) / self.height
+        return np.concatenate([self.space.body_load(direction, f), np.zeros(self.nm)])
 
 
 def build_plane2d(spec) -> FEModel:
@@ -655,7 +761,7 @@ def build_plane2d(spec) -> FEModel:
     d.finish()
     if ny % 2:
         raise d.error("elements_y", f"must be even so that a node row lies on the beam axis y = 0, got {ny}")
-    from .model_file import assembly_check
+    from .model_file import assembly_check  # import cycle: model_file imports this module to register it
 
     nx_all = nx + len(spec.nodes) + 1  # axial_grid: at least one element per segment between stations
     per = {"quad9": 18, "quad8": 16, "tri6": 12}[element]
@@ -696,5 +802,6 @@ def build_plane2d(spec) -> FEModel:
                              "elements_y": ny})
 
 
-__all__ = ["ELEMENTS", "PLANE2D_ELEMENTS", "INTERFACES", "PlaneSpace", "assemble_plane_stress", "beam_mesh",
-           "build_plane2d", "is_affine", "plane_model", "plane_stress_form"]
+__all__ = ["ELEMENTS", "PLANE2D_ELEMENTS", "INTERFACES", "PlaneFamily", "PlaneSpace", "assemble_plane_stress",
+           "beam_mesh", "build_plane2d", "is_affine", "plane_model", "plane_stress", "plane_stress_form",
+           "plane_stress_moduli"]

@@ -93,7 +93,7 @@ def is_straight_strip(model) -> bool:
     """True when the beam-axis style shows the whole model: a 1D frame, or a 2D mesh that fills
     its bounding box (a rectangle), longer along x than high, with a sample row on the axis that
     runs from one end to the other."""
-    if model.meta.get("fields_at") is not None or model.family == "frame1d":
+    if model.fe.line_elements:
         return True
     pts, rings = model.mesh_points, cell_rings(model.mesh_cells)
     if pts is None or model.point_dofs is None or not rings:
@@ -200,15 +200,15 @@ def _axis_panels(model, shapes, labels, axes) -> None:
     """W1(x) dotted, W2(x) solid along the beam axis, each panel scaled to a maximum of 1."""
     ncols = axes.shape[1]
     n = shapes.shape[1]
-    fields_at = model.meta.get("fields_at")
+    line = model.fe.line_elements
     try:
         x, iu, iv = axis_samples(model)
     except ValueError as exc:
         x = iu = iv = None
         why = str(exc)
-    if fields_at is not None and x is not None:  # frame elements: sample the Hermite interpolation finely
+    if line and x is not None:  # frame elements: sample the Hermite interpolation finely
         x = np.linspace(x[0], x[-1], 401)
-        f = fields_at(shapes, x)
+        f = model.fe.fields_at(shapes, x)
         W1, W2 = f["u"], f["v"]
     elif x is not None:
         W1, W2 = shapes[iu], shapes[iv]

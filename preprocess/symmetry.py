@@ -78,7 +78,7 @@ def projector(model: FEModel, subspace: str):
     or None where the model has no such split."""
     if subspace not in SUBSPACES:
         raise ValueError(f"subspace must be one of {SUBSPACES}")
-    if model.family == "frame1d" and model.constraints is None:
+    if model.fe.line_elements and model.constraints is None:
         keep = (model.dof_kind == DOF_U) if subspace == "axial" else (model.dof_kind != DOF_U)
         keep = keep.astype(float)
 

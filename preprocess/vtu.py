@@ -1,11 +1,12 @@
-"""Mode shapes and static fields to VTU (ParaView): every field a point vector (u, v, 0) on the mesh,
-rotations of 1D models as point scalars. Written atomically."""
+"""Mode shapes and static fields of an FE model to VTU (ParaView): every field a point vector (u, v, 0)
+[m] on the mesh, rotations [rad] where the model has rotation DOFs (1D frames) as point scalars
+``NAME_theta``. Written by the one VTU writer, :func:`flexsid.vtu.write_vtu`."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from flexsid.atomic import atomic_path
+from flexsid.vtu import write_vtu
 
 from .fe_model import FEModel
 
@@ -13,6 +14,7 @@ from .fe_model import FEModel
 def point_fields(model: FEModel, shapes: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
     """Point data {name: (npoints, 3)} of the displacement of each column of ``shapes`` (ndof, n)."""
     pd = model.point_dofs
+    rotations = bool(np.any(pd[:, 2] >= 0))
     out = {}
     for j, name in enumerate(names):
         vec = np.zeros((pd.shape[0], 3))
@@ -20,7 +22,7 @@ def point_fields(model: FEModel, shapes: np.ndarray, names: list[str]) -> dict[s
             ok = pd[:, c] >= 0
             vec[ok, c] = shapes[pd[ok, c], j]
         out[name] = vec
-        if model.family == "frame1d":
+        if rotations:
             ok = pd[:, 2] >= 0
             th = np.zeros(pd.shape[0])
             th[ok] = shapes[pd[ok, 2], j]
@@ -30,10 +32,4 @@ def point_fields(model: FEModel, shapes: np.ndarray, names: list[str]) -> dict[s
 
 def write_fields_vtu(model: FEModel, shapes: np.ndarray, names: list[str], path, field_data: dict | None = None):
     """Write the mesh with one point field per shape to ``path`` (.vtu)."""
-    import meshio
-
-    pts = np.column_stack([model.mesh_points, np.zeros(model.mesh_points.shape[0])])
-    cells = [(k, np.asarray(v)) for k, v in model.mesh_cells.items()]
-    mesh = meshio.Mesh(pts, cells, point_data=point_fields(model, shapes, names), field_data=field_data or {})
-    with atomic_path(path, suffix=".vtu") as tmp:
-        meshio.write(str(tmp), mesh, file_format="vtu")
+    return write_vtu(path, model.mesh_points, model.mesh_cells, point_fields(model, shapes, names), field_data)

@@ -144,16 +144,10 @@ def _ritz_modes(model: FEModel, X: np.ndarray, R: np.ndarray):
 
 
 def stations(model: FEModel, n: int = 201) -> np.ndarray:
-    """Stations along the beam for internal forces: uniform for frame elements, mesh node columns
-    (about n of them, where the nodal section cuts are exact) for 2D models."""
-    if model.family == "frame1d":
-        L = model.length
-        xs = np.linspace(0.0, L, n)
-        return np.unique(np.concatenate([xs, model.meta["x_nodes"]]))
-    xs = np.unique(np.round(model.mesh_points[:, 0], 12))
-    if xs.size > n:  # at most about n mesh columns, ends included
-        xs = xs[np.unique(np.round(np.linspace(0, xs.size - 1, n)).astype(int))]
-    return xs
+    """Stations along the beam for internal forces (the family's ``force_stations``): uniform and
+    every node for frame elements, mesh node columns (about n of them, where the nodal section
+    cuts are exact) for 2D models."""
+    return model.fe.force_stations(n)
 
 
 def _distributed(model: FEModel, lc: LoadCase):
@@ -218,17 +212,14 @@ class _Reference:
         self.model, self.cache = model, cache
         self._by_support: dict[str, dict] = {}
         self.normal_force = None
-        self.normal_force_elements = None
+        self.prestress = None  # the displacement whose normal force prestresses ("self")
         self.Kg = None
         self.chord = frame_support(model, "chord")
         if lc.prestress == "self":
             # the load case's own normal force, from its linear solution under the chord support
             u0 = cache.solver(self.chord).solve(lc.vector(model))
             self.Kg = model.geometric_stiffness(u0)
-            if model.family == "frame1d":
-                EA = model.material.youngs_modulus * model.section.area
-                xn = model.meta["x_nodes"]
-                self.normal_force_elements = (xn, EA * np.diff(u0[0::3]) / np.diff(xn))
+            self.prestress = u0
         elif lc.prestress is not None:
             n0, n1 = lc.prestress
             self.normal_force = lambda x: n0 + n1 * np.asarray(x)
@@ -293,9 +284,9 @@ class _Reference:
         self._by_support[key] = out
         return out
 
-    def element_end_forces(self, u, lc: LoadCase, f=None, solver=None):
-        """1D only: exact element end forces of the FE solution (with element loads, K_G, and the
-        rigid-body inertia of an inertia-relief solution)."""
+    def exact_end_forces(self, u, lc: LoadCase, f=None, solver=None):
+        """Exact section forces at the element ends of the FE solution (with element loads, K_G, and
+        the rigid-body inertia of an inertia-relief solution), or None where the family has none."""
         qx0, qy0 = _distributed(self.model, lc)
         qx, qy = qx0, qy0
         if solver is not None and solver.inertia_relief:
@@ -306,11 +297,8 @@ class _Reference:
             rhoA = model.material.density * model.section.area
             qx = lambda x: qx0(x) - rhoA * a[0]
             qy = lambda x: qy0(x) - rhoA * (a[1] + a[2] * (x - x0[0]))
-        nf = self.normal_force
-        if self.normal_force_elements is not None:
-            xn, Ne = self.normal_force_elements
-            nf = lambda x: Ne[np.clip(np.searchsorted(xn, x[:, :1], side="right") - 1, 0, Ne.size - 1)] * np.ones_like(x)
-        return self.model.meta["element_end_forces"](u, qx=qx, qy=qy, normal_force=nf)
+        return self.model.fe.exact_end_forces(u, qx=qx, qy=qy, normal_force=self.normal_force,
+                                              prestress=self.prestress)
 
 
 def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, nstations: int = 201,
@@ -516,9 +504,9 @@ def _merge(parts):
 
 
 def _forces(model: FEModel, U: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """F_n and L_b at the stations; frame elements read N at their superconvergent midpoints."""
-    sf = model.section_forces(U, xs, recovery="smoothed") if model.family == "frame1d" else \
-        model.section_forces(U, xs)
+    """F_n and L_b at the stations, by the family's recovery for curves along the body (frame
+    elements read N at their superconvergent midpoints)."""
+    sf = model.section_forces(U, xs, recovery=model.fe.curve_recovery)
     return np.asarray(sf["N"]), np.asarray(sf["M"])
 
 
@@ -545,14 +533,13 @@ def _reference_summary(model, ref: _Reference, sol: dict, xs) -> dict:
     Fn, Lb = _forces(model, u, xs)
     bv = boundary_values(model, sol["lc"], sol["reaction"])
     out = {"Fn": Fn, "Lb": Lb, "boundary": bv}
-    if model.family == "frame1d":
-        F = ref.element_end_forces(u, sol["lc"], sol["f"], sol["solver"])
-        out["element_ends"] = {"Fn_0": -F[0, 0], "Lb_0": -F[0, 2], "Fn_l": F[-1, 3], "Lb_l": F[-1, 5]}
-        xn = model.meta["x_nodes"]
+    ends = ref.exact_end_forces(u, sol["lc"], sol["f"], sol["solver"])
+    if ends is not None:
+        out["element_ends"] = {"Fn_0": ends["N"][0], "Lb_0": ends["M"][0], "Fn_l": ends["N"][-1], "Lb_l": ends["M"][-1]}
         # exact nodal values: right ends of elements (and the left end of the first)
-        out["nodal_x"] = xn
-        out["nodal_Fn"] = np.concatenate([[-F[0, 0]], F[:, 3]])
-        out["nodal_Lb"] = np.concatenate([[-F[0, 2]], F[:, 5]])
+        out["nodal_x"] = ends["x"]
+        out["nodal_Fn"] = ends["N"]
+        out["nodal_Lb"] = ends["M"]
     else:
         sf = model.section_forces(u, [float(np.min(xs)), float(np.max(xs))])
         out["element_ends"] = {"Fn_0": float(sf["N"][0]), "Lb_0": float(sf["M"][0]),

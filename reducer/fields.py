@@ -55,9 +55,9 @@ def component_masses(model: FEModel) -> ComponentMasses:
     """Split the mass into its x and y parts and build the cross-component matrix Mxy.
 
     Mxx and Myy are the blocks of M on the u DOFs and on the other DOFs (M has no coupling
-    between them in either family). Mxy depends on the interpolation: the model's hook
-    ``meta["mass_cross"]`` when it has one, frame elements (P1 axial x Hermite lateral) in
-    closed form, and Lagrange families (same scalar space for u and v) from M itself.
+    between them in either family). Mxy depends on the interpolation: the family's
+    ``mass_cross`` (frame elements, P1 axial x Hermite lateral, in closed form; Lagrange
+    families, the same scalar space for u and v, from Mxx).
     """
     M = sp.csr_matrix(model.M)
     is_u = (model.dof_kind == DOF_U).astype(float)
@@ -65,55 +65,8 @@ def component_masses(model: FEModel) -> ComponentMasses:
     Pn = sp.diags(1.0 - is_u)
     Mxx = (Pu @ M @ Pu).tocsr()
     Myy = (Pn @ M @ Pn).tocsr()
-    hook = model.meta.get("mass_cross")
-    if callable(hook):
-        Mxy = sp.csr_matrix(hook())
-    elif model.family == "frame1d":
-        Mxy = _frame_cross_mass(model)
-    else:
-        Mxy = _lagrange_cross_mass(model, Mxx)
+    Mxy = sp.csr_matrix(model.fe.mass_cross(model, Mxx))
     return ComponentMasses(Mxx, Myy, Mxy)
-
-
-def _frame_cross_mass(model: FEModel) -> sp.csr_matrix:
-    """int rho A N_axial^T N_lateral dx of the frame element: P1 (u) rows x Hermite (v, theta) columns.
-
-    Per element, with s = (x - x1)/h: int (1-s) H and int s H over the Hermite functions
-    H = [1-3s^2+2s^3, h(s-2s^2+s^3), 3s^2-2s^3, h(s^3-s^2)], times rho A h.
-    """
-    x = np.asarray(model.meta["x_nodes"], dtype=float)
-    h = np.diff(x)
-    rhoA = model.material.density * model.section.area
-    c = rhoA * h
-    one = np.ones_like(h)
-    # rows: local u1 (dof 0), u2 (dof 3); columns: v1 (1), t1 (2), v2 (4), t2 (5)
-    blocks = {
-        (0, 1): 7 / 20 * one, (0, 2): h / 20, (0, 4): 3 / 20 * one, (0, 5): -h / 30,
-        (3, 1): 3 / 20 * one, (3, 2): h / 30, (3, 4): 7 / 20 * one, (3, 5): -h / 20,
-    }
-    base = 3 * np.arange(h.size)
-    rows = np.concatenate([base + i for (i, _) in blocks])
-    cols = np.concatenate([base + j for (_, j) in blocks])
-    vals = np.concatenate([c * v for v in blocks.values()])
-    n = model.ndof
-    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
-
-
-def _lagrange_cross_mass(model: FEModel, Mxx: sp.csr_matrix) -> sp.csr_matrix:
-    """Mxy = Mxx P with (P b)[u_p] = b[v_p]: u and v share one scalar interpolation per point."""
-    pd = model.point_dofs
-    if pd is None:
-        raise ValueError(f"the {model.family} model has no point_dofs: cannot pair its u and v DOFs")
-    ok = (pd[:, 0] >= 0) & (pd[:, 1] >= 0)
-    n = model.ndof
-    P = sp.csr_matrix((np.ones(int(ok.sum())), (pd[ok, 0], pd[ok, 1])), shape=(n, n))
-    Myy = sp.csr_matrix(model.M)[pd[ok, 1]][:, pd[ok, 1]]
-    Mu = Mxx[pd[ok, 0]][:, pd[ok, 0]]
-    diff = abs(Mu - Myy).max() if Mu.nnz else 0.0
-    if diff > 1e-10 * max(abs(Mu).max(), 1e-300):
-        raise ValueError(f"the {model.family} model's u and v DOFs do not share one interpolation; "
-                         "it needs a mass_cross hook")
-    return (Mxx @ P).tocsr()
 
 
 def theta_dofs(model: FEModel) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Modal stresses: section forces per mode at the named nodes and along the body, stress fields in 2D.
 
-Sign convention (the paper's, as the model's ``section_forces`` hook): force and moment on the
+Sign convention (the paper's, as the family's ``section_forces``): force and moment on the
 part x^- of a cut from the part x^+; N tension positive, M = EI v'' for a beam, Q with
 dM/dx = -Q. Per unit q_j [N, N m]. Node sigma rows (Fx, Fy, Fz, Mx, My, Mz) = (N, Q, 0, 0, 0, M),
 taken from the element to the right of the node (to the left at the last node).
@@ -9,7 +9,6 @@ taken from the element to the right of the node (to the left at the last node).
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from preprocess.fe_model import FEModel
 
@@ -29,12 +28,7 @@ def node_sigma(model: FEModel, Se: np.ndarray) -> dict[str, np.ndarray]:
 
 def stations(model: FEModel) -> np.ndarray:
     """x of the element ends along the body [m]: frame nodes, or the vertex columns of a 2D mesh."""
-    if "x_nodes" in model.meta:
-        return np.asarray(model.meta["x_nodes"], dtype=float)
-    space = model.meta.get("space")
-    pts = space.mesh.p[0] if space is not None and hasattr(space, "mesh") else model.mesh_points[:, 0]
-    scale = max(float(np.ptp(pts)), 1e-300)
-    return np.unique(np.round(pts / scale, 12)) * scale
+    return model.fe.stations()
 
 
 def element_end_forces(model: FEModel, Se: np.ndarray) -> dict[str, np.ndarray]:
@@ -54,30 +48,7 @@ def element_end_forces(model: FEModel, Se: np.ndarray) -> dict[str, np.ndarray]:
 
 def point_stresses(model: FEModel, Se: np.ndarray) -> np.ndarray | None:
     """(nq, npoints, 3) plane-stress components (sxx, syy, sxy) [Pa per unit q] at the mesh points,
-    averaged over the cells that share a point; None for models without a plane-stress space.
-
-    Uses the model's ``meta["point_stress"]`` hook where it has one, else the scalar space of
-    the plane2d family (exact FE gradients at each cell's own nodes).
+    averaged over the cells that share a point; None for models without a stress field (the
+    family's ``point_stress``: plane2d from the exact FE gradients at each cell's own nodes).
     """
-    hook = model.meta.get("point_stress")
-    if callable(hook):
-        return np.asarray(hook(Se))
-    space = model.meta.get("space")
-    if space is None or not hasattr(space, "grad_probes") or model.family == "frame1d":
-        return None
-    E, nu = model.material.youngs_modulus, model.material.poisson_ratio
-    lam = E * nu / (1.0 - nu**2)
-    mu = E / (2.0 * (1.0 + nu))
-    ed = space.element_dofs  # (nb, nel) scalar DOFs = mesh points
-    nb, nel = ed.shape
-    pts_idx = ed.T.ravel()
-    cells = np.repeat(np.arange(nel), nb)
-    Px, Py = space.grad_probes(space.doflocs[:, pts_idx], cells)
-    N = space.N
-    U = Se[: 2 * N]
-    ux, uy = U[0::2], U[1::2]
-    exx, eyy, gxy = Px @ ux, Py @ uy, Py @ ux + Px @ uy
-    comp = np.stack([(lam + 2 * mu) * exx + lam * eyy, (lam + 2 * mu) * eyy + lam * exx, mu * gxy], axis=0)
-    count = np.bincount(pts_idx, minlength=N).astype(float)
-    avg = sp.csr_matrix((1.0 / count[pts_idx], (pts_idx, np.arange(pts_idx.size))), shape=(N, pts_idx.size))
-    return np.stack([avg @ comp[c] for c in range(3)], axis=2).transpose(1, 0, 2)  # (nq, N, 3)
+    return model.fe.point_stress(Se)

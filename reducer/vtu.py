@@ -1,4 +1,4 @@
-"""Mode shapes of a SID file to VTU (ParaView) via meshio, written atomically.
+"""Mode shapes of a SID file to VTU (ParaView), by the one VTU writer :func:`flexsid.vtu.write_vtu`.
 
 Point data per mode j (1-based): ``mode_j`` the displacement (u, v, 0) [m per unit q],
 ``mode_j_theta`` the rotation [rad] where the model has rotation DOFs (frame elements), and
@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from flexsid.atomic import atomic_path
 from flexsid.errors import InputError
 from flexsid.sid import SID
+from flexsid.vtu import write_vtu
 
 
 def sid_point_data(sid: SID) -> dict[str, np.ndarray]:
@@ -32,13 +32,7 @@ def sid_point_data(sid: SID) -> dict[str, np.ndarray]:
 
 def write_sid_vtu(sid: SID, path, source: str | None = None) -> Path:
     """Write the SID's mesh with one point field per mode to ``path`` (.vtu)."""
-    import meshio
-
     if sid.mesh is None or not sid.fields or "displacement" not in sid.fields:
         raise InputError("holds no mesh and full-field shapes (reduce with fields, or from an FE model)",
                          file=source, field="mesh")
-    cells = [(k, np.asarray(v)) for k, v in sid.mesh["cells"].items()]
-    mesh = meshio.Mesh(np.asarray(sid.mesh["points"], dtype=float), cells, point_data=sid_point_data(sid))
-    with atomic_path(path, suffix=".vtu") as tmp:
-        meshio.write(str(tmp), mesh, file_format="vtu")
-    return Path(path)
+    return write_vtu(path, sid.mesh["points"], sid.mesh["cells"], sid_point_data(sid))

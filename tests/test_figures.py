@@ -51,7 +51,7 @@ def test_l_bracket_is_shipped_with_two_named_interfaces(bracket):
     assert list(bracket.named_nodes) == ["root", "tip"]
     assert np.allclose(bracket.named_nodes["root"].position, [0.0, 0.025])
     assert np.allclose(bracket.named_nodes["tip"].position, [0.275, 0.2])
-    assert {t.kind for t in bracket.meta["ties"].values()} == {"rigid"}
+    assert {t.kind for t in bracket.fe.ties.values()} == {"rigid"}
     # area 0.3 x 0.05 + 0.05 x 0.15 m^2, 5 mm steel
     assert bracket.mass == pytest.approx(0.0225 * 0.005 * 7850.0, rel=1e-12)
     assert bracket.meta["elements"] == 576 and bracket.meta["element"] == "quad9"  # quadratic fields on the quads

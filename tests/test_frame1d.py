@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from skfem import Basis, BilinearForm, ElementLineHermite, ElementLineP1, MeshLine
 
 from preprocess import loads
 from preprocess.closed_form import axial_frequencies, bending_frequencies
 from preprocess.eigen import solve_modes
-from preprocess.frame1d import assemble_frame1d
+from preprocess.frame1d import INTORDER, assemble_frame1d
 from preprocess.statics import StaticSolver
 
 L, E, A, I, RHO = 2.0, 7.0e10, 6.0e-4, 4.5e-10, 8400.0  # the paper's beam (section 2.1)
@@ -163,16 +164,53 @@ def test_geometric_stiffness_buckling_and_tension(paper_beam):
     assert abs(diff).max() < 1e-9 * abs(paper_beam.geometric_stiffness(u)).max()
 
 
-def test_closed_form_element_matrices_equal_scikit_fem_forms(paper_beam):
-    from skfem import Basis, ElementLineHermite, ElementLineP1, MeshLine
+# the frame element's forms as scikit-fem writes them, the reference of the closed-form matrices
+@BilinearForm
+def _axial_stiffness(u, v, w):
+    return w.EA * u.grad[0] * v.grad[0]
 
-    from preprocess.frame1d import INTORDER, _axial_mass, _axial_stiffness, _bending_mass, _bending_stiffness
 
-    x = paper_beam.meta["x_nodes"]
+@BilinearForm
+def _axial_mass(u, v, w):
+    return w.rhoA * u * v
+
+
+@BilinearForm
+def _bending_stiffness(u, v, w):
+    return w.EI * u.hess[0, 0] * v.hess[0, 0]
+
+
+@BilinearForm
+def _bending_mass(u, v, w):
+    return w.rhoA * u * v + w.rhoI * u.grad[0] * v.grad[0]
+
+
+@BilinearForm
+def _geometric(u, v, w):
+    return w.N * u.grad[0] * v.grad[0]
+
+
+def _bases(x):
     mesh = MeshLine(x)
     ab = Basis(mesh, ElementLineP1(), intorder=INTORDER)
     hb = Basis(mesh, ElementLineHermite(), intorder=INTORDER)
     perm = np.column_stack([ab.nodal_dofs[0], ab.N + hb.nodal_dofs[0], ab.N + hb.nodal_dofs[1]]).ravel()
+    return ab, hb, perm
+
+
+def test_geometric_stiffness_of_a_normal_force_equals_scikit_fem_form(paper_beam):
+    """K_G of a linear N(x) by the element's Gauss quadrature against scikit-fem's form int N w' dw' dx."""
+    ab, hb, perm = _bases(paper_beam.fe.stations())
+    nf = lambda x: 30.0 - 12.0 * x  # noqa: E731  [N]
+    N = nf(hb.global_coordinates().value[0]) * np.ones_like(hb.dx)
+    ref = sp.block_diag([sp.csr_matrix((ab.N, ab.N)), _geometric.assemble(hb, N=N)], format="csr")[perm][:, perm]
+    Kg = paper_beam.geometric_stiffness(normal_force=nf)
+    assert abs(Kg - ref).max() < 1e-9 * abs(ref).max()
+
+
+def test_closed_form_element_matrices_equal_scikit_fem_forms(paper_beam):
+    x = paper_beam.fe.stations()
+    ab, hb, perm = _bases(x)
     K2 = sp.block_diag([_axial_stiffness.assemble(ab, EA=E * A), _bending_stiffness.assemble(hb, EI=E * I)]).tocsr()
     M2 = sp.block_diag([_axial_mass.assemble(ab, rhoA=RHO * A), _bending_mass.assemble(hb, rhoA=RHO * A, rhoI=0.0)])
     K2, M2 = K2[perm][:, perm], M2.tocsr()[perm][:, perm]

@@ -56,7 +56,7 @@ def test_paper_modesets_as_defined(paper_beam, name):
 def test_static_modes_of_C5_and_B8(paper_beam):
     """Simply supported beam: tip force x gives u = F x / EA; tip torque M gives
     v = M x (x^2 - L^2) / (6 EI L); a uniform axial line load q gives u = q (L x - x^2 / 2) / EA."""
-    x = paper_beam.meta["x_nodes"]
+    x = paper_beam.fe.stations()
     b = build_basis(paper_beam, load_modeset("B8"))
     u_force, v_torque, u_line = b.shapes[0::3, 6], b.shapes[1::3, 7], b.shapes[0::3, 8]
     for fe, exact in ((u_force, x), (v_torque, x * (x**2 - L**2)), (u_line, L * x - x**2 / 2)):
@@ -68,7 +68,7 @@ def test_static_modes_of_C5_and_B8(paper_beam):
 def test_C4_chord_corrected_pinned_free_modes(paper_beam):
     """C4 bending: pinned-free modes W = sin(b x) + (sin bL / sinh bL) sinh(b x), tan bL = tanh bL,
     transformed to W(x) - (x / L) W(L)."""
-    x = paper_beam.meta["x_nodes"]
+    x = paper_beam.fe.stations()
     b = build_basis(paper_beam, load_modeset("C4"))
     for j in range(3):
         bl = brentq(lambda t: np.tan(t) - np.tanh(t), (j + 1) * np.pi + 0.1, (j + 1) * np.pi + 1.5)

@@ -202,18 +202,18 @@ def test_section_forces_sign_convention_and_equilibrium(stocky):
     u = static_solution(m, "cantilever", f)
     x = np.array([0.0, 0.5, 1.0, 1.5])
     Mex, Qex = P * (2 - x) + q * (2 - x) ** 2 / 2, P + q * (2 - x)
-    sf = m.section_forces(np.column_stack([u, 2 * u]), x, method="nodal")
+    sf = m.section_forces(np.column_stack([u, 2 * u]), x, recovery="nodal")
     assert sf["N"].shape == (4, 2) and np.allclose(sf["N"][:, 1], 2 * sf["N"][:, 0])
     # the cut nodes' share of the line load (side "right": on x^-) is the only difference
     assert np.allclose(sf["N"][:, 0], T, rtol=1e-9)
     assert np.allclose(sf["M"][:, 0], Mex, rtol=2e-4)
     assert np.allclose(sf["Q"][:, 0], Qex, rtol=5e-3)
-    auto = m.section_forces(u)  # default stations: the named nodes; default method: nodal there
+    auto = m.section_forces(u)  # default stations: the named nodes; default recovery: nodal there
     assert np.allclose(auto["x"], [0, 1, 2])
     assert np.allclose(auto["N"], T, rtol=1e-9) and np.allclose(auto["M"][:2], Mex[[0, 2]], rtol=2e-4)
     # stress cuts inside elements agree with the beam values to the FE stress accuracy
     xs = np.array([0.6, 1.03, 1.4])
-    st = m.section_forces(u, xs, method="stress")
+    st = m.section_forces(u, xs, recovery="stress")
     assert np.allclose(st["N"], T, rtol=1e-3)
     assert np.allclose(st["M"], P * (2 - xs) + q * (2 - xs) ** 2 / 2, rtol=2e-3)
     assert np.allclose(st["Q"], P + q * (2 - xs), rtol=2e-2)
@@ -229,10 +229,10 @@ def test_section_forces_paper_beam_nodal_against_stress(paper):
     assert np.allclose(sf["Q"], 1.0, rtol=2e-3)
     assert np.allclose(sf["M"], [2.0, 1.5, 1.0, 0.0], atol=2e-3)
     with pytest.raises(InputError, match="element boundary"):
-        m.section_forces(u, [0.505], method="nodal")
+        m.section_forces(u, [0.505], recovery="nodal")
     le = 2.0 / 200
     barlow = 0.5 + le / 2 + np.array([-1, 1]) * le / (2 * np.sqrt(3))
-    st = m.section_forces(u, barlow, method="stress")
+    st = m.section_forces(u, barlow, recovery="stress")
     assert np.allclose(st["Q"], 1.0, rtol=5e-3) and np.allclose(st["M"], 2 - barlow, rtol=5e-3)
 
 

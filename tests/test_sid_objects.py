@@ -26,7 +26,7 @@ def c2(paper_beam):
 
 
 def _x(model):
-    return model.meta["x_nodes"]
+    return model.fe.stations()
 
 
 def _align(model, sid, exact):

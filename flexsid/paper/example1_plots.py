@@ -92,7 +92,7 @@ def plot_shape_functions(path, models=FIG5_MODELS) -> Path:
     for k, name in enumerate(models):
         ax = axes[k // ncols][k % ncols]
         basis = build_basis(model, load_modeset(name))
-        f = model.meta["fields_at"](basis.shapes, x)
+        f = model.fe.fields_at(basis.shapes, x)
         for j, kind in enumerate(basis.kinds):
             w = f["u"][:, j] if kind == "axial" else f["v"][:, j]
             sc = max(float(np.abs(w).max()), 1e-300)

@@ -1,0 +1,142 @@
+"""The interface of an FE element family, and the registry that maps a model file's family to it.
+
+An element family (``frame1d``, ``plane2d``, an imported mesh) is a subclass of
+:class:`ElementFamily` in its own module: it builds the FE model of a model file and answers
+what the reducer, the comparison and the plots ask of that model's fields. A module registers
+its family with :func:`register_family`; :func:`preprocess.model_file.load_model` looks the
+file's ``[model] family`` up in the registry. docs/fe-families.md states the interface, its
+units and frames. Frame: the model (body) frame, x along the beam axis, y lateral. Units SI.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING, Callable, ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+
+if TYPE_CHECKING:  # annotations only
+    from .fe_model import FEModel
+    from .model_file import ModelSpec
+
+
+class ElementFamily(ABC):
+    """One FE family: its model-file schema, its builder and the questions its fields answer.
+
+    Class attributes (the model-file schema of the family, read by :mod:`preprocess.model_file`):
+    ``name`` the family of the models it builds (``FEModel.family``, written to SID files),
+    ``file_family`` the ``[model] family`` of the files it reads (default ``name``),
+    ``needs_section``, ``needs_geometry``, ``needs_mesh`` whether ``[section]``, ``[geometry]``,
+    ``[mesh]`` are required, ``layer_section`` (the section is a layer of height h and thickness
+    t: height required, thickness defaults to area / height), ``nodes_by_set`` (a named node is
+    a node set of the mesh or a cut x, not only x).
+
+    ``line_elements``: the model is a line of beam elements along x: :meth:`fields_at` reads its
+    fields at any x, its u DOFs are its axial and its (v, theta) DOFs its bending motion, and it
+    is a beam by construction. ``curve_recovery``: the :meth:`section_forces` recovery that the
+    comparison reads internal-force curves along the body with.
+    """
+
+    name: ClassVar[str] = ""
+    file_family: ClassVar[str | None] = None
+    needs_section: ClassVar[bool] = True
+    needs_geometry: ClassVar[bool] = True
+    needs_mesh: ClassVar[bool] = False
+    layer_section: ClassVar[bool] = False
+    nodes_by_set: ClassVar[bool] = False
+    line_elements: ClassVar[bool] = False
+    curve_recovery: ClassVar[str | None] = None
+
+    # -- building ----------------------------------------------------------------------------
+    @classmethod
+    @abstractmethod
+    def build(cls, spec: ModelSpec) -> FEModel:
+        """The assembled FE model of a validated model file of this family."""
+
+    @classmethod
+    def key(cls) -> str:
+        """The ``[model] family`` of the model files this family reads."""
+        return cls.file_family or cls.name
+
+    # -- geometry ----------------------------------------------------------------------------
+    @abstractmethod
+    def geometry(self) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+        """(points (npoints, 2) [m], cells {meshio cell type: (ncells, k) point indices},
+        point_dofs (npoints, 3) DOF index of u, v, theta per point, -1 where none): the mesh of
+        plots and VTU files."""
+
+    @abstractmethod
+    def stations(self) -> np.ndarray:
+        """x [m] of the element ends along the body (sorted, unique)."""
+
+    @abstractmethod
+    def force_stations(self, n: int) -> np.ndarray:
+        """About ``n`` stations x [m] along the body where internal-force curves are read."""
+
+    @property
+    def ties(self) -> dict:
+        """label -> :class:`preprocess.interface.Tie` of the named nodes tied to the mesh (none here)."""
+        return {}
+
+    # -- fields --------------------------------------------------------------------------------
+    def fields_at(self, u: np.ndarray, x) -> dict[str, np.ndarray]:
+        """Beam fields at stations x [m] for u (ndof,) or (ndof, k): u, du, v, dv, d2v, d3v
+        (m, 1, m, 1, 1/m, 1/m^2); only where ``line_elements``."""
+        raise NotImplementedError(f"the {self.name} family has no fields along a beam axis")
+
+    @abstractmethod
+    def section_forces(self, u: np.ndarray, xq=None, side: str = "right", recovery: str | None = None) -> dict:
+        """Section forces at stations xq [m] for u (ndof,) or (ndof, k): dict x, N [N], Q [N], M [N m],
+        on the part x^- of a cut from the part x^+ (tension +, M = EI v'', dM/dx = -Q); at an element
+        end the element on ``side`` ("right" or "left"); ``recovery`` None: the family's default."""
+
+    def exact_end_forces(self, u: np.ndarray, qx: Callable | None = None, qy: Callable | None = None,
+                         normal_force: Callable | None = None, prestress: np.ndarray | None = None) -> dict | None:
+        """Section forces at every element end in exact equilibrium with the loads, or None where
+        the family has no such recovery: dict x (stations,) [m], N, Q [N], M [N m]. qx, qy: line
+        loads q(x) [N/m]; normal_force: N(x) [N] of K_G, or prestress: u (ndof,) whose normal force it is."""
+        return None
+
+    def point_stress(self, u: np.ndarray) -> np.ndarray | None:
+        """(k, npoints, 3) stress (sxx, syy, sxy) [Pa] at the mesh points for u (ndof, k), or None
+        where the family has no stress field."""
+        return None
+
+    @abstractmethod
+    def mass_cross(self, model: FEModel, Mxx: sp.csr_matrix) -> sp.csr_matrix:
+        """Mxy (ndof, ndof) with a^T Mxy b = int a_x b_y dm for FE fields a, b [kg]; ``Mxx`` (the
+        blocks of M on the u DOFs, a^T Mxx b = int a_x b_x dm) for families that build Mxy from it."""
+
+    # -- loads and stiffening ------------------------------------------------------------------
+    def line_load(self, direction: int, q: Callable) -> np.ndarray:
+        """Consistent load vector (ndof,) [N, N m] of a line load q(x) [N/m] along x (0) or y (1)."""
+        raise NotImplementedError(f"the {self.name} family has no line loads")
+
+    def geometric_stiffness(self, u: np.ndarray | None = None, normal_force: Callable | None = None) -> sp.csr_matrix:
+        """K_G (ndof, ndof) [N/m] for the stress of displacement u (ndof,) or the normal force N(x) [N]."""
+        raise NotImplementedError(f"the {self.name} family has no geometric stiffness")
+
+
+_REGISTRY: dict[str, type[ElementFamily]] = {}
+
+
+def register_family(cls: type[ElementFamily]) -> type[ElementFamily]:
+    """Register ``cls`` under the model-file family it reads (usable as a class decorator)."""
+    _REGISTRY[cls.key()] = cls
+    return cls
+
+
+def unregister_family(key: str) -> None:
+    """Remove the family registered under ``key`` (tests)."""
+    _REGISTRY.pop(key, None)
+
+
+def family_names() -> tuple[str, ...]:
+    """The model-file families in the order they were registered."""
+    return tuple(_REGISTRY)
+
+
+def family_class(key: str) -> type[ElementFamily]:
+    """The family registered under model-file family ``key``."""
+    return _REGISTRY[key]
