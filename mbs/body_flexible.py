@@ -76,7 +76,13 @@ class BodyData:
     (nq, 3, nq); Me, Ke, De (nq, nq); Gr0 (3, nq, 3) = Gr.M0 as [a, k, c] (block k, column c);
     Gr1 (3, nq, 3, nq) or None; Ge0 (nq, nq, 3) = Ge.M0 as [j, l, c]; Ge1 or None;
     Oe0 (nq, 6), Oe1 (nq, 6, nq); ksigma0 (nq,), ksigma1 (nq, nq): ksigma. ``geometric`` holds the
-    geometric (stiffening) parts of Cr.M1 and Oe.M1 where the SID states them.
+    geometric (stiffening) parts of Cr.M1 and Oe.M1 where the SID states them. The SID's side
+    groups, as ``mbs.sid_adapter`` read them (None where the SID has none): ``section_forces``
+    (dataset -> array: stations x [m], N/Q/M_left/right per unit q (station, mode) [N, N m], EA [N]),
+    the FE mesh (``mesh_points`` (n, 3) [m] in model coordinates, ``mesh_cells`` {meshio cell type:
+    connectivity}), ``mode_fields`` (the SID's fields: full-field shapes on the mesh points per unit
+    q, mode index first, e.g. "displacement" (nq, n, 3) [m], "rotation" (nq, n) [rad]) and
+    ``mesh_origin`` (3,): the body frame origin in mesh coordinates [m].
     """
 
     name: str
@@ -108,7 +114,11 @@ class BodyData:
     source: str | None = None
     frequencies_hz: np.ndarray | None = None
     mode_names: list[str] | None = None
-    sid: object | None = None  # the SID object (flexsid.sid.SID) for outputs that need more
+    section_forces: dict[str, np.ndarray] | None = None
+    mesh_points: np.ndarray | None = None
+    mesh_cells: dict[str, np.ndarray] | None = None
+    mode_fields: dict[str, np.ndarray] | None = None
+    mesh_origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def nx(self) -> int:

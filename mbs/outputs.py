@@ -30,8 +30,6 @@ from __future__ import annotations
 import numpy as np
 
 from flexsid.errors import InputError
-from flexsid.sid import GROUP_SECTION_FORCES
-
 from .parameters import short
 from .rotations import planar_angle, rotvec_from_matrix
 
@@ -130,16 +128,16 @@ def reactions(built, ev, lam):
     return out
 
 
-def _axial_stiffness(sid, g, xs):
+def _axial_stiffness(bd, g, xs):
     """EA at the stations: from the group when stated, else recovered from an axial mode's
     normal force and displacement field (exact for linear axial elements)."""
     if "EA" in g:
         return np.asarray(g["EA"], dtype=float)
-    if sid.fields is None or "displacement" not in sid.fields or sid.mesh is None:
+    if bd.mode_fields is None or "displacement" not in bd.mode_fields or bd.mesh_points is None:
         return None
-    pts = np.asarray(sid.mesh["points"])[:, 0]
+    pts = np.asarray(bd.mesh_points)[:, 0]
     order = np.array([int(np.argmin(np.abs(pts - x))) for x in xs])
-    U = np.asarray(sid.fields["displacement"])[:, order, 0]  # (mode, station)
+    U = np.asarray(bd.mode_fields["displacement"])[:, order, 0]  # (mode, station)
     N = np.asarray(g["N_right"], dtype=float)  # (station, mode)
     j = int(np.argmax(np.abs(np.diff(U, axis=1)).sum(axis=1)))
     du = np.diff(U[j]) / np.diff(xs)
@@ -152,8 +150,7 @@ def _axial_stiffness(sid, g, xs):
 
 def internal_forces(bd, q):
     """F_n(x), L_b(x), Q(x) along a flexible beam at the SID's stations (both sides of each)."""
-    sid = bd.sid
-    g = sid.groups.get(GROUP_SECTION_FORCES) if sid is not None else None
+    g = bd.section_forces
     if g is None:
         # node sigma only
         xs, Fn, Lb, Qs, labels = [], [], [], [], []
@@ -170,11 +167,11 @@ def internal_forces(bd, q):
     xs = np.asarray(g["x"], dtype=float)
     out = {"x": xs.tolist()}
     theta = None
-    if sid.fields is not None and "rotation" in sid.fields and sid.mesh is not None:
-        pts = np.asarray(sid.mesh["points"])[:, 0]
+    if bd.mode_fields is not None and "rotation" in bd.mode_fields and bd.mesh_points is not None:
+        pts = np.asarray(bd.mesh_points)[:, 0]
         order = np.array([int(np.argmin(np.abs(pts - x))) for x in xs])
-        theta = np.asarray(sid.fields["rotation"])[:, order].T @ q  # (station,)
-    ea = _axial_stiffness(sid, g, xs)
+        theta = np.asarray(bd.mode_fields["rotation"])[:, order].T @ q  # (station,)
+    ea = _axial_stiffness(bd, g, xs)
     for side in ("left", "right"):
         N = np.asarray(g[f"N_{side}"], dtype=float) @ q
         M = np.asarray(g[f"M_{side}"], dtype=float) @ q

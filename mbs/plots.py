@@ -50,22 +50,6 @@ def _pyplot():
 # configurations
 # ------------------------------------------------------------------------------------------
 
-def _mesh_origin(sid) -> np.ndarray:
-    """The body frame origin in the coordinates of the SID's mesh points [m]: the reducer states
-    it in the conventions (``body_origin = "(x, y, z) m in model coordinates ..."``); zero when
-    the file does not say."""
-    text = (getattr(sid, "conventions", None) or {}).get("body_origin", "")
-    m = re.match(r"\s*\(\s*([^,()]+),\s*([^,()]+),\s*([^,()]+)\)", str(text))
-    if m:
-        try:
-            v = np.array([float(g) for g in m.groups()])
-            if np.all(np.isfinite(v)):
-                return v
-        except ValueError:
-            pass
-    return np.zeros(3)
-
-
 def _segments_of_cells(cells: dict) -> tuple[np.ndarray, np.ndarray]:
     """(outline, inner): (n, 2) point pairs. Outline: ring edges of 2D cells that belong to one
     cell, and every segment of line cells; inner: the other edges of 2D cells (once each)."""
@@ -98,23 +82,21 @@ def body_drawing(bd, r, R, q, deformation_scale: float = 1.0) -> dict:
     q = np.asarray(q, dtype=float)
     out = {"lines": [], "segments": np.zeros((0, 2, 3)), "inner": np.zeros((0, 2, 3)), "points": np.zeros((0, 3)),
            "max_elastic": 0.0}
-    sid = bd.sid
-    mesh = getattr(sid, "mesh", None) if sid is not None else None
-    fields = getattr(sid, "fields", None) if sid is not None else None
-    if bd.nq and mesh is not None and fields is not None and "displacement" in fields:
-        cells = {k: v for k, v in (mesh.get("cells") or {}).items() if k in _RINGS or k in _LINES}
+    fields = bd.mode_fields
+    if bd.nq and bd.mesh_points is not None and fields is not None and "displacement" in fields:
+        cells = {k: v for k, v in (bd.mesh_cells or {}).items() if k in _RINGS or k in _LINES}
         outline, inner = _segments_of_cells(cells)
         if outline.size:
-            pts = np.asarray(mesh["points"], dtype=float)
+            pts = np.asarray(bd.mesh_points, dtype=float)
             disp = np.tensordot(q, np.asarray(fields["displacement"], dtype=float), axes=(0, 0))
             out["max_elastic"] = float(np.linalg.norm(disp, axis=1).max(initial=0.0))
-            world = r + (pts - _mesh_origin(sid) + deformation_scale * disp) @ R.T
+            world = r + (pts - bd.mesh_origin + deformation_scale * disp) @ R.T
             out["segments"] = world[outline]
             out["inner"] = world[inner]
             out["source"] = "mesh"
             return out
         log.warning("body %r: its SID's mesh has no line, triangle or quad cells (cell types: %s); "
-                    "drawn from its node fields", bd.name, ", ".join(mesh.get("cells") or {}) or "none")
+                    "drawn from its node fields", bd.name, ", ".join(bd.mesh_cells or {}) or "none")
     if bd.nq:
         out.update(_node_drawing(bd, r, R, q, deformation_scale))
         return out

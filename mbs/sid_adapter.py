@@ -5,17 +5,20 @@
 (zeros where the object is of order 0), reshapes the gyroscopic blocks and keeps the node frames.
 It checks the conventions the equations rely on (M1 index order, AP columns convention, Oe column
 order) and that AP.M1 = psi~ AP0 and origin.M1 = phi.M0 hold (``mbs.markers`` uses origin.M1 and
-AP.M1 for the kinematics and phi(q), psi(q) for the forces).
+AP.M1 for the kinematics and phi(q), psi(q) for the forces). It is also the one place that reads
+the SID's side groups (``flexsid.sid.GROUP_*``): the geometric parts of ``stiffening``, the
+``section_forces``, the mesh and its fields become typed fields of BodyData.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 
 from flexsid.errors import InputError
-from flexsid.sid import GROUP_STIFFENING, skew
+from flexsid.sid import GROUP_SECTION_FORCES, GROUP_STIFFENING, M1_INDEX_ORDER, skew
 
 from .body_flexible import BodyData, NodeData
 
@@ -34,12 +37,10 @@ def _m1(t, nq: int) -> np.ndarray:
 
 def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
     """A :class:`BodyData` from a ``flexsid.sid.SID`` object."""
-    from flexsid import sid as sidmod
-
     n = sid.nq
     conv = sid.conventions or {}
-    if conv.get("m1_index_order", sidmod.M1_INDEX_ORDER) != sidmod.M1_INDEX_ORDER:
-        raise InputError(f"stores M1 as {conv['m1_index_order']!r}; mbs needs {sidmod.M1_INDEX_ORDER!r}", file=source)
+    if conv.get("m1_index_order", M1_INDEX_ORDER) != M1_INDEX_ORDER:
+        raise InputError(f"stores M1 as {conv['m1_index_order']!r}; mbs needs {M1_INDEX_ORDER!r}", file=source)
     ap = conv.get("ap_convention", "columns")
     if not ap.startswith("columns"):
         raise InputError(f"has AP convention {ap!r}; mbs needs columns = node axes in body coordinates", file=source)
@@ -83,8 +84,28 @@ def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
         Ke=_m0(sid.Ke), De=_m0(sid.De),
         nodes=nodes, geometric=geo, source=source,
         frequencies_hz=None if sid.frequencies_hz is None else np.asarray(sid.frequencies_hz, dtype=float),
-        mode_names=list(sid.mode_names) if sid.mode_names else list(sid.refmod.ielastq), sid=sid,
+        mode_names=list(sid.mode_names) if sid.mode_names else list(sid.refmod.ielastq),
+        section_forces=(sid.groups or {}).get(GROUP_SECTION_FORCES),
+        mesh_points=None if sid.mesh is None else sid.mesh.get("points"),
+        mesh_cells=None if sid.mesh is None else sid.mesh.get("cells"),
+        mode_fields=sid.fields, mesh_origin=mesh_origin(sid.conventions),
     )
+
+
+def mesh_origin(conventions: dict | None) -> np.ndarray:
+    """The body frame origin in the coordinates of the SID's mesh points [m]: the reducer states
+    it in the conventions (``body_origin = "(x, y, z) m in model coordinates ..."``); zero when
+    the file does not say."""
+    text = (conventions or {}).get("body_origin", "")
+    m = re.match(r"\s*\(\s*([^,()]+),\s*([^,()]+),\s*([^,()]+)\)", str(text))
+    if m:
+        try:
+            v = np.array([float(g) for g in m.groups()])
+            if np.all(np.isfinite(v)):
+                return v
+        except ValueError:
+            pass
+    return np.zeros(3)
 
 
 _CACHE: dict = {}
