@@ -15,6 +15,15 @@ os.environ["FLEXSID_CACHE_DIR"] = _CACHE
 os.environ.setdefault("FLEXSID_PROGRESS", "0")
 
 
+# hypothesis: 30 examples per property in the default run; FLEXSID_FUZZ=thorough for 300 (an hour's
+# fuzzing is `FLEXSID_FUZZ=thorough pytest tests/test_fuzz_*.py`)
+from hypothesis import settings as _hypothesis_settings  # noqa: E402  (the test extra)
+
+_hypothesis_settings.register_profile("default", max_examples=30, deadline=None)
+_hypothesis_settings.register_profile("thorough", max_examples=300, deadline=None)
+_hypothesis_settings.load_profile(os.environ.get("FLEXSID_FUZZ", "default"))
+
+
 def pytest_unconfigure(config):
     shutil.rmtree(_CACHE, ignore_errors=True)
 

@@ -32,7 +32,7 @@ def mutate(text: str, ops) -> str:
 
 OPS = st.lists(st.tuples(st.sampled_from(["delete", "value", "value"]), st.floats(0, 1), st.sampled_from(VALUES)),
                min_size=1, max_size=3)
-SETTINGS = dict(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])  # examples: conftest
 
 
 def check(exc: FlexsidError, name: str):

@@ -75,7 +75,7 @@ ops = st.lists(st.tuples(st.sampled_from(["delete", "drop_table", "unknown", "se
                          st.sampled_from(paths), values), min_size=1, max_size=3)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(ops)
 def test_field_mutations_end_in_flexsid_errors(tmp_path, draw_ops):
     p = tmp_path / "fuzz.toml"
@@ -87,7 +87,7 @@ def test_field_mutations_end_in_flexsid_errors(tmp_path, draw_ops):
         assert msg.startswith("fuzz.toml: ") and "\n" not in msg
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.integers(0, len(TEXT)), st.integers(0, 40), st.binary(max_size=4))
 def test_text_damage_ends_in_flexsid_errors(tmp_path, cut, span, junk):
     p = tmp_path / "fuzz.toml"

@@ -37,7 +37,7 @@ def _read(path: Path):
         return "refused"
 
 
-SETTINGS = dict(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])  # examples: conftest
 
 
 @settings(**SETTINGS)
