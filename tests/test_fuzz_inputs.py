@@ -1,13 +1,21 @@
-"""Fuzzing the mode-set, load-case and pipeline loaders (and their use): random line deletions and
+"""Fuzzing the mode-set, load-case, pipeline and system-file loaders (and their use): random line deletions and
 value swaps of the shipped files. Every failure must be a flexsid error naming the file."""
 
 import re
+import warnings
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexsid.errors import FlexsidError
+from mbs.system_file import build_system, load_system_file
+from reducer.basis import build_basis
+from reducer.batch import run as run_pipeline
+from reducer.compare import compare
+from reducer.loadcase import read_loadcase
+from reducer.modeset import load_modeset
 
 ROOT = Path(__file__).resolve().parent.parent
 VALUES = ["-1", "0", "1e-300", '"x"', '"3"', "true", "[1, 2]", "[]", "{}", "inf", "nan", "-inf", "99999999999",
@@ -43,14 +51,9 @@ def check(exc: FlexsidError, name: str):
 @settings(**SETTINGS)
 @given(OPS, st.sampled_from(["C7", "B8", "C4", "T7"]))
 def test_modeset_files(tmp_path, paper_beam, ops, which):
-    from reducer.basis import build_basis
-    from reducer.modeset import load_modeset
-
     p = tmp_path / "fuzz_ms.toml"
     p.write_text(mutate((ROOT / f"data/modesets/{which}.toml").read_text(), ops))
     try:
-        import warnings
-
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             build_basis(paper_beam, load_modeset(p))
@@ -58,41 +61,33 @@ def test_modeset_files(tmp_path, paper_beam, ops, which):
         check(exc, "fuzz_ms.toml")
 
 
+def _compare_paper_config2(paper_beam, path):
+    compare(paper_beam, ["C1"], read_loadcase(path))
+
+
+def _dry_run_pipeline(paper_beam, path):
+    run_pipeline(path, dry_run=True, progress=False)
+
+
+def _build_system_file(paper_beam, path):
+    build_system(load_system_file(path, {}))
+
+
+# (shipped file, what reads and uses it): each damaged copy must end in a flexsid error naming the copy
+USERS = {
+    "data/loadcases/paper_config2.toml": _compare_paper_config2,
+    "data/pipelines/paper_beam_study.toml": _dry_run_pipeline,
+    "data/systems/pendulum_rigid.toml": _build_system_file,
+}
+
+
+@pytest.mark.parametrize("shipped", sorted(USERS))
 @settings(**SETTINGS)
 @given(OPS)
-def test_loadcase_files(tmp_path, paper_beam, ops):
-    from reducer.compare import compare
-    from reducer.loadcase import read_loadcase
-
-    p = tmp_path / "fuzz_lc.toml"
-    p.write_text(mutate((ROOT / "data/loadcases/paper_config2.toml").read_text(), ops))
+def test_damaged_copies_of_shipped_files(tmp_path, paper_beam, shipped, ops):
+    p = tmp_path / f"fuzz_{Path(shipped).stem}.toml"
+    p.write_text(mutate((ROOT / shipped).read_text(), ops))
     try:
-        compare(paper_beam, ["C1"], read_loadcase(p))
+        USERS[shipped](paper_beam, p)
     except FlexsidError as exc:
-        check(exc, "fuzz_lc.toml")
-
-
-@settings(**SETTINGS)
-@given(OPS)
-def test_pipeline_files(tmp_path, ops):
-    from reducer.batch import run
-
-    p = tmp_path / "fuzz_pl.toml"
-    p.write_text(mutate((ROOT / "data/pipelines/paper_beam_study.toml").read_text(), ops))
-    try:
-        run(p, dry_run=True, progress=False)
-    except FlexsidError as exc:
-        check(exc, "fuzz_pl.toml")
-
-
-@settings(**SETTINGS)
-@given(OPS)
-def test_system_files(tmp_path, ops):
-    from mbs.system_file import build_system, load_system_file
-
-    p = tmp_path / "fuzz_sys.toml"
-    p.write_text(mutate((ROOT / "data/systems/pendulum_rigid.toml").read_text(), ops))
-    try:
-        build_system(load_system_file(p, {}))
-    except FlexsidError as exc:
-        check(exc, "fuzz_sys.toml")
+        check(exc, p.name)
