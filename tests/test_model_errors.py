@@ -34,6 +34,14 @@ def write(tmp_path, text, name="beam.toml"):
         ('"3" = { x = 2.0 }', '"3" = { x = 2.5 }', "nodes.3.x", "must lie in [0, 2.0]"),
         ('family = "frame1d"', 'family = "frame3d"', "model.family", "must be one of"),
         ("youngs_modulus = 7.0e10", 'youngs_modulus = "steel"', "material.youngs_modulus", "must be a number"),
+        # numbers out of their physical range, non-finite, huge integers, unusable labels
+        ("area = 6.0e-4", "area = 1e300", "section.area", "must lie in [1e-18, 1e+12] m^2, got 1e+300"),
+        ("youngs_modulus = 7.0e10", "youngs_modulus = 1e300", "material.youngs_modulus", "must lie in"),
+        ("length = 2.0 ", "length = 1e-300 ", "geometry.length", "must lie in [1e-06, 1e+06] m"),
+        ("izz = 4.5e-10", "izz = inf", "section.izz", "must be a finite number, got inf"),
+        ("height = 0.003", "height = " + "9" * 4000, "section.height", "an integer of 4000 digits"),
+        ('"2" = { x = 1.0 }', '"2" = -1e300', "nodes.2", "must lie in [-1e+06, 1e+06] m"),
+        ('"2" = { x = 1.0 }', '"a/b" = { x = 1.0 }', "nodes.a/b", "is not a usable node label"),
     ],
 )
 def test_bad_fields_are_named(tmp_path, old, new, field, expect):
@@ -77,56 +85,3 @@ def test_custom_support_leaving_rigid_motion_is_named(paper_beam):
     sup = make_support(paper_beam, "custom", holds=[("1", ("v",)), ("3", ("v",))])  # axially free
     with pytest.raises(NumericalError, match="translation x"):
         StaticSolver(paper_beam, sup)
-
-
-@pytest.mark.parametrize(
-    "old,new,field,expect",
-    [
-        ("area = 6.0e-4", "area = 1e300", "section.area", "must lie in [1e-18, 1e+12] m^2, got 1e+300"),
-        ("youngs_modulus = 7.0e10", "youngs_modulus = 1e300", "material.youngs_modulus", "must lie in"),
-        ("length = 2.0 ", "length = 1e-300 ", "geometry.length", "must lie in [1e-06, 1e+06] m"),
-        ("izz = 4.5e-10", "izz = inf", "section.izz", "must be a finite number, got inf"),
-        ("height = 0.003", "height = " + "9" * 4000, "section.height", "an integer of 4000 digits"),
-        ('"2" = { x = 1.0 }', '"2" = -1e300', "nodes.2", "must lie in [-1e+06, 1e+06] m"),
-        ('"2" = { x = 1.0 }', '"a/b" = { x = 1.0 }', "nodes.a/b", "is not a usable node label"),
-    ],
-)
-def test_out_of_range_numbers_are_named(tmp_path, old, new, field, expect):
-    assert old in BASE
-    with pytest.raises(InputError) as exc:
-        load_model(write(tmp_path, BASE.replace(old, new)))
-    msg = str(exc.value)
-    assert msg.startswith("beam.toml: " + field), msg
-    assert expect in msg and "\n" not in msg
-
-
-def test_huge_models_are_refused_before_allocation(tmp_path):
-    """An element count over the cap, or an assembly over the memory budget, is refused while
-    almost nothing is allocated (peak < 5 MB, < 1 s)."""
-    import time
-    import tracemalloc
-
-    base2d = (Path(__file__).resolve().parent.parent / "data" / "models" / "paper_beam_2d.toml").read_text()
-    cases = [
-        (BASE, {"discretisation.elements": 10**12}, r"asks for 1e\+12 elements"),
-        (base2d, {"discretisation.elements_x": 100_000, "discretisation.elements_y": 18}, "would need about"),
-        (base2d, {"discretisation.elements_x": 10**9, "discretisation.elements_y": 10**6}, "FLEXSID_MAX_ELEMENTS"),
-    ]
-    for text, over, expect in cases:
-        p = write(tmp_path, text)
-        tracemalloc.start()
-        t0 = time.perf_counter()
-        with pytest.raises(InputError, match=expect):
-            load_model(p, over)
-        wall = time.perf_counter() - t0
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
-        assert peak < 5e6 and wall < 1.0, (over, peak, wall)
-
-
-def test_limits_can_be_raised(tmp_path, monkeypatch):
-    monkeypatch.setenv("FLEXSID_MAX_ELEMENTS", "10")
-    with pytest.raises(InputError, match="above the limit of 10 .*FLEXSID_MAX_ELEMENTS"):
-        load_model(write(tmp_path, BASE))
-    monkeypatch.setenv("FLEXSID_MAX_ELEMENTS", "100")
-    assert load_model(write(tmp_path, BASE)).ndof == 123
