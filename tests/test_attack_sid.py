@@ -5,6 +5,7 @@ full disk. Every one ends in exit code 1 (2 for usage) with one line naming the 
 place, no traceback, and nothing read from outside the file."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -270,25 +271,7 @@ def test_changed_data_fails_the_checksum(good, tmp_path):
     refused(crafted(good, tmp_path, lambda f: f.attrs.__delitem__("sha256"), "old.sid.h5"), "has no checksum")
 
 
-SYSTEM = """
-[system]
-gravity = [0.0, -9.81, 0.0]
-[[bodies]]
-name = "beam"
-type = "flexible"
-sid = "{sid}"
-[ground]
-markers = {{ O = {{ position = [0.0, 0.0, 0.0] }} }}
-[[joints]]
-name = "clamp"
-type = "fixed"
-markers = ["ground.O", "beam.1"]
-[[analyses]]
-name = "swing"
-type = "dynamic"
-t_end = 1.0
-output_step = 0.01
-"""
+SYSTEM = Path(__file__).parent / "data" / "clamped_beam_swing.toml"  # its SID: bad.sid.h5 beside it
 
 
 @pytest.mark.parametrize("what", ["Me zero", "Me indefinite", "Ke negative", "mass zero"])
@@ -313,7 +296,7 @@ def test_run_refuses_an_unphysical_sid(sid_c1, tmp_path, what):
             f.attrs["sha256"] = file_digest(f)
     field = {"Me zero": "Me", "Me indefinite": "Me", "Ke negative": "Ke", "mass zero": "mass"}[what]
     if what == "Me zero":
-        (tmp_path / "sys.toml").write_text(SYSTEM.format(sid=p.name))
+        shutil.copy(SYSTEM, tmp_path / "sys.toml")
         r = cli("run", "sys.toml", "--no-progress", cwd=tmp_path)
         one_line_failure(r, p.name, field, "cannot be simulated")
     else:
