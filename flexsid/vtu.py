@@ -16,7 +16,21 @@ from .atomic import atomic_path
 
 
 def write_vtu(path, points, cells: dict, point_data: dict | None = None, field_data: dict | None = None) -> Path:
-    """Write ``points`` (n, 2) or (n, 3) [m] with ``cells`` and ``point_data`` {name: (n, ...)} to ``path`` (.vtu)."""
+    """Write a mesh and its point data to ``path`` (.vtu), atomically; returns the path.
+
+    Parameters
+    ----------
+    path : str or Path
+        The VTU file.
+    points : (n, 2) or (n, 3) array
+        Point coordinates [m] (planar points get z = 0).
+    cells : dict
+        {meshio cell type: (ncells, k) point indices}.
+    point_data : dict, optional
+        {name: (n, ...) array}.
+    field_data : dict, optional
+        Passed on to meshio (whose VTU writer drops it).
+    """
     pts = np.asarray(points, dtype=float)
     if pts.ndim == 2 and pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(pts.shape[0])])

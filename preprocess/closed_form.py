@@ -35,14 +35,40 @@ def bending_roots(support: str, n: int) -> np.ndarray:
 
 
 def bending_frequencies(support: str, n: int, L: float, E: float, I: float, rho: float, A: float) -> np.ndarray:
-    """First n Euler-Bernoulli bending frequencies [Hz] of a uniform beam under ``support``."""
+    """First n Euler-Bernoulli bending frequencies [Hz] of a uniform beam under ``support``.
+
+    Parameters
+    ----------
+    support : str
+        "free", "cantilever", "simply-supported" or "pinned".
+    n : int
+        How many frequencies.
+    L : float
+        Length [m].
+    E, I : float
+        Young's modulus [Pa] and second moment of area [m^4].
+    rho, A : float
+        Density [kg/m^3] and section area [m^2].
+    """
     b = bending_roots(support, n)
     return b**2 / (2 * np.pi * L**2) * np.sqrt(E * I / (rho * A))
 
 
 def axial_frequencies(support: str, n: int, L: float, E: float, rho: float) -> np.ndarray:
     """First n axial frequencies [Hz]. Axially fixed at x = 0 and free at L for cantilever,
-    simply supported and pinned (the chord frame holds u only at the root); free-free otherwise."""
+    simply supported and pinned (the chord frame holds u only at the root); free-free otherwise.
+
+    Parameters
+    ----------
+    support : str
+        "free", "cantilever", "simply-supported" or "pinned".
+    n : int
+        How many frequencies.
+    L : float
+        Length [m].
+    E, rho : float
+        Young's modulus [Pa] and density [kg/m^3].
+    """
     c = np.sqrt(E / rho)
     k = np.arange(1, n + 1)
     if support == "free":
@@ -58,6 +84,21 @@ def timoshenko_cantilever_frequency(L: float, E: float, G: float, rho: float, A:
     (Han, Benaroya, Wei 1999): with r^2 = I/A, s^2 = EI/(kappa G A L^2) and b^4 = rho A w^2 L^4/(EI),
     a, bb = sqrt of (-(r^2+s^2) b^4/2 +- sqrt(((r^2-s^2) b^4/2)^2 + b^4)) (non-dimensional with L),
     2 + [b^4 (r^2 - s^2)^2 + 2] cosh(a) cos(bb) - b^2 (r^2 + s^2) / sqrt(1 - b^4 r^2 s^2) sinh(a) sin(bb) = 0.
+
+    Parameters
+    ----------
+    L : float
+        Length [m].
+    E, G : float
+        Young's and shear modulus [Pa].
+    rho : float
+        Density [kg/m^3].
+    A, I : float
+        Section area [m^2] and second moment of area [m^4].
+    kappa : float
+        Shear correction factor [-].
+    n : int
+        How many frequencies.
     """
     r2 = I / (A * L**2)
     s2 = E * I / (kappa * G * A * L**2)

@@ -21,6 +21,7 @@ from flexsid.errors import InputError, NumericalError
 from .block_eigen import block_shift_invert
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
 from .supports import ConstrainedSystem, Support, constrain, make_support
+from .symmetry import projector
 
 DENSE_LIMIT = 800
 DEFAULT_METHOD = "block"  # or "arpack"; benchmarks switch it to compare the two
@@ -187,6 +188,27 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
     support that keeps the symmetry); elsewhere it is ignored (``info["subspace"]`` says which).
     ``method``: "block" (block shift-invert Lanczos, preprocess/block_eigen.py, the default) or
     "arpack" (scipy's eigsh on the same factorisation); docs/solvers.md compares them.
+
+    Parameters
+    ----------
+    model : FEModel
+        The model.
+    support : Support or str
+        The support (or a support kind at the end nodes).
+    count : int, optional
+        How many elastic modes.
+    fmax : float, optional
+        All modes below this frequency [Hz].
+    sigma : float, optional
+        The shift of the shift-invert solve [rad^2/s^2].
+    backend : str
+        The sparse factorisation backend (:mod:`preprocess.linalg`).
+    system : ConstrainedSystem, optional
+        The constrained system of ``support``, if made already.
+    subspace : {"axial", "bending"}, optional
+        Search that kind of motion only, where the model splits.
+    method : {"block", "arpack"}, optional
+        The eigen solver.
     """
     if isinstance(support, str):
         support = make_support(model, support)
@@ -242,8 +264,6 @@ def _complement_basis(Mr, Rr):
 
 def _reduced_projector(model: FEModel, sys: ConstrainedSystem, subspace: str):
     """y -> P y on the reduced coordinates, or None if the model or its support breaks the split."""
-    from .symmetry import projector
-
     P = projector(model, subspace)
     if P is None:
         return None

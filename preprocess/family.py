@@ -94,8 +94,19 @@ class ElementFamily(ABC):
     def exact_end_forces(self, u: np.ndarray, qx: Callable | None = None, qy: Callable | None = None,
                          normal_force: Callable | None = None, prestress: np.ndarray | None = None) -> dict | None:
         """Section forces at every element end in exact equilibrium with the loads, or None where
-        the family has no such recovery: dict x (stations,) [m], N, Q [N], M [N m]. qx, qy: line
-        loads q(x) [N/m]; normal_force: N(x) [N] of K_G, or prestress: u (ndof,) whose normal force it is."""
+        the family has no such recovery: dict x (stations,) [m], N, Q [N], M [N m].
+
+        Parameters
+        ----------
+        u : (ndof,) array
+            The static solution [m, rad].
+        qx, qy : callable, optional
+            Line loads q(x) [N/m] along x and y.
+        normal_force : callable, optional
+            N(x) [N] of the K_G the solution was found with.
+        prestress : (ndof,) array, optional
+            Or the displacement whose normal force that K_G is.
+        """
         return None
 
     def point_stress(self, u: np.ndarray) -> np.ndarray | None:

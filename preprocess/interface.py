@@ -85,7 +85,18 @@ def section_nodes(mesh, elem, dofs, doflocs: np.ndarray, selected: np.ndarray) -
     vertices are all selected carry the integration weights (their midside DOFs join the
     section); without such facets the selected nodes get equal weights.
 
-    dofs : the scikit-fem Dofs of the scalar element; doflocs : (2, N) DOF positions [m].
+    Parameters
+    ----------
+    mesh : skfem Mesh
+        The vertex mesh.
+    elem : skfem Element
+        The scalar field element.
+    dofs : skfem Dofs
+        The DOFs of the scalar element on the mesh.
+    doflocs : (2, N) array
+        DOF positions [m].
+    selected : array of int
+        The scalar DOFs of the section.
     """
     selected = np.unique(np.asarray(selected, dtype=np.int64))
     N = doflocs.shape[1]

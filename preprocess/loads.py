@@ -48,7 +48,19 @@ def node_torque(model: FEModel, label: str, value: float = 1.0) -> np.ndarray:
 def line_load(model: FEModel, direction, q0: float, q1: float | None = None, x0: float = 0.0,
               x1: float | None = None) -> np.ndarray:
     """A line load along x or y, q(x) linear from q0 at x0 to q1 at x1 [N/m] (uniform if q1 is None),
-    zero outside [x0, x1] (default the whole beam)."""
+    zero outside [x0, x1] (default the whole beam).
+
+    Parameters
+    ----------
+    model : FEModel
+        The model (its family's ``line_load``).
+    direction : str or int
+        "x" / "y" (or 0 / 1).
+    q0, q1 : float
+        The load per length at x0 and at x1 [N/m].
+    x0, x1 : float
+        Where the load begins and ends [m] (x1 default: the length).
+    """
     L = model.length or float(np.ptp(model.dof_xy[:, 0]))
     x1 = L if x1 is None else x1
     q1 = q0 if q1 is None else q1

@@ -105,7 +105,21 @@ def read_mesh(path: str | Path):
 def import_mesh(mio, file: str, element: str | None = None, field_name: str = "mesh.file",
                 model_file: str | None = None) -> ImportedMesh:
     """Check a meshio Mesh read from ``file`` and convert it to a plane-stress field space (see
-    the module doc); ``element`` overrides the field element (a name of plane2d.ELEMENTS)."""
+    the module doc).
+
+    Parameters
+    ----------
+    mio : meshio.Mesh
+        The mesh as meshio read it.
+    file : str
+        The mesh file (for messages).
+    element : str, optional
+        The field element (a name of plane2d.ELEMENTS); default: by the cell type.
+    field_name : str
+        The model-file field that names the mesh (for messages).
+    model_file : str, optional
+        The model file (for messages about ``mesh.element``).
+    """
     fname = Path(file).name
     blocks = list(mio.cells)
     solid = [b for b in blocks if b.dim >= 2]

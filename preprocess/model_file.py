@@ -234,8 +234,21 @@ def assembly_check(nel: int, ndof: int, dofs_per_element: int, *, file: str, fie
                    asked: int | None = None) -> None:
     """Refuse an FE model too large to assemble, before anything is allocated: the element count
     against the "elements" cap, and the memory of the stiffness and mass assembly (COO triplets of
-    both matrices, 24 bytes per entry, and their CSR forms) against the memory budget. ``asked``:
-    the element count the file gives (default ``nel``), checked against the cap."""
+    both matrices, 24 bytes per entry, and their CSR forms) against the memory budget.
+
+    Parameters
+    ----------
+    nel : int
+        Elements the assembly makes.
+    ndof : int
+        DOFs of the model.
+    dofs_per_element : int
+        DOFs of one element.
+    file, field : str
+        Where the size comes from (for messages).
+    asked : int, optional
+        The element count the file gives (default ``nel``), checked against the cap.
+    """
     check_count(nel if asked is None else asked, "elements", file=file, field=field)
     entries = float(nel) * dofs_per_element**2
     estimate = 2 * entries * (24 + 12) + 16.0 * ndof

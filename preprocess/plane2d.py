@@ -64,8 +64,20 @@ def plane_stress_moduli(E: float, nu: float) -> tuple[float, float]:
 
 
 def plane_stress(exx, eyy, gxy, lam: float, mu: float):
-    """The plane-stress law: (sxx, syy, sxy) [Pa] of the strains exx, eyy and the engineering
-    shear strain gxy = du_x/dy + du_y/dx [1]: sxx = (lam + 2 mu) exx + lam eyy, sxy = mu gxy."""
+    """The plane-stress law: sxx = (lam + 2 mu) exx + lam eyy, syy = (lam + 2 mu) eyy + lam exx,
+    sxy = mu gxy.
+
+    Parameters
+    ----------
+    exx, eyy : array
+        Normal strains [1].
+    gxy : array
+        Engineering shear strain du_x/dy + du_y/dx [1].
+    lam, mu : float
+        The plane-stress Lame constants [Pa] (:func:`plane_stress_moduli`).
+
+    Returns (sxx, syy, sxy) [Pa].
+    """
     return (lam + 2 * mu) * exx + lam * eyy, (lam + 2 * mu) * eyy + lam * exx, mu * gxy
 
 
@@ -84,9 +96,19 @@ def element_name(elem) -> str:
 def beam_mesh(length: float, height: float, nx: int, ny: int, element: str = "quad9", stations=None):
     """Vertex mesh (MeshQuad1 or MeshTri1) of the strip [0, length] x [-height/2, height/2] [m].
 
-    nx elements along x (spread over the segments between ``stations`` [m] so that a node column
-    lies at each station, see :func:`preprocess.frame1d.axial_grid`), ny (even: a node row on
-    y = 0) across. ``tri6`` splits every rectangle into two triangles.
+    Parameters
+    ----------
+    length, height : float
+        The strip's extent in x and y [m].
+    nx : int
+        Elements along x, spread over the segments between ``stations`` so that a node column lies
+        at each station (:func:`preprocess.frame1d.axial_grid`).
+    ny : int
+        Elements across (even: a node row on y = 0).
+    element : str
+        A name of ``ELEMENTS``; ``tri6`` splits every rectangle into two triangles.
+    stations : list of float, optional
+        x [m] where a node column must lie.
     """
     if element_name(element) not in PLANE2D_ELEMENTS + ("quad4", "tri3"):
         raise ValueError(f"element must be one of {', '.join(PLANE2D_ELEMENTS)}")
@@ -267,8 +289,19 @@ class PlaneSpace:
     def element_forces(self, U: np.ndarray, elements: np.ndarray, lam: float, mu: float,
                        thickness: float) -> tuple[np.ndarray, np.ndarray]:
         """Local internal forces (K_e u_e) of ``elements``: fx, fy (nb, ne, k) [N] at their nodes
-        (scalar DOFs ``element_dofs[:, elements]``) for mesh displacements U (2N, k); lam, mu the
-        plane-stress Lame constants [Pa] (:func:`plane_stress_moduli`)."""
+        (scalar DOFs ``element_dofs[:, elements]``).
+
+        Parameters
+        ----------
+        U : (2N, k) array
+            Mesh displacements [m].
+        elements : (ne,) int array
+            The elements.
+        lam, mu : float
+            The plane-stress Lame constants [Pa] (:func:`plane_stress_moduli`).
+        thickness : float
+            Out-of-plane thickness t [m].
+        """
         Gx, Gy = self.grads()
         Gx, Gy = Gx[elements], Gy[elements]
         ed = self.element_dofs[:, elements]  # (nb, ne)
@@ -464,13 +497,25 @@ class PlaneSpace:
 
 
 def assemble_plane_stress(mesh, elem, E: float, nu: float, rho: float, thickness: float, intorder: int | None = None):
-    """Plane-stress stiffness K [N/m] and consistent mass M [kg] (2N x 2N CSR) of a layer of
-    thickness t [m] on ``mesh`` (MeshQuad1 / MeshTri1) with the scalar element ``elem``
-    (instance or name), and the vector Basis (ElementVector, DOF 2 s + c, intorder 4 on affine
-    meshes: exact) that matches their numbering.
+    """Plane-stress stiffness K [N/m] and consistent mass M [kg] (2N x 2N CSR) of a layer, and the
+    vector Basis (ElementVector, DOF 2 s + c, intorder 4 on affine meshes: exact) that matches
+    their numbering.
 
     Same matrices as scikit-fem's BilinearForm with the plane-stress form written out on
     u.grad (checked in tests/test_plane2d.py), assembled without per-pair form calls.
+
+    Parameters
+    ----------
+    mesh : MeshQuad1 or MeshTri1
+        The vertex mesh [m].
+    elem : skfem Element or str
+        The scalar field element (instance or a name of ``ELEMENTS``).
+    E, nu, rho : float
+        Young's modulus [Pa], Poisson's ratio [-], density [kg/m^3].
+    thickness : float
+        Out-of-plane thickness t [m].
+    intorder : int, optional
+        Quadrature order (default: 4 on affine meshes, else twice the element degree).
     """
     if isinstance(elem, str):
         elem = ELEMENTS[element_name(elem)][1]()
@@ -563,7 +608,21 @@ def plane_model(space: PlaneSpace, *, material: Material, thickness: float, ties
 @register_family
 class PlaneFamily(ElementFamily):
     """Plane-stress layer of thickness t [m] on a PlaneSpace, with 2D reference nodes tied to
-    mesh sections: mesh DOFs 2 s + c, then (u, v, theta) per tie (module docstring)."""
+    mesh sections: mesh DOFs 2 s + c, then (u, v, theta) per tie (module docstring).
+
+    Parameters
+    ----------
+    space : PlaneSpace
+        The scalar field space on the mesh.
+    E, nu : float
+        Young's modulus [Pa] and Poisson's ratio [-].
+    thickness : float
+        Out-of-plane thickness t [m].
+    height : float
+        The section height h [m] over which line loads and normal forces are spread.
+    ties : list of Tie
+        The named nodes' ties, in the order of their master DOFs.
+    """
 
     name = "plane2d"
     layer_section = True

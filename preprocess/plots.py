@@ -151,7 +151,23 @@ def plot_mode_shapes(model, shapes: np.ndarray, labels: list[str], path, title: 
 def mode_shape_figure(model, shapes: np.ndarray, labels: list[str], title: str = "", ncols: int = 4,
                       style: str = "auto"):
     """The matplotlib Figure of :func:`plot_mode_shapes` (not saved); ``fig.flexsid_style`` says
-    which style was drawn."""
+    which style was drawn.
+
+    Parameters
+    ----------
+    model : FEModel
+        The model the shapes belong to.
+    shapes : (ndof, n) array
+        Mode shapes, any normalisation.
+    labels : list of str
+        Panel titles.
+    title : str
+        Figure title.
+    ncols : int
+        Panels per row at most.
+    style : {"auto", "axis", "mesh"}
+        As :func:`plot_mode_shapes`.
+    """
     if style not in STYLES:
         raise ValueError(f"style must be one of {', '.join(STYLES)}, got {style!r}")
     plt = _pyplot()

@@ -21,7 +21,21 @@ from .supports import ConstrainedSystem, Support, constrain, make_support
 
 
 class StaticSolver:
-    """Factorise once; ``solve(F)`` for F of shape (ndof,) or (ndof, k) full-length loads [N, N m]."""
+    """Factorise once; ``solve(F)`` for F of shape (ndof,) or (ndof, k) full-length loads [N, N m].
+
+    Parameters
+    ----------
+    model : FEModel
+        The model.
+    support : Support or str
+        The support (or a support kind at the end nodes).
+    backend : str
+        The sparse factorisation backend (:mod:`preprocess.linalg`).
+    system : ConstrainedSystem, optional
+        The constrained system of ``support``, if made already.
+    inertia_relief : bool, optional
+        Balance the loads by rigid-body inertia (default: for free and pinned supports).
+    """
 
     def __init__(self, model: FEModel, support: Support | str, backend: str = "auto",
                  system: ConstrainedSystem | None = None, inertia_relief: bool | None = None):

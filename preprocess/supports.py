@@ -18,11 +18,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
-from flexsid.errors import InputError
+from flexsid.errors import InputError, NumericalError
 
 from .constraints import Reduction, build_reduction, dof_constraints, stack
 from .fe_model import DOF_NAMES, FEModel
+from .linalg import Factorization
 
 SUPPORT_KINDS = ("free", "cantilever", "simply-supported", "pinned", "custom")
 RIGID_NAMES = ("translation x", "translation y", "rotation z")
@@ -53,7 +55,19 @@ def end_nodes(model: FEModel) -> tuple[str, str]:
 
 def make_support(model: FEModel, kind: str, root: str | None = None, tip: str | None = None,
                  holds=None) -> Support:
-    """The support ``kind`` at ``root``/``tip`` (default: end nodes), or custom ``holds``."""
+    """The support ``kind`` at ``root``/``tip`` (default: end nodes), or custom ``holds``.
+
+    Parameters
+    ----------
+    model : FEModel
+        The model whose named nodes are held.
+    kind : str
+        One of ``SUPPORT_KINDS``.
+    root, tip : str, optional
+        Named nodes of the root and the tip (default: the end nodes along x).
+    holds : list, optional
+        For "custom": [(label, ("u", "v", "theta"))] the held DOFs per node.
+    """
     if kind not in SUPPORT_KINDS:
         raise InputError(f"must be one of {', '.join(SUPPORT_KINDS)}, got {kind!r}", field="support")
     r0, t0 = end_nodes(model)
@@ -96,8 +110,6 @@ class ConstrainedSystem:
     def factorization(self, sigma: float = 0.0, backend: str = "auto"):
         """The factorisation of K - sigma M, made once per (sigma, backend) and kept: eigen solves
         and static load cases under this support share it."""
-        from .linalg import Factorization
-
         cache = self.__dict__.setdefault("_factorizations", {})
         key = (float(sigma), backend)
         if key not in cache:
@@ -124,10 +136,6 @@ def check_connected(model: FEModel) -> None:
     motions of every part but one would be free and no support of the named nodes could hold them."""
     if model.meta.get("_connected"):
         return
-    from scipy.sparse.csgraph import connected_components
-
-    from flexsid.errors import NumericalError
-
     A = abs(sp.csr_matrix(model.K))
     if model.point_dofs is not None:  # the DOFs of one mesh point belong together (u and v of a
         pd = model.point_dofs  # straight frame element are uncoupled in K)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
 
@@ -37,8 +38,6 @@ def reflection(model: FEModel) -> sp.csr_matrix | None:
 
 
 def _build_reflection(model: FEModel) -> sp.csr_matrix | None:
-    from scipy.spatial import cKDTree
-
     y0 = axis_y(model)
     xy = model.dof_xy
     kind = model.dof_kind

@@ -31,5 +31,19 @@ def point_fields(model: FEModel, shapes: np.ndarray, names: list[str]) -> dict[s
 
 
 def write_fields_vtu(model: FEModel, shapes: np.ndarray, names: list[str], path, field_data: dict | None = None):
-    """Write the mesh with one point field per shape to ``path`` (.vtu)."""
+    """Write the mesh with one point field per shape to ``path`` (.vtu).
+
+    Parameters
+    ----------
+    model : FEModel
+        The model (its mesh and DOF map).
+    shapes : (ndof, n) array
+        The fields [m, rad].
+    names : list of str
+        The point-data name of each column.
+    path : str or Path
+        The VTU file.
+    field_data : dict, optional
+        Passed on to meshio (whose VTU writer drops it).
+    """
     return write_vtu(path, model.mesh_points, model.mesh_cells, point_fields(model, shapes, names), field_data)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexsid.errors import InputError
+from preprocess import loads
 from preprocess.eigen import Modes, check_direction, classify, solve_modes
 from preprocess.fe_model import DOF_U, DOF_V, FEModel
 from preprocess.supports import make_support
@@ -63,6 +64,21 @@ class _ModeCache:
         self._modes: dict[str, Modes] = {}
 
     def get(self, support, direction: str, count: int, group: EigenGroup, file: str) -> tuple[Modes, np.ndarray]:
+        """The eigen solution of ``support`` and the indices of ``count`` modes of ``direction`` in it.
+
+        Parameters
+        ----------
+        support : Support
+            The support of the eigenproblem.
+        direction : str
+            "axial", "bending", another kind, or "any".
+        count : int
+            How many modes.
+        group : EigenGroup
+            The mode-set entry that asks (for messages).
+        file : str
+            The mode-set file (for messages).
+        """
         system = self.cache.system(support)
         nmax = system.K.shape[0] - system.n_rigid
         # axial or bending modes alone: solve in that subspace where the model splits (no need to
@@ -115,8 +131,6 @@ def _eigen_columns(model, ms: ModeSet, g: EigenGroup, mc: _ModeCache):
 
 def _static_loads(model, ms: ModeSet, g: StaticGroup):
     """[(description, load vector, explicit)] for the entry's expansion over nodes and directions."""
-    from preprocess import loads
-
     p = g.params
     if g.nodes is not None:
         wildcard = g.nodes == ["*"]

@@ -39,9 +39,12 @@ import scipy.linalg as sla
 
 from flexsid.console import progress
 from flexsid.errors import InputError
+from flexsid.limits import check_count
+from preprocess import loads
 from preprocess.eigen import classify, solve_modes
-from preprocess.fe_model import FEModel
+from preprocess.fe_model import DOF_NAMES, DOF_U, DOF_V, FEModel
 from preprocess.statics import StaticSolver
+from preprocess.supports import make_support, support_constraints
 from preprocess.symmetry import projector
 
 from .basis import build_basis, mode_cache
@@ -180,9 +183,18 @@ def support_reactions(model: FEModel, support, solver: StaticSolver, u: np.ndarr
     on the held DOFs; for the statically determinate frame supports (chord, tangent) these are the
     reactions, for a free body none. Unlike ``solver.reactions`` this leaves out the internal forces
     of interface ties (the master nodes of a 2D model carry no stiffness of their own).
-    """
-    from preprocess.fe_model import DOF_NAMES
 
+    Parameters
+    ----------
+    model : FEModel
+        The model.
+    support : Support
+        The support whose held DOFs get the reactions.
+    solver : StaticSolver
+        The solver of the static solution.
+    u, f : (ndof,) array
+        The static solution [m, rad] and its loads [N, N m].
+    """
     out = np.zeros(model.ndof)
     held = [model.node(lab).dofs[DOF_NAMES.index(d)] for lab, ds in support.holds for d in ds]
     if not held:
@@ -239,7 +251,6 @@ class _Reference:
             u = self._chord_solver.solve(f)
             return support_reactions(self.model, self.chord, self._chord_solver, u, f)[held]
         r0 = lateral_reactions(lc.vector(self.model))
-        from preprocess import loads
         A = np.column_stack([lateral_reactions(loads.node_force(self.model, n, "y", 1.0)) for n in (a, b)])
         d = np.linalg.lstsq(A, -r0, rcond=None)[0]
         forces = list(lc.node_forces) + [(a, 0.0, float(d[0])), (b, 0.0, float(d[1]))]
@@ -250,7 +261,6 @@ class _Reference:
         model = self.model
         system = self.cache.system(support)
         R = model.rigid_fields(tuple(model.node(self.chord.holds[0][0]).position))
-        from preprocess.supports import support_constraints
         G = support_constraints(model, support)
         rows = [np.asarray(G @ R), ] if G.shape[0] else []
         rhs = [np.asarray(G @ self.u_chord)] if G.shape[0] else []
@@ -303,11 +313,23 @@ class _Reference:
 
 def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, nstations: int = 201,
             cache: SolverCache | None = None) -> Comparison:
-    """Compare mode sets (names, files or ModeSet objects) on ``model``; see the module docstring."""
+    """Compare mode sets on ``model``; see the module docstring.
+
+    Parameters
+    ----------
+    model : FEModel
+        The model.
+    modesets : list
+        Mode-set names, files or ModeSet objects.
+    loadcase : LoadCase, optional
+        The static load case of the internal-force comparison.
+    nstations : int
+        About how many stations the internal forces are read at.
+    cache : SolverCache, optional
+        Factorisations and eigen solves shared with other work on ``model``.
+    """
     t0 = time.perf_counter()
     cache = cache or SolverCache(model)
-    from flexsid.limits import check_count
-
     check_count(nstations, "stations", field="--stations")
     if not nstations >= 1:
         raise InputError(f"must be a positive integer, got {nstations}", field="--stations")
@@ -385,8 +407,6 @@ def equilibrium(model: FEModel, ref: _Reference, rtol: float = EQUILIBRIUM_RTOL)
     support carries (with prestress: on the deformed body, to second order), so zero for loads in
     equilibrium on the free body. ``balanced``: |(fx, fy)| <= ``rtol`` sum |f| and |mz| <= ``rtol``
     sum |f| x the model's extent."""
-    from preprocess.fe_model import DOF_U, DOF_V
-
     root = ref.chord.holds[0][0]
     origin = np.asarray(model.node(root).position, dtype=float)[:2]
     R = model.rigid_fields(tuple(origin))
@@ -445,8 +465,6 @@ def _eigen_attribution(model: FEModel, ms: ModeSet, basis, cache: SolverCache, R
 
 
 def _prewarm(model: FEModel, sets: list, cache: SolverCache) -> None:
-    from preprocess.supports import make_support
-
     mc = mode_cache(model, cache)
     largest: dict = {}
     for ms in sets:

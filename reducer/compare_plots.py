@@ -12,7 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexsid.atomic import atomic_path
+from flexsid.atomic import atomic_path, csv_string
+from flexsid.atomic import write_csv as _write
+from preprocess.plots import _pyplot
+
+from .compare import REFERENCE_LABEL
 
 FLAT_RTOL = 1e-9  # a panel's range below this share of the figure's scale of its quantity: drawn flat
 QUANTITIES = (("Fn", "$F_n$", "N"), ("Lb", "$L_b$", "N m"))
@@ -48,9 +52,6 @@ def flat_limits(values: np.ndarray, scale: float, rtol: float = FLAT_RTOL) -> tu
 
 def figure_internal_forces(comp, title: str | None = None):
     """The matplotlib Figure of the comparison's internal forces (see the module docstring)."""
-    from preprocess.plots import _pyplot
-    from reducer.compare import REFERENCE_LABEL
-
     plt = _pyplot()
     sets = [s for s in comp.sets if s.static is not None]
     n = len(sets)
@@ -90,8 +91,6 @@ def figure_internal_forces(comp, title: str | None = None):
 
 def plot_internal_forces(comp, path, title: str | None = None) -> None:
     """Write :func:`figure_internal_forces` to ``path`` (PNG, atomically)."""
-    from preprocess.plots import _pyplot
-
     fig = figure_internal_forces(comp, title)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=120, format="png")
@@ -113,13 +112,9 @@ def csv_table(comp):
 
 def csv_text(comp) -> str:
     """The table of :func:`csv_table` as CSV text (csv module: set names with commas are quoted)."""
-    from flexsid.atomic import csv_string
-
     return csv_string(*csv_table(comp), float_format=".10g")
 
 
 def write_csv(comp, path) -> None:
     """The table of :func:`csv_table` as a CSV file, atomically."""
-    from flexsid.atomic import write_csv as _write
-
     _write(path, *csv_table(comp), float_format=".10g")

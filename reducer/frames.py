@@ -18,6 +18,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 from preprocess.fe_model import FEModel
+from preprocess.loads import node_force, node_torque
 from preprocess.statics import StaticSolver
 from preprocess.supports import Support, constrain, end_nodes, make_support, support_constraints
 
@@ -70,7 +71,25 @@ def frame_origin(model: FEModel, spec, root: str | None = None, file: str | None
 
 def check_frame_conditions(model: FEModel, support: Support, X: np.ndarray, names: list[str], frame: str,
                            file: str | None = None, rtol: float = 1e-8) -> None:
-    """Every shape must satisfy the geometric conditions of the frame (the support's holds)."""
+    """Every shape must satisfy the geometric conditions of the frame (the support's holds).
+
+    Parameters
+    ----------
+    model : FEModel
+        The model.
+    support : Support
+        The frame's support.
+    X : (ndof, n) array
+        The shapes.
+    names : list of str
+        The shapes' names (for messages).
+    frame : str
+        The frame's name (for messages).
+    file : str, optional
+        The mode-set file (for messages).
+    rtol : float
+        Held DOFs may move by this share of the shape's largest value.
+    """
     G = support_constraints(model, support)
     if G.shape[0] == 0:
         return
@@ -109,8 +128,6 @@ def stiffening_loads(model: FEModel, origin) -> list[UnitLoad]:
     translational accelerations x, y (inertia -M a), angular acceleration z (-M (e_z x c)), and
     the in-plane spin products (centrifugal -M E_i c). Out-of-plane quantities load a planar
     model nowhere and are left out (their M1 columns stay zero)."""
-    from preprocess.loads import node_force, node_torque
-
     out = []
     for label in model.named_nodes:
         out.append(UnitLoad("phi", 0, label, f"node force x at {label}", node_force(model, label, 0)))

@@ -45,6 +45,7 @@ import numpy as np
 from flexsid.errors import InputError
 from flexsid.paths import resolve_data_file
 from flexsid.schema import Table, is_label, load_toml, show
+from preprocess import loads
 
 # the tables of a load-case file and their keys (declared before reading, for "did you mean" hints)
 KEYS = {
@@ -87,8 +88,6 @@ class LoadCase:
 
     def vector(self, model) -> np.ndarray:
         """The full-length load vector (ndof,) [N, N m] on ``model``."""
-        from preprocess import loads
-
         f = np.zeros(model.ndof)
         for i, (node, fx, fy) in enumerate(self.node_forces):
             model.node(node, file=self.file, field=f"node_force[{i}].node")

@@ -35,9 +35,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexsid.errors import InputError
-from flexsid.paths import resolve_data_file
 from flexsid.limits import check_count, check_memory
-from flexsid.schema import Table, is_label, read_toml, show
+from flexsid.paths import data_dir, resolve_data_file
+from flexsid.schema import Table, did_you_mean, is_label, read_toml, show
+
+from .frames import FRAME_SUPPORT
 
 FRAMES = ("tangent", "chord", "buckens")
 SUPPORTS = ("free", "cantilever", "simply-supported", "pinned")
@@ -119,8 +121,6 @@ class ModeSet:
 
     @property
     def frame_support(self) -> str:
-        from .frames import FRAME_SUPPORT
-
         return FRAME_SUPPORT[self.frame]
 
 
@@ -135,8 +135,6 @@ DAMPING_KEYS = ("kind", "alpha", "beta", "ratios", "ratio")
 
 def _known(t: Table, keys: tuple[str, ...]) -> None:
     """Reject unknown keys first, so that a misspelt key is named as such (with a hint)."""
-    from flexsid.schema import did_you_mean
-
     for k in t.keys():
         if k not in keys:
             raise t.error(k, "is not a known key" + did_you_mean(str(k), [a for a in keys if a not in t]))
@@ -256,8 +254,6 @@ def load_modeset(name_or_path: str | Path) -> ModeSet:
     """Read a mode-set file (a path, or a name in data/modesets) and validate it."""
     p = resolve_data_file(str(name_or_path), "modesets")
     if not p.is_file():
-        from flexsid.paths import data_dir
-
         known = sorted(q.stem for q in (data_dir() / "modesets").glob("*.toml"))
         raise InputError(f"is neither a mode-set file nor a shipped mode set ({', '.join(known)})",
                          file=str(name_or_path))

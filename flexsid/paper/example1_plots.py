@@ -6,6 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
+from flexsid.atomic import atomic_path
+from flexsid.paths import data_dir
+from preprocess.model_file import load_model
+from reducer.basis import build_basis
+from reducer.modeset import load_modeset
+
 
 def _plt():
     import matplotlib
@@ -63,8 +69,6 @@ def plot_case(case, png):
 
 def _save(fig, path) -> Path:
     """Write ``fig`` as PNG (atomically) and close it; the figure helpers of both paper examples use this."""
-    from flexsid.atomic import atomic_path
-
     with atomic_path(path, ".png") as tmp:  # makes the folder; a full disk ends in one InputError line
         fig.savefig(tmp, dpi=110, format="png")
     _plt().close(fig)
@@ -77,12 +81,6 @@ FIG5_MODELS = ("C2", "C4", "C5", "C6", "T2", "T7", "B2", "B7", "B8")
 def plot_shape_functions(path, models=FIG5_MODELS) -> Path:
     """Figure 5: the shape functions of the mode sets on the paper beam, axial W1 dotted, lateral W2 solid,
     each scaled to a largest value of 1 (one panel per mode set)."""
-    from preprocess.model_file import load_model
-    from reducer.basis import build_basis
-    from reducer.modeset import load_modeset
-
-    from flexsid.paths import data_dir
-
     plt = _plt()
     model = load_model(data_dir() / "models" / "paper_beam.toml")
     x = np.linspace(0.0, 2.0, 401)
