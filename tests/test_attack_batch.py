@@ -297,19 +297,7 @@ def test_disk_too_full_even_for_the_manifest(tmp_path, small_tmpfs, fill_disk):
 
 # --- identity of a task ----------------------------------------------------------------------
 
-MESH_MODEL = """
-[model]
-name = "m"
-family = "mesh"
-[material]
-youngs_modulus = 7.0e10
-density = 2700.0
-[mesh]
-file = "part.msh"
-thickness = 0.01
-[nodes]
-left = { set = "left" }
-"""
+MESH_MODEL = (Path(__file__).parent / "data" / "mesh_model_part.toml").read_text()
 
 
 def test_changed_mesh_changes_the_task(tmp_path):

@@ -4,6 +4,8 @@ meshes are refused with the fix."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import meshio
 import numpy as np
 import pytest
@@ -14,6 +16,8 @@ from flexsid.paths import data_dir
 from flexsid.schema import Table
 from preprocess.model_file import load_model, read_model_spec
 from reducer.loadcase import read_loadcase
+
+DATA = Path(__file__).parent / "data"
 
 
 def shipped_model(name: str) -> str:
@@ -83,25 +87,7 @@ def test_cli_prints_the_hint_on_one_line(tmp_path, capsys):
     assert "beam.toml: material.youngs_modulus is required but missing ('youngs_modulos' looks like it" in err[0]
 
 
-LOAD = """
-[[node_force]]
-node = "1"
-fx = -100.0
-
-[[node_torque]]
-node = "3"
-mz = -11.44
-
-[[line_load]]
-direction = "y"
-q0 = 1.0
-
-[gravity]
-g = [9.81, 0.0]
-
-[prestress]
-normal_force = "self"
-"""
+LOAD = (DATA / "loadcase_every_kind.toml").read_text()
 
 
 @pytest.mark.parametrize("old, new, want", [
@@ -127,23 +113,7 @@ def test_loadcase_optional_key_typo_is_an_unknown_key(tmp_path):
 
 # -- curved quadratic meshes ------------------------------------------------------------------------
 
-MESH_MODEL = """
-[model]
-name = "strip"
-family = "mesh"
-
-[material]
-youngs_modulus = 7.0e10
-density = 8400.0
-
-[mesh]
-file = "{file}"
-thickness = 0.2
-
-[nodes]
-"1" = {{ x = 0.0 }}
-"3" = {{ x = 2.0 }}
-"""
+MESH_MODEL = (DATA / "mesh_strip_template.toml").read_text()  # {file}
 
 
 def quadratic_strip(cell: str, nx: int = 4, length: float = 2.0, height: float = 0.4) -> meshio.Mesh:
