@@ -1,23 +1,10 @@
 """Planar meshes from files (meshio) as plane-stress FE models: ``family = "mesh"`` model files.
 
-Any format meshio reads (Gmsh .msh 2.2 / 4.1, Abaqus .inp, VTU, ...). The 2D cells must be of
-one type among ``SUPPORTED_CELLS``; lower-dimensional cells (vertex, line, line3) only carry
-named sets. The mesh lies in the model's xy plane (frame: x along the beam axis), SI units.
-
-Conversion (docs/plane2d.md): the geometry is always the straight-sided vertex mesh of the cell
-corners (scikit-fem MeshTri1 / MeshQuad1); quadratic cells (triangle6, quad8, quad9) must have
-their midside nodes on the straight edges (checked) and get the matching quadratic field
-(ElementTriP2, ElementQuadS2, ElementQuad2). Linear cells (triangle, quad) get quadratic fields
-by default (tri6 / quad9 on the same vertices: linear fields lock in bending); ``mesh.element``
-= "tri3" / "quad4" chooses linear fields. Parallelogram quads and triangles are integrated
-exactly with intorder 4, other quads with scikit-fem's default quadrature.
-
-Named sets: Abaqus node sets (*Nset) and element sets (*Elset), Gmsh physical groups (MSH 4.1
-cell sets, MSH 2.2 ``gmsh:physical`` tags with their names) and meshio cell sets; a set stands
-for the points of its cells. A named node ``{ set = "left" }`` sits at the centroid of the set's
-nodes and is tied to them (plus the midside nodes of the mesh facets between them) by
-:mod:`preprocess.interface`; ``{ x = 1.0 }`` ties a section cut x = const as in plane2d.
-Default interface: rigid at the mesh's ends (smallest / largest x), averaging elsewhere.
+Any format meshio reads; the 2D cells of one type among ``SUPPORTED_CELLS`` (straight-sided,
+checked), lower-dimensional cells only carry named sets; the mesh lies in the model's xy plane
+(frame: x along the beam axis), SI units. Named nodes are node sets or section cuts x, tied to
+the mesh by :mod:`preprocess.interface`. docs/plane2d.md ("Mesh import") states the conversion,
+the named sets and the checks.
 """
 
 from __future__ import annotations

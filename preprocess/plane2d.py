@@ -1,29 +1,10 @@
-"""2D plane-stress beam family on scikit-fem: strip meshes, fast assembly, section cuts.
+"""The 2D plane-stress family on scikit-fem: strip meshes, fast assembly on affine meshes, section cuts.
 
-Frame: the model (body) frame, x along the beam axis, y lateral (in plane), z out of plane;
-the strip is [0, L] x [-h/2, h/2] with out-of-plane thickness t (A = t h). Units SI.
-
-Elements (quadratic displacement fields): ``quad9`` (ElementQuad2, 9-node Lagrange),
-``quad8`` (ElementQuadS2, serendipity), ``tri6`` (ElementTriP2); imported meshes may also use
-``quad4`` / ``tri3`` (linear fields, they lock in bending). The geometry is always the straight-
-sided vertex mesh (MeshQuad1 / MeshTri1).
-
-DOFs: scalar field DOF s (a mesh point) has u_x at 2 s and u_y at 2 s + 1; named nodes add three
-master DOFs (u, v, theta) each after the mesh DOFs, with zero K and M rows, tied to their
-section by :mod:`preprocess.interface`.
-
-Quadrature: intorder 4 (3 x 3 Gauss points on quads, 6 on triangles) integrates K and M exactly
-on straight triangles and parallelogram quads (affine map); other quads use scikit-fem's
-default. On affine meshes the element matrices are linear combinations of reference matrices
-(no per-point work), and the 2 x 2 displacement blocks share one scalar sparsity pattern: this
-is what makes 1e6 DOFs assemble in a few seconds (docs/plane2d.md).
-
-Section forces (paper's convention, as :mod:`preprocess.frame1d`): on the part x^- of a cut
-from the part x^+: N = t int sigma_xx dy (tension +), Q = t int sigma_xy dy,
-M = -t int (y - y_axis) sigma_xx dy (= EI v''), y_axis the centroid of the cut. Two ways of
-cutting: the FE stress field on the cut line ("stress"), or the free body at an element boundary
-(resultant of the element forces on the cut nodes, "nodal"; exact equilibrium). The default
-takes the nodal cut where the station is an element boundary (docs/plane2d.md says why).
+Frame: the model (body) frame, x along the beam axis, y lateral (in plane), z out of plane; the
+strip is [0, L] x [-h/2, h/2] of thickness t. Units SI. Elements quad9, quad8, tri6 (and quad4,
+tri3 for imported meshes); mesh DOF 2 s + c, then (u, v, theta) per named node, tied to its
+section by :mod:`preprocess.interface`. docs/plane2d.md states the elements, the quadrature, the
+assembly and the two section cuts ("stress", "nodal") with their sign convention.
 """
 
 from __future__ import annotations
