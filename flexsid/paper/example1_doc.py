@@ -23,6 +23,21 @@ def _fmt(k, v):
 
 
 def document(pv: dict, cases: dict, rows: list[dict], figs: dict | None, wall: float) -> str:
+    """The Markdown text of docs/example1.md.
+
+    Parameters
+    ----------
+    pv : dict
+        The paper's values of example 1 (:func:`flexsid.paper.example1.paper_values`).
+    cases : dict
+        (model, configuration) -> :class:`flexsid.paper.example1.Case`, from ``run_all``.
+    rows : dict
+        The comparison rows (``comparison_rows``); each gets its tolerance ``tol`` here.
+    figs : dict, optional
+        Figure name -> PNG path relative to the document (None: no figures).
+    wall : float
+        The wall time of the whole run [s], printed in the document.
+    """
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     for r in rows:
         r["tol"] = tolerance(r)

@@ -8,7 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .example2 import KEYS, MODELS, comparison, unit
+from flexsid.console import progress
+
+from .example2 import KEYS, MODELS, comparison, reaction_work, unit
+from .example2 import run_case as _case
+from .example2 import run_motion as _motion
 
 TOL = {"m": 5e-3, "rad": 10e-3, "N m": 0.5}
 # printed entries that the explanation below replaces: (model, key) -> what the explanation predicts
@@ -21,10 +25,6 @@ def run_all(params: dict | None = None, *, stiffening: bool = True, log=print) -
     """Every case the document needs: configuration I of every model (and II), model A without geometric
     stiffening, B and D with the Taylor node frames, the motion of ref (two friction regularisations)
     and of A."""
-    from flexsid.console import progress
-
-    from .example2 import run_case as _case, run_motion as _motion
-
     bar = progress(total=2 * len(MODELS) + 5 + 5 + 1, desc="example 2", unit="case")
 
     def run_case(*a, **kw):
@@ -59,8 +59,6 @@ def run_all(params: dict | None = None, *, stiffening: bool = True, log=print) -
     log(f"  A    motion: {motions['A'].wall_s:5.1f} s" + (" (stopped early)" if motions["A"].error else ""))
     motions["A_no_stiffening"] = run_motion("A", params, partial=True, stiffening=False)
     motions["A_no_friction"] = run_motion("A", {**params, "friction_coefficient": 0.0}, partial=True)
-    from .example2 import reaction_work
-
     res_work = reaction_work("A", 6.0, params)
     bar.update(1)
     bar.close()
