@@ -1,23 +1,16 @@
-"""Dynamics from an initial state: one front door, integrators behind a registry.
+"""Dynamics from an initial state: :func:`simulate` steps one integration method to t_end and samples it.
 
-:func:`simulate` starts from a consistent state (``mbs.statics.assemble`` makes one), steps the
-chosen integrator to ``t_end``, and samples the state at the output times from the integrator's
-interpolant (each sample projected onto the constraints, for reporting only). At every sample
-the multipliers are recomputed from the index-1 system, so reactions are available as time
-series. Integrators (``INTEGRATORS``):
-
-- ``BDF`` (default), ``Radau``, ``LSODA``, ``DOP853``, ``RK45``: scipy's methods on the index-1
-  form with coordinate projection (``mbs.integrator_scipy``). BDF and Radau are the stiff ones
-  (axial and high bending modes of flexible bodies); DOP853 suits rigid systems.
-- ``generalized-alpha``: the index-3 descriptor form on the Lie group of the body frames, with step
-  control or a fixed ``step``, numerical damping ``spectral_radius`` (``mbs.integrator_galpha``).
-
-docs/mbs.md compares them (measured) and says why BDF is the default.
+It starts from a consistent state (``mbs.statics.assemble`` makes one), steps the method of
+``mbs.integrators.METHODS`` through the contract of ``mbs.integrator_base.Integrator``, and samples
+the state at the output times from the method's interpolant, each sample projected onto the
+constraints (for reporting only) with its multipliers from the index-1 system, so reactions are time
+series too. docs/mbs.md compares the methods (measured) and says why BDF is the default.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,7 +20,7 @@ from flexsid.console import progress_enabled
 from flexsid.errors import InputError, NumericalError
 from flexsid.limits import check_count
 
-INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45", "generalized-alpha")
+from .integrators import make_integrator
 
 
 class IntegrationFailed(NumericalError):
@@ -65,34 +58,66 @@ class DynamicResult:
     constraint_violation: np.ndarray | None = None  # (nt,) max |g| of the raw integrator state
 
 
-def make_integrator(system, method: str, t0, x0, u0, t_end, *, step=None, spectral_radius=None, **kw):
-    if method not in INTEGRATORS:
-        raise InputError(f"unknown integrator {method!r}; one of {', '.join(INTEGRATORS)}")
-    if method == "generalized-alpha":
-        from .integrator_galpha import GeneralizedAlpha
+@dataclass(frozen=True)
+class Sampling:
+    """Where :func:`simulate` samples the run and what it does at each sample.
 
-        extra = {} if spectral_radius is None else {"spectral_radius": spectral_radius}
-        return GeneralizedAlpha(system, t0, x0, u0, t_end, step=step, **extra, **kw)
-    if step is not None or spectral_radius is not None:
-        raise InputError(f"step and spectral_radius belong to the generalized-alpha integrator, not {method}")
-    from .integrator_scipy import ScipyIntegrator
+    Parameters
+    ----------
+    step : float, optional
+        Output step [s]; None: (t_end - t0) / 200. The samples are t0, t0 + step, ... and t_end.
+    times : array_like, optional
+        The output times [s] instead (ascending, within [t0, t_end]).
+    multipliers : bool
+        Recompute the multipliers (reactions) at each sample from the index-1 system.
+    stop : callable, optional
+        ``stop(t, x, u) -> bool``, called at each sample; True ends the run there (e.g. at rest).
+    progress : bool, optional
+        A bar of simulated time (``flexsid.console.progress``): None = on a terminal and not with
+        ``-q``, False = off, True = on.
+    """
 
-    return ScipyIntegrator(system, t0, x0, u0, t_end, method=method, **kw)
+    step: float | None = None
+    times: np.ndarray | None = None
+    multipliers: bool = True
+    stop: Callable[[float, np.ndarray, np.ndarray], bool] | None = None
+    progress: bool | None = None
 
 
-def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_step: float | None = None,
-             output_times=None, method: str = "BDF", rtol: float = 1e-6, atol: float = 1e-8,
-             max_step: float = np.inf, project: bool = True, progress: bool | None = None,
-             multipliers: bool = True, stop=None, step: float | None = None,
-             spectral_radius: float | None = None) -> DynamicResult:
-    """Integrate from (t0, x0, u0) to t_end; samples at ``output_times`` or every ``output_step``.
+def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, method: str = "BDF",
+             options: Mapping | None = None, sampling: Sampling | None = None) -> DynamicResult:
+    """Integrate from (t0, x0, u0) to t_end with ``method`` and sample the run.
 
-    ``stop(t, x, u) -> bool`` ends the run early (e.g. at rest). ``progress``: a bar of simulated time
-    through ``flexsid.console.progress``: None (default) = on a terminal and not with ``-q``, False = off,
-    True = on. A Ctrl-C (KeyboardInterrupt, also SIGTERM as raised by
-    the command line) propagates with ``exc.partial``: the samples up to there, as for
+    Parameters
+    ----------
+    system : mbs.assembly.System
+        The assembled system.
+    t_end : float
+        End time [s].
+    t0 : float
+        Start time [s].
+    x0, u0 : ndarray, optional
+        Consistent initial positions and velocities; None: the system's ``x0()``, ``u0()``.
+    method : str
+        A key of ``mbs.integrators.METHODS`` (BDF, Radau, LSODA, DOP853, RK45, generalized-alpha, or a
+        registered one).
+    options : mapping, optional
+        The method's options (its ``OPTIONS``, e.g. rtol, atol, max_step, step, spectral_radius),
+        checked by the method: an unknown or bad one is an InputError naming it. ``project`` (default
+        True) also projects the samples.
+    sampling : Sampling, optional
+        Output times, multipliers, stop condition, progress bar (:class:`Sampling`).
+
+    A failed step raises :class:`IntegrationFailed`; a Ctrl-C (KeyboardInterrupt, also SIGTERM as raised
+    by the command line) propagates with ``exc.partial``: the samples up to there, as for
     :class:`IntegrationFailed`. The sample count is checked against ``flexsid.limits``.
     """
+    sampling = sampling or Sampling()
+    options = dict(options or {})
+    output_step, output_times, multipliers = sampling.step, sampling.times, sampling.multipliers
+    stop, progress = sampling.stop, sampling.progress
+    project = options.get("project", True)
+    project = True if project is None else project
     x0 = system.x0() if x0 is None else np.asarray(x0, dtype=float)
     u0 = system.u0() if u0 is None else np.asarray(u0, dtype=float)
     if output_times is None:
@@ -105,8 +130,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
         if output_times[-1] < t_end - 1e-12 * max(1.0, abs(t_end)):
             output_times = np.append(output_times, t_end)
     ts_out = np.asarray(output_times, dtype=float)
-    integ = make_integrator(system, method, t0, x0, u0, t_end, rtol=rtol, atol=atol, max_step=max_step,
-                            project=project, step=step, spectral_radius=spectral_radius)
+    integ = make_integrator(system, method, t0, x0, u0, t_end, options)
     bar = None
     if progress_enabled() if progress is None else bool(progress):  # None: on a terminal, not with -q
         bar = console_progress(total=float(t_end - t0), unit="s(sim)", desc=f"{system.name}", enabled=True,
@@ -155,15 +179,8 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
             k += 1
         t_prev = t0
         stopped = False
-        while integ.t < t_end - 1e-14 * max(1.0, abs(t_end)) and not stopped:
-            try:
-                msg = integ.step()
-            except NumericalError as exc:  # e.g. a singular mass/constraint matrix in a right-hand side
-                msg = exc.message
-            if msg is None:
-                xr, ur = integ.state()
-                if not (np.all(np.isfinite(xr)) and np.all(np.isfinite(ur))):
-                    msg = "the state is no longer finite"
+        while integ.status == "running" and not stopped:
+            msg = integ.step()
             if msg is not None:
                 if bar is not None:
                     bar.close()
@@ -174,7 +191,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, output_
                     "try a smaller rtol/atol or max_step, or another integrator", partial())
             t_now = integ.t
             if k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
-                dense = integ.dense()
+                dense = integ.dense_output()
                 xr, ur = integ.state()
                 viol = violation(t_now, xr)
                 while k < len(ts_out) and ts_out[k] <= t_now + 1e-14:

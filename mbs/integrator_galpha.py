@@ -1,39 +1,10 @@
 """Generalized-alpha on the descriptor form (index 3), on the Lie group of the body frames.
 
-The scheme of Chung & Hulbert (1993) for constrained systems as analysed by Arnold & Brüls (2007),
-with the body rotations updated on SO(3) (Brüls & Cardona 2010): per step the unknowns are the
-accelerations a_{n+1} (nv) and the multipliers lambda_{n+1} (m), and
-
-    abar_{n+1} = (alpha_f a_n - alpha_m abar_n + (1 - alpha_f) a_{n+1}) / (1 - alpha_m)
-    dxi        = h u_n + h^2 ((1/2 - beta) abar_n + beta abar_{n+1})     (translations, body-frame
-    x_{n+1}    = x_n (+) dxi                                              rotation vectors, q)
-    u_{n+1}    = u_n + h ((1 - gamma) abar_n + gamma abar_{n+1})
-
-    M(x) a_{n+1} + Gf(x)^T lambda - Q(x, u, lambda) = 0,   g(x, t_{n+1}) / (beta h^2) = 0
-
-with alpha_m = (2 rho - 1)/(rho + 1), alpha_f = rho/(rho + 1), gamma = 1/2 + alpha_f - alpha_m,
-beta = (gamma + 1/2)^2 / 4: second order, unconditionally stable, and damping the modes above 1/h
-with the spectral radius rho (``spectral_radius``, 0.8 by default; 1 is the undamped trapezoidal
-limit). This is the method of Exudyn's, Chrono's and Adams' FFRF solvers (their HHT/generalized-alpha
-index-3 integrators); it lets the step follow the motion of interest instead of the highest elastic
-mode, which an error-controlled BDF/Radau run has to resolve.
-
-Newton: modified Newton with the iteration matrix from finite differences of the residual with the
-distance-2 colouring of the bodies of ``mbs.statics`` (one evaluation per colour and body column,
-not per state), kept over steps while it converges (rate < 0.5) and recomputed when it does not or
-when the step has changed by a factor of 2 since it was formed. Convergence: the position correction below ``newton_tol`` x atol (scaled
-coordinates, ``mbs.integrator_scipy.coordinate_scales``; 1 by default: corrections below atol).
-
-Step control (``step`` not given): the local error of the positions is estimated as
-h^2 |beta - 1/6| |a_{n+1} - a_n| (Zienkiewicz & Xie 1991) in the weighted norm of rtol, atol; a step
-with an error above 1 is rejected; the step grows or shrinks by 0.9 err^(-1/3) within [0.3, 2]
-(changes under 25 % are not made, so that the iteration matrix is kept). With ``step`` = h the step
-is fixed (as in Exudyn's runs) and only shortened where Newton fails.
-
-After each step the velocities are projected onto G u + g_t = 0 where they violate it by more than
-atol (``project``; M-metric minimum-norm change, with M and G of the last Newton evaluation, no extra
-evaluation); the positions satisfy g = 0 to the Newton tolerance by construction. So the
-velocity-level drift of the index-3 form does not accumulate.
+Chung & Hulbert (1993) for constrained systems as analysed by Arnold & Brüls (2007), the rotations
+updated on SO(3) (Brüls & Cardona 2010): per step Newton for the accelerations and multipliers, the
+iteration matrix by coloured finite differences, step control or a fixed ``step``, numerical damping
+``spectral_radius``. docs/mbs.md ("The integrator for flexible systems: generalized-alpha") has the
+scheme, the Newton and step-control rules and the measurements.
 """
 
 from __future__ import annotations
@@ -43,23 +14,45 @@ import scipy.linalg as sla
 
 from flexsid.errors import NumericalError
 
+from .integrator_base import Integrator, Option, boolean, positive, positive_integer, within
 from .integrator_scipy import coordinate_scales
 from .statics import StaticSolver, coloured_fd_columns
 
 
-class GeneralizedAlpha:
-    """One integrator object per run: ``step()`` advances one accepted step (see the module docstring)."""
+class GeneralizedAlpha(Integrator):
+    """One integrator object per run: ``step()`` advances one accepted step (docs/mbs.md).
+
+    Parameters
+    ----------
+    system, t0, x0, u0, t_end
+        As :class:`mbs.integrator_base.Integrator`.
+    **options
+        rtol, atol (step control and the Newton test, scaled per coordinate), max_step [s], step (fixed
+        step [s]; None: step control), spectral_radius (rho_inf in [0, 1]), project (velocities onto
+        G u + g_t = 0 after each step), first_step [s], newton_tol (x atol), maxiter (Newton iterations
+        per try), min_step [s] (below it the run fails).
+    """
 
     name = "generalized-alpha"
+    OPTIONS = {
+        "rtol": Option(1e-6, positive, "relative tolerance"),
+        "atol": Option(1e-8, positive, "absolute tolerance [m, rad]"),
+        "max_step": Option(np.inf, positive, "largest step [s]"),
+        "step": Option(None, positive, "fixed step [s]"),
+        "spectral_radius": Option(0.8, within(0.0, 1.0), "spectral radius in [0, 1]"),
+        "project": Option(True, boolean, "velocity projection after each step"),
+        "first_step": Option(None, positive, "first step [s]"),
+        "newton_tol": Option(1.0, positive, "Newton tolerance, times atol"),
+        "maxiter": Option(8, positive_integer, "Newton iterations per try"),
+        "min_step": Option(1e-12, positive, "smallest step [s]"),
+    }
 
-    def __init__(self, system, t0: float, x0: np.ndarray, u0: np.ndarray, t_end: float, *, rtol: float = 1e-6,
-                 atol: float = 1e-8, max_step: float = np.inf, step: float | None = None,
-                 spectral_radius: float = 0.8, project: bool = True, first_step: float | None = None,
-                 newton_tol: float = 1.0, maxiter: int = 8, min_step: float = 1e-12):
-        if not 0.0 <= spectral_radius <= 1.0:
-            raise ValueError(f"spectral_radius must lie in [0, 1], got {spectral_radius}")
-        self.system = system
-        self.t_end = float(t_end)
+    def __init__(self, system, t0: float, x0: np.ndarray, u0: np.ndarray, t_end: float, **options):
+        super().__init__(system, t0, x0, u0, t_end, **options)
+        o = self.options
+        rtol, atol, max_step, step = o["rtol"], o["atol"], o["max_step"], o["step"]
+        spectral_radius, project, first_step = o["spectral_radius"], o["project"], o["first_step"]
+        newton_tol, maxiter, min_step = o["newton_tol"], o["maxiter"], o["min_step"]
         self.rtol, self.atol = float(rtol), float(atol)
         self.max_step = float(max_step)
         self.fixed = step is not None
@@ -196,15 +189,15 @@ class GeneralizedAlpha:
         return float(np.sqrt(np.mean((e * self.sx_v / w) ** 2)))
 
     # ------------------------------------------------------------------------------------------
-    def step(self) -> str | None:
-        """Advance one accepted step; returns None, or a message when the step size falls below min_step."""
+    def _step_impl(self) -> str | None:
+        """One accepted step; None, or a message when the step size falls below min_step."""
         s = self.system
         while True:
-            h = min(self.h, self.max_step, self.t_end - self.t)
+            h = min(self.h, self.max_step, self.t_bound - self.t)
             last = h < self.h * (1.0 - 1e-12)  # the step shortened to end at t_end
             if h < self.min_step:
-                if self.t_end - self.t < self.min_step:
-                    h = self.t_end - self.t
+                if self.t_bound - self.t < self.min_step:
+                    h = self.t_bound - self.t
                 else:
                     return f"step size {h:.3g} s below the minimum {self.min_step:.3g} s"
             t_new = self.t + h
@@ -237,7 +230,7 @@ class GeneralizedAlpha:
                 # by less than the Newton tolerance since)
                 gdot = ev["G"] @ u + s.joints.g_t(t_new)[s.active]
                 if np.abs(gdot).max(initial=0.0) > self.atol:
-                    u = u + s._schur_step(ev["M"], ev["G"], gdot)
+                    u = s.project_velocities(t_new, x, u, ev={"M": ev["M"], "G": ev["G"], "gdot": gdot})
                     self.stats_["projections"] += 1
             self.prev = (self.t, self.x, self.u, dxi, h)
             self.t, self.x, self.u, self.a, self.abar, self.lam = t_new, s.normalize(x), u, a, abar, lam
@@ -247,7 +240,7 @@ class GeneralizedAlpha:
     def state(self):
         return self.x.copy(), self.u.copy()
 
-    def dense(self):
+    def dense_output(self):
         """Cubic Hermite interpolation of the last step in the increment space: t -> (x, u)."""
         t0, x0, u0, dxi, h = self.prev
         u1 = self.u
@@ -262,7 +255,7 @@ class GeneralizedAlpha:
 
         return f
 
-    def stats(self) -> dict:
+    def _stats(self) -> dict:
         st = dict(self.stats_)
         st["integrator"] = (f"generalized-alpha (index 3, Lie group, rho_inf {self.rho:g}, "
                             + (f"fixed step {self.h_fixed:g} s" if self.fixed else "step control") + ")")
