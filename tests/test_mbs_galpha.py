@@ -103,7 +103,7 @@ def test_galpha_settings_with_another_method_are_errors(edit, field):
     from mbs.system_file import load_system_file
 
     p = write_system(PENDULUM.rstrip("\n") + "\n" + edit + "\n", "galpha_bad")
-    with pytest.raises(InputError, match=field):
+    with pytest.raises(InputError, match=rf'analyses\[0\]\.{field} belongs to method = "generalized-alpha"'):
         load_system_file(p)
 
 
@@ -112,7 +112,7 @@ def test_spectral_radius_out_of_range():
     from mbs.system_file import load_system_file
 
     p = write_system(_galpha(PENDULUM, spectral_radius=1.5), "galpha_rho")
-    with pytest.raises(InputError, match="spectral_radius"):
+    with pytest.raises(InputError, match=r"analyses\[0\]\.spectral_radius must lie in \[0, 1\], got 1\.5"):
         load_system_file(p)
 
 
