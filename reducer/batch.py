@@ -13,11 +13,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from flexsid.errors import FlexsidError, InputError, UsageError
 
 from .manifest import (FolderLock, is_finished, manifest_rows, read_manifest_owner, read_records, write_manifest,
                        write_record)
+from .batch_task import run_task
 from .pipeline import Pipeline, read_pipeline
 from .workpool import run_pool
 
@@ -53,8 +55,6 @@ def plan(pipeline: Pipeline, resume: bool) -> tuple[list, list]:
 
 def check_scheduler(address: str) -> str:
     """A Dask scheduler address (tcp://, tls://, inproc:// or ucx:// with a host), else UsageError."""
-    from urllib.parse import urlsplit
-
     try:
         u = urlsplit(str(address))
         ok = u.scheme in SCHEDULER_SCHEMES and bool(u.hostname)
@@ -104,9 +104,29 @@ def _progress(total: int, enabled: bool | None, name: str = ""):
 def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None = None, resume: bool = False,
         dry_run: bool = False, engine: str = "pool", progress: bool | None = None,
         output: str | Path | None = None, force: bool = False) -> BatchResult:
-    """Run a pipeline. ``engine``: "pool" (local worker processes) or "dask" (LocalCluster);
-    ``scheduler`` (a Dask address) overrides both and runs on that cluster; ``output`` replaces
-    the pipeline's output folder; ``force`` writes into a folder holding another pipeline's manifest."""
+    """Run a pipeline: every task's SID file, its record, and the manifest in the output folder.
+
+    Parameters
+    ----------
+    pipeline : str, Path or Pipeline
+        The pipeline file (a path or the name of a shipped one) or a read pipeline.
+    workers : int
+        Worker processes (1: the tasks run in this process).
+    scheduler : str, optional
+        A Dask scheduler address (tcp://host:8786); overrides ``engine`` and runs on that cluster.
+    resume : bool
+        Skip tasks whose record and output file are valid.
+    dry_run : bool
+        Plan only: the rows say "would run" or "done", nothing is written.
+    engine : str
+        "pool" (local worker processes) or "dask" (a LocalCluster).
+    progress : bool, optional
+        Show a progress bar (default: on a terminal, see :func:`flexsid.console.progress_enabled`).
+    output : str or Path, optional
+        Replaces the pipeline's output folder.
+    force : bool
+        Write into a folder that holds another pipeline's manifest.
+    """
     if workers < 1:
         raise UsageError(f"--workers must be >= 1, got {workers}")
     if engine not in ENGINES:
@@ -157,8 +177,6 @@ def run(pipeline: str | Path | Pipeline, workers: int = 1, scheduler: str | None
             if scheduler or engine == "dask":
                 _run_dask(payloads, workers, scheduler, finished)
             elif workers == 1:
-                from .batch_task import run_task
-
                 for p in payloads:
                     finished(run_task(p))
             else:

@@ -3,11 +3,15 @@
 ``run_task`` never raises for a failing reduction: it returns a record with status "failed" and
 the message, so one bad input does not stop the others. Peak memory is the worker's resident
 set size sampled every 5 ms while the task runs (covers C allocations of SuperLU and BLAS).
+The solver stack is imported inside ``run_task``, after this module has set OPENBLAS_NUM_THREADS,
+so that a fresh worker loads numpy with one BLAS thread per task.
 """
 
 from __future__ import annotations
 
+import errno
 import os
+import sys
 import threading
 import time
 import traceback
@@ -26,14 +30,12 @@ class PeakRSS:
     def rss_mb() -> float:
         """Resident memory [MiB]: /proc on Linux; elsewhere the peak from getrusage (kilobytes on
         BSDs, bytes on macOS); NaN where neither exists (Windows)."""
-        import sys
-
         try:
             with open("/proc/self/statm") as fh:
                 return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
         except (OSError, ValueError, AttributeError):
             try:
-                import resource
+                import resource  # POSIX only
             except ImportError:
                 return float("nan")
             peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -87,8 +89,6 @@ def run_task(task: dict) -> dict:
         except FlexsidError as exc:
             rec["error"] = str(exc)
         except OSError as exc:  # full disk, read-only folder, ...: this task fails, the others go on
-            import errno
-
             if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG) or not exc.filename:
                 rec["error"] = f"cannot write {os.path.basename(task['output'])}: {exc.strerror or exc}"
             else:

@@ -20,8 +20,12 @@ import os
 import stat
 from pathlib import Path
 
+import h5py
+import numpy as np
+
 from flexsid.atomic import write_json, write_text
 from flexsid.errors import InputError
+from flexsid.sid import read_sid_hdf5
 
 MAX_RECORD = 2**20  # bytes; a record is under 1 KB
 MANIFEST_COLUMNS = ["task_id", "name", "status", "model", "modeset", "parameters", "mesh", "output",
@@ -151,8 +155,6 @@ def is_finished(record: dict | None, output: str | Path | None = None) -> bool:
     out = Path(output if output is not None else record.get("output", ""))
     if not out.is_file() or content_hash(out) != record.get("content_sha256"):
         return False
-    from flexsid.sid import read_sid_hdf5
-
     try:
         read_sid_hdf5(out)
     except Exception:  # InputError for a damaged file; anything else is no better
@@ -165,9 +167,6 @@ def content_hash(path: Path) -> str:
 
     Attributes are left out, so provenance dates do not change it: same inputs, same hash.
     """
-    import h5py
-    import numpy as np
-
     h = hashlib.sha256()
     try:
         with h5py.File(path, "r") as f:
@@ -217,7 +216,21 @@ def manifest_rows(tasks, records: dict[str, dict]) -> list[dict]:
 
 def write_manifest(folder: Path, pipeline_name: str, tasks, records: dict[str, dict],
                    pipeline_file: str | None = None) -> list[dict]:
-    """manifest.json (every number) and manifest.csv (one row per task), both atomically."""
+    """manifest.json (every number) and manifest.csv (one row per task), both atomically.
+
+    Parameters
+    ----------
+    folder : Path
+        The pipeline's output folder.
+    pipeline_name : str
+        The pipeline's name (written into the manifest's head).
+    tasks : list of Task
+        Every task of the pipeline, in order.
+    records : dict
+        task_id -> the task's record (tasks without one are listed as not run).
+    pipeline_file : str, optional
+        The pipeline file, written into the head when given.
+    """
     rows = manifest_rows(tasks, records)
     head = {"pipeline": pipeline_name} if pipeline_file is None else {"pipeline": pipeline_name, "file": pipeline_file}
     for name in ("manifest.json", "manifest.csv"):

@@ -15,12 +15,15 @@ call ends too. The resource tracker ends when the last process holding its pipe 
 from __future__ import annotations
 
 import contextlib
+import multiprocessing as mp
 import os
 import signal
 import threading
 import time
 from collections import deque
+from multiprocessing.connection import wait
 
+from .batch_task import run_task
 from .forkserver_guard import set_pdeathsig
 
 PRELOAD = ["reducer.forkserver_guard", "reducer.batch_task", "preprocess.model_file", "reducer.reduce",
@@ -111,15 +114,24 @@ def _failed(payload: dict, error: str, attempts: int) -> dict:
 
 
 def run_pool(payloads, workers: int, finished, target=None, retries: int = 1) -> None:
-    """Run ``target`` (default ``reducer.batch_task.run_task``) on each payload in ``workers``
-    processes; ``finished(record)`` is called in this process as each task ends. A task whose
-    worker dies is retried ``retries`` times on a fresh worker. Ctrl-C stops the running tasks
-    (their temporary files are removed) and re-raises."""
-    import multiprocessing as mp
-    from multiprocessing.connection import wait
+    """Run ``target`` on each payload in worker processes; a task whose worker dies is retried on a
+    fresh worker; Ctrl-C stops the running tasks (their temporary files are removed) and re-raises.
 
+    Parameters
+    ----------
+    payloads : list of dict
+        The tasks (:meth:`reducer.pipeline.Task.to_dict`).
+    workers : int
+        How many worker processes run at once.
+    finished : callable
+        ``finished(record)``, called in this process as each task ends.
+    target : callable, optional
+        The work of one task (default :func:`reducer.batch_task.run_task`).
+    retries : int
+        How often a task whose worker died is tried again.
+    """
     if target is None:
-        from .batch_task import run_task as target
+        target = run_task
 
     # forkserver: workers fork from a clean server that imported the solver stack once, so they
     # start in milliseconds without inheriting this process's threads, BLAS or HDF5 state
