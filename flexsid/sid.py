@@ -1,7 +1,10 @@
-"""The SID contract: Standard Input Data of one flexible body, its HDF5 file, and its identities.
+"""The SID contract: Standard Input Data of one flexible body, its files, and its identities.
 
-This module is all that the multibody solver needs of a flexible body; it imports numpy and h5py
-only. Every matrix of the SID is a :class:`Taylor` object M(q) = M0 + sum_k M1[:, :, k] q_k,
+This module is all that the multibody solver needs of a flexible body; it imports numpy only (the
+format modules it loads on first use import h5py). Files: :func:`read` and :func:`write` look the
+format up by name or file suffix in one registry (:func:`register_format`; built in: hdf5 in
+:mod:`flexsid.sid_hdf5`, sid_fem in :mod:`flexsid.sid_fem`, vtu in :mod:`flexsid.sid_vtu`;
+docs/sid-formats.md). Every matrix of the SID is a :class:`Taylor` object M(q) = M0 + sum_k M1[:, :, k] q_k,
 resolved in the body frame (tangent, chord or Buckens), SI units. Objects and formulas:
 docs/sid.md (the glossary); the file layout: docs/sid-hdf5.md.
 
@@ -15,10 +18,16 @@ Conventions (also written into every file, see :data:`CONVENTIONS`):
 
 from __future__ import annotations
 
+import importlib
+import os
+import stat
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .errors import InputError
 
 SCHEMA_FORMAT = "flexsid SID"
 SCHEMA_VERSION = 1
@@ -264,28 +273,162 @@ class SID:
         for what, v in (("frequencies_hz", self.frequencies_hz), ("mode_kinds", self.mode_kinds),
                         ("mode_names", self.mode_names)):
             if v is not None and len(v) != n:
-                raise SIDSchemaError(f"modes/{what}", f"has {len(v)} entries for {n} coordinates")
+                raise SIDSchemaError(f"{GROUP_MODES}/{what}", f"has {len(v)} entries for {n} coordinates")
 
 
 # ------------------------------------------------------------------------------------------
-# HDF5 (flexsid.sid_hdf5) and text from files
+# files: one registry of formats (docs/sid-formats.md), each format a module that registers itself
 # ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SIDFormat:
+    """A file format of SIDs: its name, file suffixes (lower case, with the dot), a reader
+    ``path -> SID`` and a writer ``(sid, path) -> Path`` (None where the format cannot do that),
+    ``checked_reader`` ``path -> (SID, checksum problem or None)`` for formats that seal their files,
+    ``checksum``: what seals a file, None where the format has no checksum, and ``magic``: the first
+    bytes of every file of the format (recognises a file whose suffix names no format)."""
+
+    name: str
+    suffixes: tuple[str, ...]
+    reader: Callable[..., SID] | None = None
+    writer: Callable[..., Path] | None = None
+    checked_reader: Callable[..., tuple[SID, str | None]] | None = None
+    checksum: str | None = None
+    description: str = ""
+    magic: bytes | None = None
+
+
+_FORMATS: dict[str, SIDFormat] = {}
+BUILTIN_FORMATS = {"hdf5": "flexsid.sid_hdf5", "sid_fem": "flexsid.sid_fem", "vtu": "flexsid.sid_vtu"}  # name: module
+
+
+def register_format(name: str, suffixes, reader=None, writer=None, *, checked_reader=None,
+                    checksum: str | None = None, description: str = "", magic: bytes | None = None) -> SIDFormat:
+    """Register (or replace) the SID file format ``name`` for files ending in ``suffixes``
+    (matched without regard to case); returns its :class:`SIDFormat`.
+
+    Parameters
+    ----------
+    name : str
+        The format's name, as ``flexsid export --format`` takes it (``hdf5``, ``sid_fem``).
+    suffixes : iterable of str
+        File suffixes with the dot (``.h5``); :func:`read` and :func:`write` look a file's last
+        suffix up here when no format is named.
+    reader : callable, optional
+        ``reader(path) -> SID``; every problem of the file an :class:`flexsid.errors.InputError`.
+    writer : callable, optional
+        ``writer(sid, path) -> Path``, writing atomically.
+    checked_reader : callable, optional
+        ``checked_reader(path) -> (SID, problem)``: as ``reader``, except that a checksum problem is
+        returned instead of raised (``flexsid validate`` reports it beside the other checks).
+    checksum : str, optional
+        What seals a file of the format (for ``flexsid info`` and ``validate``); None: no checksum.
+    description : str, optional
+        One line for help texts.
+    magic : bytes, optional
+        The bytes every file of the format starts with: a file whose suffix names no format is read
+        in the format whose ``magic`` it starts with (a SID in HDF5 written under any name).
+    """
+    fmt = SIDFormat(str(name), tuple(str(s).lower() for s in suffixes), reader, writer, checked_reader, checksum,
+                    description, None if magic is None else bytes(magic))
+    _FORMATS[fmt.name] = fmt
+    return fmt
+
+
+def _load_builtin_formats() -> None:
+    # the format modules import this module (a cycle), so they are imported on first use
+    for module in BUILTIN_FORMATS.values():
+        importlib.import_module(module)
+
+
+def formats() -> dict[str, SIDFormat]:
+    """Every registered format by name: the built-in ones first (hdf5, sid_fem, vtu), then the others
+    in the order they were registered."""
+    _load_builtin_formats()
+    first = [name for name in BUILTIN_FORMATS if name in _FORMATS]
+    return {name: _FORMATS[name] for name in first + [n for n in _FORMATS if n not in first]}
+
+
+def _known(can: str) -> str:
+    return "; ".join(f"{f.name} ({', '.join(f.suffixes)})" for f in formats().values()
+                     if getattr(f, can) is not None)
+
+
+def format_for(path, format: str | None = None, can: str = "reader") -> SIDFormat:
+    """The format of ``path``: the one named ``format``, else the one of its last suffix; one
+    :class:`flexsid.errors.InputError` naming the file, the suffix and the known formats where none
+    fits or the format cannot do ``can`` ("reader" or "writer")."""
+    known = formats()
+    verb = "read" if can == "reader" else "written"
+    if format is not None:
+        fmt = known.get(str(format).lower())
+        if fmt is None or getattr(fmt, can) is None:
+            raise InputError(f"format {format!r} is not a SID format that can be {verb}; known: {_known(can)}",
+                             file=str(path))
+        return fmt
+    suffix = Path(str(path)).suffix.lower()
+    for fmt in known.values():
+        if suffix in fmt.suffixes and getattr(fmt, can) is not None:
+            return fmt
+    if can == "reader":
+        head = _head(path, max((len(f.magic) for f in known.values() if f.magic), default=0))
+        for fmt in known.values():
+            if fmt.magic and fmt.reader is not None and head.startswith(fmt.magic):
+                return fmt
+    shown = f"suffix {suffix!r}" if suffix else "no suffix"
+    raise InputError(f"has {shown}, which names no SID format that can be {verb}; known: {_known(can)}",
+                     file=str(path))
+
+
+def _head(path, n: int) -> bytes:
+    """The first ``n`` bytes of a regular file; b"" for anything else (missing, a folder, a FIFO)."""
+    try:
+        if n <= 0 or not stat.S_ISREG(os.stat(path).st_mode):
+            return b""
+        with open(path, "rb") as fh:
+            return fh.read(n)
+    except (OSError, ValueError):
+        return b""
+
+
+def read(path, format: str | None = None) -> SID:
+    """Read the SID of ``path`` in the format named ``format`` or given by its suffix (:func:`format_for`)."""
+    return format_for(path, format, "reader").reader(path)
+
+
+def read_checked(path, format: str | None = None) -> tuple[SID, str | None, SIDFormat]:
+    """:func:`read`, except that a checksum problem is returned (second item) instead of raised;
+    the third item is the format. A format without a checksum returns None as the problem."""
+    fmt = format_for(path, format, "reader")
+    if fmt.checked_reader is not None:
+        sid, problem = fmt.checked_reader(path)
+        return sid, problem, fmt
+    return fmt.reader(path), None, fmt
+
+
+def write(sid: SID, path, format: str | None = None) -> Path:
+    """Write ``sid`` to ``path`` in the format named ``format`` or given by its suffix; returns the path."""
+    return format_for(path, format, "writer").writer(sid, path)
+
 
 def write_sid_hdf5(sid: SID, path) -> Path:
     """Write ``sid`` to ``path`` (HDF5, schema docs/sid-hdf5.md, sealed with a SHA-256 digest)
     atomically; returns the path. See :func:`flexsid.sid_hdf5.write_sid_hdf5`."""
-    from .sid_hdf5 import write_sid_hdf5 as write
-
-    return write(sid, path)
+    return write(sid, path, "hdf5")
 
 
 def read_sid_hdf5(path) -> SID:
     """Read and validate a SID file; a damaged, truncated, foreign, hostile or wrong-version file
     raises :class:`flexsid.errors.InputError` naming the file and what is wrong.
     See :func:`flexsid.sid_hdf5.read_sid_hdf5`."""
-    from .sid_hdf5 import read_sid_hdf5 as read
+    return read(path, "hdf5")
 
-    return read(path)
+
+def read_sid_hdf5_checked(path) -> tuple[SID, str | None]:
+    """:func:`read_sid_hdf5`, except that a checksum problem is returned (second item) instead of
+    raised. See :func:`flexsid.sid_hdf5.read_sid_hdf5_checked`."""
+    sid, problem, _ = read_checked(path, "hdf5")
+    return sid, problem
 
 
 def printable(text, limit: int | None = None) -> str:
@@ -340,12 +483,12 @@ def _side_group_problems(sid: SID) -> list[tuple[str, str]]:
     geo = sid.groups.get(GROUP_STIFFENING) or {}
     for key, cols in (("Cr", 3), ("Oe", 6)):
         if key in geo and np.shape(geo[key]) != (n, cols, n):
-            out.append((f"stiffening/{key}", f"has shape {np.shape(geo[key])}, expected {(n, cols, n)}"))
+            out.append((f"{GROUP_STIFFENING}/{key}", f"has shape {np.shape(geo[key])}, expected {(n, cols, n)}"))
     sf = sid.groups.get(GROUP_SECTION_FORCES) or {}
     if sf:
         ns = np.shape(sf["x"])[0] if "x" in sf and np.ndim(sf["x"]) == 1 else None
         if ns is None:
-            out.append(("section_forces/x", "is missing or not a list of stations"))
+            out.append((f"{GROUP_SECTION_FORCES}/x", "is missing or not a list of stations"))
         lacking = [k for k in SECTION_FORCE_KEYS if k not in sf]
         if lacking:
             out.append((GROUP_SECTION_FORCES, f"lacks {', '.join(lacking)}"))
@@ -353,12 +496,12 @@ def _side_group_problems(sid: SID) -> list[tuple[str, str]]:
             if ns is None or isinstance(v, str) or key == "x":
                 continue
             if np.shape(v) not in ((ns,), (ns, n)):
-                out.append((f"section_forces/{key}", f"has shape {np.shape(v)}, expected ({ns},) or {(ns, n)}"))
+                out.append((f"{GROUP_SECTION_FORCES}/{key}", f"has shape {np.shape(v)}, expected ({ns},) or {(ns, n)}"))
             elif np.asarray(v).dtype.kind not in "fiu" or not np.all(np.isfinite(v)):
-                out.append((f"section_forces/{key}", "holds non-finite or non-numeric values"))
+                out.append((f"{GROUP_SECTION_FORCES}/{key}", "holds non-finite or non-numeric values"))
     for key, v in (sid.fields or {}).items():
         if np.ndim(v) < 2 or np.shape(v)[0] != n:
-            out.append((f"fields/{key}", f"has shape {np.shape(v)}, expected ({n}, npoints, ...)"))
+            out.append((f"{GROUP_FIELDS}/{key}", f"has shape {np.shape(v)}, expected ({n}, npoints, ...)"))
     return out
 
 
@@ -433,7 +576,7 @@ def check_identities(sid: SID, rtol: float = 1e-8) -> list[tuple[str, bool, str]
         trace = oe1[:, 0, :] + oe1[:, 1, :] + oe1[:, 2, :]
         rel("Oe.M1 xx + yy + zz = -2 Me (mass part)", trace, -2 * Me, "sum of the diagonal Oe.M1 columns + 2 Me")
     else:
-        add("mass parts of Cr.M1 and Oe.M1", True, "not checked: the file has no 'stiffening' group to split them")
+        add("mass parts of Cr.M1 and Oe.M1", True, f"not checked: the file has no '{GROUP_STIFFENING}' group to split them")
     oe1t, ct1 = _m1(sid.Oe, n), _m1(sid.Ct, n)
     rel("Oe.M1 symmetric in (k, l)", oe1t, oe1t.transpose(2, 1, 0), "Oe.M1[k, i, l] - Oe.M1[l, i, k]")
     rel("Ct.M1 symmetric in (k, l)", ct1, ct1.transpose(2, 1, 0), "Ct.M1[k, a, l] - Ct.M1[l, a, k]",

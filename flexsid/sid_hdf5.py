@@ -1,4 +1,4 @@
-"""SID files in HDF5 (docs/sid-hdf5.md): the writer and the reader.
+"""SID files in HDF5 (docs/sid-hdf5.md): the writer and the reader, registered as the format ``hdf5``.
 
 The writer builds the whole HDF5 image in memory, seals it with a SHA-256 digest over every
 dataset and attribute (root attribute ``sha256``) and hands the bytes to
@@ -32,9 +32,10 @@ import numpy as np
 
 from .errors import InputError
 from .schema import file_kind
-from .sid import (BODY_OBJECTS, CONVENTIONS, GROUP_FIELDS, GROUP_MESH, GROUP_MODES, M1_INDEX_ORDER, NODE_OBJECTS,
-                  OE_COLUMNS, REQUIRED_CONVENTIONS, SCHEMA_FORMAT, SCHEMA_VERSION, SID, SIDE_GROUPS, Refmod, SIDNode,
-                  SIDSchemaError, Taylor, printable)
+from .sid import (BODY_OBJECTS, CONVENTIONS, GROUP_FIELDS, GROUP_MESH, GROUP_MODES, GROUP_SECTION_FORCES,
+                  GROUP_STIFFENING, M1_INDEX_ORDER, NODE_OBJECTS, OE_COLUMNS, REQUIRED_CONVENTIONS, SCHEMA_FORMAT,
+                  SCHEMA_VERSION, SID, SIDE_GROUPS, Refmod, SIDNode, SIDSchemaError, Taylor, printable,
+                  register_format)
 
 DIGEST_ATTR = "sha256"
 NAME_LIMIT = 10_000  # characters of a node label, mode name, kind or load name
@@ -42,7 +43,8 @@ TEXT_LIMIT = 1_000_000  # characters of a convention, provenance or side-group a
 MAX_OBJECTS = 1_000_000  # groups and datasets in one file
 MAX_DEPTH = 16
 VLEN_BYTES = 64  # memory estimate [bytes] per variable-length string element
-STRING_DATASETS = {"refmod/ielastq", "modes/kinds", "modes/names", "modes/types", "modes/groups", "stiffening/loads"}
+STRING_DATASETS = {"refmod/ielastq", f"{GROUP_MODES}/kinds", f"{GROUP_MODES}/names", f"{GROUP_MODES}/types",
+                   f"{GROUP_MODES}/groups", f"{GROUP_STIFFENING}/loads"}
 TAYLOR_KEYS = ("order", "nrow", "ncol", "nq", "nqn", "structure")
 NODE_SHAPES = {"origin": (3, 1), "AP": (3, 3), "sigma": (6, 1)}  # phi, psi: (3, nq)
 
@@ -618,8 +620,8 @@ def _declared(r: _Reader) -> dict:
     if GROUP_MODES in f:
         r.group(GROUP_MODES)
         for key, kind in (("frequencies_hz", "num"), ("kinds", "str"), ("names", "str")):
-            if f"modes/{key}" in r.datasets:
-                r.expect(f"modes/{key}", (nq,), kind)
+            if f"{GROUP_MODES}/{key}" in r.datasets:
+                r.expect(f"{GROUP_MODES}/{key}", (nq,), kind)
                 extras[key] = kind
     provenance = {}
     if "provenance" in f:
@@ -630,12 +632,12 @@ def _declared(r: _Reader) -> dict:
     cells = []
     if GROUP_MESH in f:
         r.group(GROUP_MESH)
-        r.expect("mesh/points", (None, 3), "num")
-        npoints = r.datasets["mesh/points"].shape[0]
-        if "mesh/cells" in f:
-            cg = r.group("mesh/cells")
+        r.expect(f"{GROUP_MESH}/points", (None, 3), "num")
+        npoints = r.datasets[f"{GROUP_MESH}/points"].shape[0]
+        if f"{GROUP_MESH}/cells" in f:
+            cg = r.group(f"{GROUP_MESH}/cells")
             for k in cg:
-                p = f"mesh/cells/{k}"
+                p = f"{GROUP_MESH}/cells/{k}"
                 if p not in r.datasets:
                     r.fail(p, "must be a dataset")
                 r.text(k, p, 200)
@@ -645,7 +647,7 @@ def _declared(r: _Reader) -> dict:
     if GROUP_FIELDS in f:
         fg = r.group(GROUP_FIELDS)
         for k in fg:
-            p = f"fields/{k}"
+            p = f"{GROUP_FIELDS}/{k}"
             ds = r.datasets.get(p)
             if ds is None:
                 r.fail(p, "must be a dataset")
@@ -659,18 +661,18 @@ def _declared(r: _Reader) -> dict:
         gg = r.group(gname)
         spec["attrs"] = {str(k): r.text(v, f"{gname}.{k}") for k, v in r.attrs_of(gg).items()}
         ns = None
-        if gname == "section_forces":
-            if "section_forces/x" in r.datasets:
-                r.expect("section_forces/x", (None,), "num")
-                ns = r.datasets["section_forces/x"].shape[0]
+        if gname == GROUP_SECTION_FORCES:
+            if f"{GROUP_SECTION_FORCES}/x" in r.datasets:
+                r.expect(f"{GROUP_SECTION_FORCES}/x", (None,), "num")
+                ns = r.datasets[f"{GROUP_SECTION_FORCES}/x"].shape[0]
         for k in gg:
             p = f"{gname}/{k}"
             ds = r.datasets.get(p)
-            if ds is None or (gname == "modes" and k in ("frequencies_hz", "kinds", "names")):
+            if ds is None or (gname == GROUP_MODES and k in ("frequencies_hz", "kinds", "names")):
                 continue  # a subgroup or a standard mode list: not part of the side group
-            if gname == "modes":
+            if gname == GROUP_MODES:
                 r.expect(p, (nq,), "str" if p in STRING_DATASETS else "num")
-            elif gname == "stiffening":
+            elif gname == GROUP_STIFFENING:
                 if k in ("Cr", "Oe"):
                     r.expect(p, (nq, 3 if k == "Cr" else 6, nq), "num")
                 elif k == "loads":
@@ -679,7 +681,7 @@ def _declared(r: _Reader) -> dict:
                     continue
             else:  # section_forces: (stations,) or (stations, nq)
                 if ns is None:
-                    r.fail("section_forces/x", "is missing")
+                    r.fail(f"{GROUP_SECTION_FORCES}/x", "is missing")
                 r.expect(p, (ns,) if ds.ndim == 1 else (ns, nq), "num")
             spec["datasets"][k] = "str" if p in STRING_DATASETS else "num"
     return {"conventions": conventions, "mass": mass, "nq": nq, "nodes": nodes, "body": body, "extras": extras,
@@ -698,23 +700,23 @@ def _build(r: _Reader, s: dict) -> SID:
     body = {name: r.taylor(spec) for name, spec in s["body"].items()}
     extras = {"frequencies_hz": None, "mode_kinds": None, "mode_names": None}
     if "frequencies_hz" in s["extras"]:
-        extras["frequencies_hz"] = r.floats("modes/frequencies_hz")
+        extras["frequencies_hz"] = r.floats(f"{GROUP_MODES}/frequencies_hz")
     if "kinds" in s["extras"]:
-        extras["mode_kinds"] = r.text_list(r.values["modes/kinds"], "modes/kinds")
+        extras["mode_kinds"] = r.text_list(r.values[f"{GROUP_MODES}/kinds"], f"{GROUP_MODES}/kinds")
     if "names" in s["extras"]:
-        extras["mode_names"] = r.text_list(r.values["modes/names"], "modes/names")
+        extras["mode_names"] = r.text_list(r.values[f"{GROUP_MODES}/names"], f"{GROUP_MODES}/names")
     mesh = None
     if s["npoints"] is not None:
         cells = {}
         for k in s["cells"]:
-            conn = np.asarray(r.values[f"mesh/cells/{k}"])
+            conn = np.asarray(r.values[f"{GROUP_MESH}/cells/{k}"])
             if conn.size and (conn.min() < 0 or conn.max() >= s["npoints"]):
-                r.fail(f"mesh/cells/{k}", f"refers to points outside 0..{s['npoints'] - 1}")
+                r.fail(f"{GROUP_MESH}/cells/{k}", f"refers to points outside 0..{s['npoints'] - 1}")
             cells[k] = conn
-        mesh = {"points": r.floats("mesh/points"), "cells": cells}
+        mesh = {"points": r.floats(f"{GROUP_MESH}/points"), "cells": cells}
     fields = None
     if s["fields"]:
-        fields = {k: r.floats(f"fields/{k}") for k in s["fields"]}
+        fields = {k: r.floats(f"{GROUP_FIELDS}/{k}") for k in s["fields"]}
     groups = {}
     for gname, spec in s["groups"].items():
         data = {}
@@ -726,3 +728,9 @@ def _build(r: _Reader, s: dict) -> SID:
             groups[gname] = data
     return SID(refmod=refmod, frames=frames, **body, conventions=s["conventions"], provenance=s["provenance"],
                mesh=mesh, fields=fields, groups=groups, **extras)
+
+
+HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"  # the HDF5 signature at the start of every file this writer makes
+register_format("hdf5", (".h5", ".hdf5"), reader=read_sid_hdf5, writer=write_sid_hdf5,
+                checked_reader=read_sid_hdf5_checked, checksum="SHA-256 over all datasets and attributes",
+                description="HDF5, every object of the SID and its side groups (docs/sid-hdf5.md)", magic=HDF5_MAGIC)

@@ -116,7 +116,7 @@ def load_sid_body(path, name: str) -> BodyData:
     (flexsid.sid.physics_problems: non-finite values, mass <= 0, Me not symmetric positive
     definite, Ke not symmetric positive semi-definite, side groups of wrong shape) and adapt it;
     files are read once per process (keyed by path, size and modification time)."""
-    from flexsid.sid import physics_problems, read_sid_hdf5
+    from flexsid.sid import physics_problems, read
 
     p = Path(path).resolve()
     if not p.is_file():
@@ -125,7 +125,7 @@ def load_sid_body(path, name: str) -> BodyData:
     key = (str(p), st.st_mtime_ns, st.st_size)
     sid = _CACHE.get(key)
     if sid is None:
-        sid = read_sid_hdf5(p)
+        sid = read(p)  # any readable format, by suffix (flexsid.sid.formats)
         problems = physics_problems(sid)
         if problems:
             where, message = problems[0]

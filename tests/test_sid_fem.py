@@ -9,7 +9,7 @@ import pytest
 from flexsid.errors import InputError
 from flexsid.sid import read_sid_hdf5, write_sid_hdf5
 from reducer.reduce import reduce
-from reducer.sid_fem import from_sid_fem, read_sid_fem, to_sid_fem, write_sid_fem
+from flexsid.sid_fem import from_sid_fem, read_sid_fem, to_sid_fem, write_sid_fem
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
-"""Readable summary of a SID file: mass, frequencies, mode kinds, first-order terms, provenance.
+"""Readable summary of a SID file of any readable format: mass, frequencies, mode kinds, first-order
+terms, provenance, the file format and its checksum (none for SID_FEM text).
 
 Every number with its unit and frame: mass [kg]; mdCM [kg m], the centre of mass [m], node
 origins [m] and the node axes in the body frame; J [kg m^2] about the body-frame origin in body
@@ -13,7 +14,10 @@ import json
 
 import numpy as np
 
-from flexsid.sid import printable
+from flexsid.atomic import write_json
+from flexsid.console import wrote
+from flexsid.errors import InputError
+from flexsid.sid import GROUP_MODES, SIDFormat, printable, read_checked
 
 UNITS = {
     "mass_kg": "kg",
@@ -29,7 +33,7 @@ UNITS = {
 
 
 def add_arguments(p):
-    p.add_argument("file", help="A SID file (.sid.h5).")
+    p.add_argument("file", help="A SID file (.sid.h5, .SID_FEM or a format of the registry, by suffix).")
     p.add_argument("-o", "--output", "--json", dest="output", metavar="OUT.json",
                    help="Also write every number of the summary to this JSON file (--json is the same option).")
 
@@ -64,14 +68,22 @@ def _max_m1(t):
     return float(np.abs(t.M1).max(initial=0.0))
 
 
-def record(sid, path=None) -> dict:
-    """Every number and text of the summary as a JSON-ready dict (units in ``units``)."""
+def checksum_text(fmt: SIDFormat | None) -> str | None:
+    """What sealed a file of ``fmt`` (verified on reading); None where the format has no checksum."""
+    if fmt is None or fmt.checksum is None:
+        return None
+    return f"{fmt.checksum}, verified"
+
+
+def record(sid, path=None, fmt: SIDFormat | None = None) -> dict:
+    """Every number and text of the summary as a JSON-ready dict (units in ``units``); ``format``
+    and ``checksum`` (None: the format has none) when ``fmt`` is given."""
     prov, conv = sid.provenance, sid.conventions
     m = sid.mass
     md = sid.mdCM.M0[:, 0]
     f = sid.frequencies_hz if sid.frequencies_hz is not None else [None] * sid.nq
     kinds = sid.mode_kinds or [None] * sid.nq
-    modes_g = sid.groups.get("modes") or {}
+    modes_g = sid.groups.get(GROUP_MODES) or {}
     types, groups = modes_g.get("types"), modes_g.get("groups")
     modes = []
     for i in range(sid.nq):
@@ -89,6 +101,8 @@ def record(sid, path=None) -> dict:
         provenance["model_overrides"] = _json_or(prov["model_overrides"], prov["model_overrides"])
     return {
         "file": None if path is None else str(path),
+        "format": None if fmt is None else fmt.name,
+        "checksum": checksum_text(fmt),
         "model_name": prov.get("model_name"),
         "modeset_name": prov.get("modeset_name"),
         "frame": {"type": sid.frame_type, "support": conv.get("frame_support"), "body_origin": conv.get("body_origin")},
@@ -118,12 +132,20 @@ def record(sid, path=None) -> dict:
     }
 
 
-def summary_lines(sid) -> list[str]:
-    """The lines `flexsid info` prints; text from the file is escaped (control characters) and cut."""
-    return [printable(line, 4000) for line in _lines(sid)]
+def summary_lines(sid, fmt: SIDFormat | None = None) -> list[str]:
+    """The lines `flexsid info` prints (with the format's line when ``fmt`` is given); text from the
+    file is escaped (control characters) and cut."""
+    return [printable(line, 4000) for line in _lines(sid, fmt)]
 
 
-def _lines(sid) -> list[str]:
+def _format_line(fmt: SIDFormat) -> str:
+    if fmt.checksum is None:
+        return (f"format: {fmt.name}; checksum: none ({fmt.name} files have none: a changed or damaged file "
+                "is read as it is, within the schema checks)")
+    return f"format: {fmt.name}; checksum: {checksum_text(fmt)}"
+
+
+def _lines(sid, fmt: SIDFormat | None = None) -> list[str]:
     from preprocess.interface import ties_lines
 
     def _p(text, limit=200):
@@ -136,6 +158,8 @@ def _lines(sid) -> list[str]:
     else:
         title = f"from {_p(prov.get('source', 'an unknown source'))} {_p(prov.get('source_file', ''))}".strip()
     out.append(f"{title}: {_p(conv.get('frame_type', 'unknown'))} frame, {sid.nq} elastic coordinates")
+    if fmt is not None:
+        out.append(_format_line(fmt))
     if "model_name" in prov:
         extra = ", ".join(x for x in (_p(prov.get("model_family", ""), 40),
                                       f"{_p(prov['model_ndof'], 40)} DOFs" if "model_ndof" in prov else "") if x)
@@ -147,13 +171,18 @@ def _lines(sid) -> list[str]:
         out.append(f"mode set: {_p(prov.get('modeset_name', '?'))} from {_p(prov['modeset_file'], 400)} "
                    f"(sha256 {_p(prov.get('modeset_sha256') or '?', 80)})")
     mesh = _mesh(prov)
-    if mesh is None:
+    if mesh is None and fmt is not None and fmt.name != "hdf5":
+        out.append(f"mesh file: not recorded (a {_p(fmt.name, 40)} file)")
+    elif mesh is None:
         out.append("mesh file: not recorded (a file written before flexsid recorded it)")
     elif mesh["file"] is None:
         out.append("mesh file: none (the model file generates its mesh)")
     else:
         out.append(f"mesh file: {_p(mesh['file'], 400)} (sha256 {_p(mesh['sha256'] or '?', 80)})")
-    out.extend(_p(line, 400) for line in ties_lines(_ties(prov)))
+    if _ties(prov) is None and fmt is not None and fmt.name != "hdf5":
+        out.append(f"interfaces: not recorded (a {_p(fmt.name, 40)} file)")
+    else:
+        out.extend(_p(line, 400) for line in ties_lines(_ties(prov)))
     out.append(f"units: {_p(conv.get('units', 'SI (m, kg, s, N, rad)'))}; body frame "
                f"{_p(conv.get('frame_type', 'unknown'))}"
                + (f", fixed by the support {_p(conv['frame_support'])}" if "frame_support" in conv else ""))
@@ -197,13 +226,11 @@ def _order_text(name, t) -> str:
 
 
 def run(args) -> int:
-    from flexsid.atomic import write_json
-    from flexsid.console import wrote
-    from flexsid.sid import read_sid_hdf5
-
-    sid = read_sid_hdf5(args.file)
-    print("\n".join(summary_lines(sid)))
+    sid, problem, fmt = read_checked(args.file)
+    if problem:  # a format with a checksum refuses a file whose checksum fails (validate lists it)
+        raise InputError(problem, file=str(args.file))
+    print("\n".join(summary_lines(sid, fmt)))
     if args.output:
-        write_json(args.output, record(sid, args.file))
+        write_json(args.output, record(sid, args.file, fmt))
         wrote(args.output, "JSON")
     return 0

@@ -1,0 +1,21 @@
+"""The format ``vtu`` (write only): the SID's mesh with every mode's full-field shapes as point
+data, for ParaView. The writer is :func:`reducer.vtu.write_sid_vtu`; this module registers it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .sid import SID, register_format
+
+
+def write_sid_vtu(sid: SID, path) -> Path:
+    """Write the mode shapes of ``sid`` to ``path`` (.vtu); a SID without mesh and fields is refused."""
+    # imported here: reducer imports flexsid.sid (a cycle), and mbs, which loads this registry, never
+    # imports reducer (the writer needs meshio, an optional dependency, too)
+    from reducer.vtu import write_sid_vtu as write
+
+    return write(sid, path, source=sid.provenance.get("source_file"))
+
+
+register_format("vtu", (".vtu",), writer=write_sid_vtu,
+                description="VTU (ParaView): the mesh and the mode shapes as point fields, no SID objects")
