@@ -21,10 +21,14 @@ from mbs.integrators import METHODS, make_integrator, register_integrator
 from mbs.runner import run_analyses
 from mbs.statics import assemble
 from mbs.system_file import build_system, load_system_file
-from mbs_helpers import fixture_text
+from mbs_helpers import DATA, fixture_text
 
 PENDULUM = fixture_text("mbs_rigid_pendulum.toml")
 G = 9.81
+
+
+def _pendulum_path():
+    return DATA / "mbs_rigid_pendulum.toml"
 
 
 class SymplecticEuler(Integrator):
@@ -44,11 +48,12 @@ class SymplecticEuler(Integrator):
         u = self.u + h * s.accelerations(self.t, self.x, self.u)[0]
         self.last = (self.t, self.x)
         self.t, self.x, self.u, self.n = self.t + h, s.normalize(s.retract(self.x, h * u)), u, self.n + 1
+        return None
 
     def state(self):
         return self.x.copy(), self.u.copy()
 
-    def dense_output(self):
+    def dense_output(self):  # positions along the step's increment, its velocity u_{n+1}
         (t0, x0), u = self.last, self.u.copy()
         return lambda t: (self.system.retract(x0, (t - t0) * u), u)
 
@@ -119,12 +124,6 @@ def test_every_method_reports_the_same_statistics_keys(euler):
         assert xs.shape == x.shape and us.shape == u.shape
         keys[name] = list(integ.stats())
     assert {tuple(sorted(k)) for k in keys.values()} == {tuple(sorted(STATS_KEYS))}, keys
-
-
-def _pendulum_path():
-    from mbs_helpers import DATA
-
-    return DATA / "mbs_rigid_pendulum.toml"
 
 
 def test_an_option_the_method_does_not_take_is_refused_in_one_line(tmp_path, euler):
