@@ -119,6 +119,38 @@ def test_validate_on_sid_fem_and_hdf5(files, tmp_path, capsys):
     assert set(rec_h5) == set(rec)
 
 
+INFO_KEYS = {"file", "model_name", "modeset_name", "frame", "nq", "mass_kg", "mdCM_kg_m", "centre_of_mass_m",
+             "J_kg_m2", "mode_normalisation", "damping", "mode_kinds", "modes", "nodes", "first_order", "mesh_file",
+             "interfaces", "provenance", "conventions", "units", "not_recorded"}  # before the registry
+VALIDATE_KEYS = {"file", "rtol", "ok", "schema", "checks", "identities_hold", "identities", "nq", "mass_kg"}
+
+
+def test_the_json_of_info_and_validate_keeps_its_keys_and_gains_format(files, tmp_path):
+    for fmt in ("hdf5", "sid_fem"):
+        assert main(["-q", "info", str(files[fmt]), "-o", str(tmp_path / "i.json")]) == 0
+        assert set(json.loads((tmp_path / "i.json").read_text())) == INFO_KEYS | {"format", "checksum"}
+        assert main(["-q", "validate", str(files[fmt]), "-o", str(tmp_path / "v.json")]) == 0
+        assert set(json.loads((tmp_path / "v.json").read_text())) == VALIDATE_KEYS | {"format"}
+
+
+def test_a_sid_fem_path_that_is_not_a_file(tmp_path):
+    import os
+
+    fifo = tmp_path / "pipe.SID_FEM"
+    os.mkfifo(fifo)
+    (tmp_path / "dir.SID_FEM").mkdir()
+    for p, what in ((tmp_path / "none.SID_FEM", "SID_FEM file not found"),
+                    (fifo, "SID_FEM file is a FIFO, not a regular file"),
+                    (tmp_path / "dir.SID_FEM", "SID_FEM file is a directory, not a regular file")):
+        with pytest.raises(InputError) as e:
+            read(p)
+        assert str(e.value) == f"{p.name}: {what}"
+    binary = tmp_path / "bin.SID_FEM"
+    binary.write_bytes(b"\x89HDF\r\n\x1a\n\xff\xfe")
+    with pytest.raises(InputError, match=r"^bin.SID_FEM: is not a text file \(not UTF-8\)$"):
+        read(binary)
+
+
 def test_export_from_sid_fem_to_hdf5_and_back_gives_the_same_text(files, tmp_path):
     h5 = tmp_path / "again.sid.h5"
     assert main(["-q", "export", str(files["sid_fem"]), "--format", "hdf5", "-o", str(h5)]) == 0
