@@ -167,7 +167,7 @@ class _Text:
             self.fail(f"must be an integer, got {_shown(t)}", where)
         v = int(t)
         if v < lo or (hi is not None and v > hi):
-            self.fail(f"must be in {lo}..{'' if hi is None else hi}, got {v}", where)
+            self.fail(f"must be >= {lo}, got {v}" if hi is None else f"must be in {lo}..{hi}, got {v}", where)
         return v
 
     def number(self, text: str, where: str) -> float:

@@ -283,7 +283,7 @@ ME11 = "m0( 1, 1)"
     ("mass                            = ", "mass                            = 1.0x", "refmod.mass: '1.0x"),
     ("           Me\n                     order                      =    0",
      "           Me\n                     order                      =    7", "line 321: Me.order: must be in 0..1, got 7"),
-    ("nrow                       =    6", "nrow                       =   -6", "nrow: must be in 0.., got -6"),
+    ("nrow                       =    6", "nrow                       =   -6", "nrow: must be >= 0, got -6"),
     ("nrow                       =    6", "nrow                       = 1000000000", "would need about"),
     (ME11, "m0( 1, 1, 1)", "frame/2/origin.m0(1, 1, 1): needs 2 indices (row, col), got (1, 1, 1)"),
     (ME11, "m0( 1, x)", "frame/2/origin.m0(1, x): must be an integer, got 'x'"),
