@@ -1,5 +1,5 @@
 """The format ``vtu`` (write only): the SID's mesh with every mode's full-field shapes as point
-data, for ParaView. The writer is :func:`reducer.vtu.write_sid_vtu`; this module registers it."""
+data, for ParaView. The writer is :func:`flexsid.vtu.write_sid_vtu`; this module registers it."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ from .sid import SID, register_format
 
 def write_sid_vtu(sid: SID, path) -> Path:
     """Write the mode shapes of ``sid`` to ``path`` (.vtu); a SID without mesh and fields is refused."""
-    # imported here: reducer imports flexsid.sid (a cycle), and mbs, which loads this registry, never
-    # imports reducer (the writer needs meshio, an optional dependency, too)
-    from reducer.vtu import write_sid_vtu as write
+    # imported here: flexsid.vtu imports meshio (about 0.4 s), and every reader of a SID (mbs, info)
+    # loads this registry without ever writing VTU
+    from .vtu import write_sid_vtu as write
 
-    return write(sid, path, source=sid.provenance.get("source_file"))
+    return write(sid, path)
 
 
 register_format("vtu", (".vtu",), writer=write_sid_vtu,
