@@ -4,12 +4,14 @@ An element family (``frame1d``, ``plane2d``, an imported mesh) is a subclass of
 :class:`ElementFamily` in its own module: it builds the FE model of a model file and answers
 what the reducer, the comparison and the plots ask of that model's fields. A module registers
 its family with :func:`register_family`; :func:`preprocess.model_file.load_model` looks the
-file's ``[model] family`` up in the registry. docs/fe-families.md states the interface, its
+file's ``[model] family`` up in the registry (the shipped families' modules are imported on
+their first look-up, so that reading a frame model never loads meshio). docs/fe-families.md states the interface, its
 units and frames. Frame: the model (body) frame, x along the beam axis, y lateral. Units SI.
 """
 
 from __future__ import annotations
 
+import importlib
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Callable, ClassVar
 
@@ -130,6 +132,8 @@ class ElementFamily(ABC):
 
 
 _REGISTRY: dict[str, type[ElementFamily]] = {}
+# the shipped families: model-file family -> the module that registers it (imported when first asked for)
+SHIPPED = {"frame1d": "preprocess.frame1d", "plane2d": "preprocess.plane2d", "mesh": "preprocess.mesh_import"}
 
 
 def register_family(cls: type[ElementFamily]) -> type[ElementFamily]:
@@ -144,10 +148,12 @@ def unregister_family(key: str) -> None:
 
 
 def family_names() -> tuple[str, ...]:
-    """The model-file families in the order they were registered."""
-    return tuple(_REGISTRY)
+    """The model-file families: the shipped ones, then the others in the order they were registered."""
+    return tuple(SHIPPED) + tuple(k for k in _REGISTRY if k not in SHIPPED)
 
 
 def family_class(key: str) -> type[ElementFamily]:
-    """The family registered under model-file family ``key``."""
+    """The family registered under model-file family ``key`` (a shipped one's module imported first)."""
+    if key not in _REGISTRY and key in SHIPPED:
+        importlib.import_module(SHIPPED[key])
     return _REGISTRY[key]

@@ -20,6 +20,7 @@ from flexsid.errors import InputError
 
 from .family import ElementFamily, register_family
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel, Material, NamedNode, Section
+from .model_file import assembly_check
 
 INTORDER = 6  # exact for the Hermite mass (degree 6) and the line loads below on straight elements
 GAUSS_POINTS = 4  # per element for K_G of a normal force N(x) and the element loads (exact for linear N, q)
@@ -57,8 +58,6 @@ def axial_grid(length: float, stations: list[float], elements: int) -> np.ndarra
 
 def build_frame1d(spec) -> FEModel:
     """Assemble the frame model of a ``family = "frame1d"`` model spec."""
-    from .model_file import assembly_check  # import cycle: model_file imports this module to register it
-
     d = spec.discretisation
     elements = d.number("elements", 40, integer=True, positive=True)
     n = elements + len(spec.nodes) + 1  # axial_grid gives every segment between stations >= 1 element

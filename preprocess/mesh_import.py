@@ -28,6 +28,7 @@ from flexsid.schema import file_kind
 from .family import register_family
 from .fe_model import FEModel, Section
 from .interface import Tie, check_tie, dofs_at_x, section_nodes
+from .model_file import RANGES, assembly_check
 from .plane2d import ELEMENTS, PlaneFamily, PlaneSpace, plane_model
 
 # meshio 2D cell type -> (cell shape, corner count, default field element)
@@ -156,8 +157,6 @@ def _checked_arrays(mio, solid, file, field_name):
     """Connectivity (nel, k) int64 and points (n, 2|3) float of the 2D cells, checked before the FE
     model is built: element count and assembly memory within the limits, finite coordinates of
     magnitude <= 1e6 m, every point index in range."""
-    from .model_file import RANGES, assembly_check  # import cycle: model_file imports this module to register it
-
     nel = sum(len(b.data) for b in solid)
     npts = len(mio.points)
     k = max(np.asarray(b.data).shape[-1] if np.asarray(b.data).ndim == 2 else 0 for b in solid)

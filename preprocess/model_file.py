@@ -29,7 +29,6 @@ from flexsid.limits import check_count, check_memory
 from flexsid.paths import resolve_data_file
 from flexsid.schema import REQUIRED, Table, read_toml
 
-from . import frame1d, mesh_import, plane2d  # noqa: F401  (the shipped families register themselves)
 from .family import family_class, family_names
 from .fe_model import FEModel, Material, Section
 

@@ -23,6 +23,7 @@ from .constraints import stack
 from .family import ElementFamily, register_family
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel, Material, NamedNode, Section
 from .frame1d import axial_grid
+from .model_file import assembly_check
 from .interface import INTERFACES, Tie, check_tie, dofs_at_x, section_nodes, tie_rows
 
 # name -> (cell shape, scikit-fem element class, meshio cell type)
@@ -801,8 +802,6 @@ def build_plane2d(spec) -> FEModel:
     d.finish()
     if ny % 2:
         raise d.error("elements_y", f"must be even so that a node row lies on the beam axis y = 0, got {ny}")
-    from .model_file import assembly_check  # import cycle: model_file imports this module to register it
-
     nx_all = nx + len(spec.nodes) + 1  # axial_grid: at least one element per segment between stations
     per = {"quad9": 18, "quad8": 16, "tri6": 12}[element]
     nodes = (2 * nx_all + 1) * (2 * ny + 1)

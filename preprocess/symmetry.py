@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel
 
@@ -38,6 +37,10 @@ def reflection(model: FEModel) -> sp.csr_matrix | None:
 
 
 def _build_reflection(model: FEModel) -> sp.csr_matrix | None:
+    # imported here: scipy.spatial (with scipy.special) is 0.3 s of every command's start-up, and a
+    # command that refuses its input must answer fast (tests/test_attack_inputs.py times it)
+    from scipy.spatial import cKDTree
+
     y0 = axis_y(model)
     xy = model.dof_xy
     kind = model.dof_kind
