@@ -97,7 +97,7 @@ def run_case(name, n, L, t_end, args, tmp: Path):
     doc = load_system_file(sysf)
     t0 = time.process_time()
     w0 = time.perf_counter()
-    res = run_analyses(doc, progress=False, time_series=False)["fall"]
+    res = run_analyses(doc, progress=False, time_series=False).analyses["fall"].record
     cpu = time.process_time() - t0
     wall = time.perf_counter() - w0
     st = res["integrator"]

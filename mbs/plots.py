@@ -140,8 +140,9 @@ def _node_drawing(bd, r, R, q, k: float = 1.0) -> dict:
     return {"points": r + pos @ R.T if len(nodes) else r[None, :], "source": "nodes", "max_elastic": big}
 
 
-def configuration_figure(results: dict, title: str = "", deformation_scale: float = 1.0):
-    """The matplotlib Figure of :func:`plot_configurations` (not saved)."""
+def configuration_figure(results, title: str = "", deformation_scale: float = 1.0):
+    """The matplotlib Figure of :func:`plot_configurations` (not saved); ``results``: a
+    :class:`mbs.run_result.RunResult`."""
     plt = _pyplot()
     from matplotlib.collections import LineCollection
 
@@ -150,12 +151,11 @@ def configuration_figure(results: dict, title: str = "", deformation_scale: floa
     fig, ax = plt.subplots(figsize=(7, 5.5))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     drawn = 0
-    for n, (name, res) in enumerate(results.items()):
-        if "_state" not in res:  # a failed run has no final configuration
+    for n, (name, ar) in enumerate(results.analyses.items()):
+        if ar.state is None:  # a failed run has no final configuration
             continue
-        built = res["_built"]
-        sysm = built.system
-        x = res["_state"]["x"]
+        sysm = ar.built.system
+        x = ar.state.x
         c = colors[n % len(colors)]
         drawings = []
         for b, bs in enumerate(sysm.bodies):
@@ -178,7 +178,7 @@ def configuration_figure(results: dict, title: str = "", deformation_scale: floa
                 ax.plot(d["points"][:, 0], d["points"][:, 1], "o", color=c, ms=4, label=label)
                 label = None
             drawn += 1
-        ms = sysm.evaluate(res["t"], x, np.zeros(sysm.nv), jacobian=False, jets=False, forces=False)["ms"]
+        ms = sysm.evaluate(ar.record["t"], x, np.zeros(sysm.nv), jacobian=False, jets=False, forces=False)["ms"]
         for jt in sysm.joint_list:
             p = ms.p[jt.j]
             ax.plot(p[0], p[1], "o", mfc="white", mec=c, ms=6)
@@ -198,8 +198,9 @@ def configuration_figure(results: dict, title: str = "", deformation_scale: floa
     return fig
 
 
-def plot_configurations(results: dict, path, title: str = "", deformation_scale: float = 1.0):
-    """The final configuration of every analysis, projected on the x-y plane; flexible bodies
+def plot_configurations(results, path, title: str = "", deformation_scale: float = 1.0):
+    """The final configuration of every analysis of ``results`` (a :class:`mbs.run_result.RunResult`),
+    projected on the x-y plane; flexible bodies
     deformed (elastic displacements drawn ``deformation_scale`` times their size, 1 = true
     scale). Returns ``path``."""
     plt = _pyplot()
@@ -214,13 +215,12 @@ def plot_configurations(results: dict, path, title: str = "", deformation_scale:
 # time histories
 # ------------------------------------------------------------------------------------------
 
-def _output_types(dyn: dict) -> dict[str, str]:
-    """Output name -> type, in the system file's order, of the outputs in the time series."""
+def _output_types(dyn: dict, specs: list[list[dict]]) -> dict[str, str]:
+    """Output name -> type, in the system file's order, of the outputs in the time series (``dyn``:
+    analysis name -> record; ``specs``: the [[outputs]] tables each analysis's system was built with)."""
     types: dict[str, str] = {}
-    for r in dyn.values():
-        built = r.get("_built")
-        doc = getattr(built, "doc", None)
-        for k, o in enumerate(getattr(doc, "outputs", None) or []):
+    for outputs in specs:
+        for k, o in enumerate(outputs):
             types.setdefault(o.get("name") or f"output_{k}", o.get("type", ""))
     cols = [c for r in dyn.values() for c in r["time_series"]["columns"]]
     names = sorted(types, key=len, reverse=True)
@@ -300,13 +300,15 @@ def _stations(name: str, comps: list, dyn: dict) -> list[tuple[str, str, str]]:
     return out
 
 
-def history_figure(results: dict, outputs=None, title: str = ""):
+def history_figure(results, outputs=None, title: str = ""):
     """The matplotlib Figure of :func:`plot_histories` (not saved), or None when no analysis has
-    a time series. ``outputs``: as :func:`plot_histories`."""
-    dyn = {k: r for k, r in results.items() if r.get("time_series") and r["time_series"].get("columns")}
-    if not dyn:
+    a time series. ``results``, ``outputs``: as :func:`plot_histories`."""
+    runs = {k: ar for k, ar in results.analyses.items()
+            if ar.record.get("time_series") and ar.record["time_series"].get("columns")}
+    if not runs:
         return None
-    types = _output_types(dyn)
+    dyn = {k: ar.record for k, ar in runs.items()}
+    types = _output_types(dyn, [ar.built.doc.outputs or [] for ar in runs.values() if ar.built is not None])
     names = _choose(list(types), outputs)
     plt = _pyplot()
     n = len(names)
@@ -368,8 +370,9 @@ def history_figure(results: dict, outputs=None, title: str = ""):
     return fig
 
 
-def plot_histories(results: dict, path, outputs=None, title: str = ""):
-    """Time histories of the outputs of the dynamic analyses to a PNG, one panel per output.
+def plot_histories(results, path, outputs=None, title: str = ""):
+    """Time histories of the outputs of the dynamic analyses of ``results`` (a
+    :class:`mbs.run_result.RunResult`) to a PNG, one panel per output.
 
     ``outputs``: None for every output of the time series (the system file's [[outputs]], or the
     energy when it names none), or a list of output names (a comma-separated string is split);

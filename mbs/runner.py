@@ -13,8 +13,9 @@ that entry) and logs a warning when it is unstable.
 
 Before the first analysis runs, every system is built (so every field checked), the memory of each
 dynamic analysis's time series is estimated against ``flexsid.limits`` and the initial state is
-checked to be finite. Each result has a ``status`` (:data:`STATUSES`); an analysis that fails or is
-interrupted raises with ``exc.results``, the finished ones and itself with the samples it reached.
+checked to be finite. The analyses give a :class:`mbs.run_result.RunResult`; each record has a
+``status`` (:data:`STATUSES`); an analysis that fails or is interrupted raises with ``exc.results``,
+the RunResult of the finished ones and itself with the samples it reached.
 """
 
 from __future__ import annotations
@@ -27,11 +28,13 @@ import numpy as np
 from flexsid.errors import FlexsidError, InputError, NumericalError
 from flexsid.limits import check_memory
 
-from .dynamics import simulate
+from .dynamics import Sampling, simulate
 from .outputs import evaluate_outputs, flatten
 from .parameters import short
 from .statics import StaticSolver, assemble
-from .system_file import SystemDoc, _listing, build_system
+from .run_result import AnalysisResult, FinalState, RunResult
+from .system_file import SystemDoc, build_system
+from .system_values import listing
 
 STATUSES = ("finished", "failed", "interrupted")
 # bytes per output sample and value kept: float64 state (twice while stacked) and, per column,
@@ -56,7 +59,7 @@ def analyses_to_run(doc: SystemDoc, only: str | None = None) -> list[str]:
     """The names of the analyses :func:`run_analyses` runs, in order."""
     names = [a["name"] for a in doc.analyses]
     if only is not None and only not in names:
-        raise InputError(f"--analysis {short(only)} is not an analysis of this file (analyses: {_listing(names)})",
+        raise InputError(f"--analysis {short(only)} is not an analysis of this file (analyses: {listing(names)})",
                          file=str(doc.path))
     return [a["name"] for a in _chain(doc, only)] if only else names
 
@@ -141,48 +144,49 @@ def _stopped(exc: BaseException) -> str:
 
 
 def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | None = None,
-                 time_series: bool = True, on_done=None) -> dict:
-    """Run all analyses (or ``only`` one and those it starts from). Returns name -> result dict, each
-    with ``status`` "finished". ``on_done(name, result)`` is called as each one finishes.
+                 time_series: bool = True, on_done=None) -> RunResult:
+    """Run all analyses (or ``only`` one and those it starts from). Returns a RunResult, every
+    record with ``status`` "finished". ``on_done(name, record)`` is called as each one finishes.
 
     Every system is built and checked before the first analysis runs. When an analysis fails
     (FlexsidError, numerical trouble) or is interrupted (Ctrl-C, SIGTERM), the exception is
-    raised with ``exc.results``: the finished analyses and the stopped one (``status`` "failed"
-    or "interrupted", ``error``, and the samples a dynamic run had reached)."""
+    raised with ``exc.results``: a RunResult of the finished analyses and the stopped one (record
+    ``status`` "failed" or "interrupted", ``error``, and the samples a dynamic run had reached)."""
     todo = analyses_to_run(doc, only)
     plan = _plan(doc, todo)
-    results: dict = {}
+    run = RunResult()
     states: dict = {}
     for a, k, remove, setv, built in plan:
         res = {"type": a["type"], "from": a["from"], "removed": remove, "set": setv,
                "redundant_constraints": [], "status": "running"}
+        ar = AnalysisResult(a["name"], res, built)
         try:
             try:
-                _run_one(doc, a, k, built, states, res, progress=progress, time_series=time_series)
+                _run_one(doc, a, k, ar, states, progress=progress, time_series=time_series)
             except (ArithmeticError, np.linalg.LinAlgError) as exc:  # numerics that no check caught
                 raise NumericalError(f"analysis {a['name']!r}: {type(exc).__name__}: {exc}") from None
         except (FlexsidError, KeyboardInterrupt, MemoryError, RecursionError) as exc:
             res["status"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
             res["error"] = _stopped(exc)
-            _keep_samples(built, doc, res, getattr(exc, "partial", None), time_series)
-            results[a["name"]] = res
-            exc.results = results
+            _keep_samples(ar, doc, getattr(exc, "partial", None), time_series)
+            run.analyses[a["name"]] = ar
+            exc.results = run
             raise
         res["status"] = "finished"
-        results[a["name"]] = res
+        run.analyses[a["name"]] = ar
         if on_done is not None:
             on_done(a["name"], res)
-    return results
+    return run
 
 
-def _keep_samples(built, doc, res: dict, dr, time_series: bool) -> None:
+def _keep_samples(ar: AnalysisResult, doc, dr, time_series: bool) -> None:
     """The samples a stopped dynamic run had reached become part of its result."""
+    res, built = ar.record, ar.built
     if dr is None:
-        dr = res.get("_dynamic")
+        dr = ar.dynamic
     if dr is None:
         return
-    res["_dynamic"] = dr
-    res["_built"] = built
+    ar.dynamic = dr
     res["integrator"] = dr.stats
     res["samples"] = len(dr.t)
     if len(dr.t) and time_series and "time_series" not in res:
@@ -192,8 +196,10 @@ def _keep_samples(built, doc, res: dict, dr, time_series: bool) -> None:
             res["time_series_error"] = str(exc)
 
 
-def _run_one(doc: SystemDoc, a: dict, k: int, built, states: dict, res: dict, *, progress, time_series) -> None:
-    """Run one analysis into ``res``; its final state goes to ``states``."""
+def _run_one(doc: SystemDoc, a: dict, k: int, ar: AnalysisResult, states: dict, *, progress, time_series) -> None:
+    """Run one analysis into ``ar`` (its record, samples and final state); its final state also goes
+    to ``states``."""
+    built, res = ar.built, ar.record
     sysm = built.system
     src = a["from"]
     t0 = 0.0
@@ -213,7 +219,6 @@ def _run_one(doc: SystemDoc, a: dict, k: int, built, states: dict, res: dict, *,
         u0 = np.zeros_like(u0)
     x, u = assemble(sysm, t0, x0, u0)
     res["redundant_constraints"] = list(sysm.redundant_rows)
-    res["_built"] = built
     if a["type"] == "static":
         solver = StaticSolver(sysm, t0, tol=a["tol"], maxiter=a["maxiter"])
         sr = solver.solve(x, None, load_steps=a["load_steps"], label=f"analysis {a['name']!r}")
@@ -230,11 +235,9 @@ def _run_one(doc: SystemDoc, a: dict, k: int, built, states: dict, res: dict, *,
             def stop(t, xx, uu, thr=thr, sysm=sysm):
                 return t > 0.0 and sysm.energy(t, xx, uu)["kinetic"] < thr
 
-        dr = simulate(sysm, t0 + a["t_end"], t0=t0, x0=x, u0=u, output_step=a["output_step"],
-                      method=a["method"], rtol=a["rtol"], atol=a["atol"], max_step=a["max_step"],
-                      step=a.get("step"), spectral_radius=a.get("spectral_radius"),
-                      project=a["project"], progress=progress, stop=stop)
-        res["_dynamic"] = dr  # the samples with their multipliers (DynamicResult)
+        dr = simulate(sysm, t0 + a["t_end"], t0=t0, x0=x, u0=u, method=a["method"], options=a["options"],
+                      sampling=Sampling(step=a["output_step"], progress=progress, stop=stop))
+        ar.dynamic = dr  # the samples with their multipliers
         x, u, lam = dr.x[-1], dr.u[-1], dr.lam[-1]
         t_end = float(dr.t[-1])
         res["integrator"] = dr.stats
@@ -250,7 +253,7 @@ def _run_one(doc: SystemDoc, a: dict, k: int, built, states: dict, res: dict, *,
     res["t"] = t_end
     res["final"] = evaluate_outputs(built, t_end, x, u, lam, doc.outputs)
     res["wall_s"] = time.perf_counter() - wall0
-    res["_state"] = {"t": t_end, "x": x, "u": u, "lam": lam}
+    ar.state = FinalState(t_end, x, u, lam)
     states[a["name"]] = {"t": t_end, "x": x, "u": u}
 
 
@@ -282,16 +285,3 @@ def _series(built, doc, sysm, dr) -> dict:
 
 def doc_type(doc, name):
     return next(a["type"] for a in doc.analyses if a["name"] == name)
-
-
-def public(results: dict) -> dict:
-    """The results without the private objects, for JSON (every one with its ``status``)."""
-    out = {}
-    for name, r in results.items():
-        d = {k: v for k, v in r.items() if not k.startswith("_")}
-        st = r.get("_state")
-        if st is not None:  # a failed dynamic run has its samples only
-            d["state"] = {"x": np.asarray(st["x"]).tolist(), "u": np.asarray(st["u"]).tolist(),
-                          "multipliers": np.asarray(st["lam"]).tolist()}
-        out[name] = d
-    return out

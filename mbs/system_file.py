@@ -11,10 +11,11 @@ reduces into the user cache); mbs itself never reduces, and without a resolver t
 
 :func:`load_system_file` reads and validates the document; :func:`build_system` makes a
 :class:`mbs.assembly.System` from it, optionally with force elements or joints removed (the
-"change of the system" of an analysis) or settings changed.
+"change of the system" of an analysis) or settings changed. Each item type is built by its own
+function in ``mbs.system_items``; the checks of values both use are in ``mbs.system_values``.
 
 A system file is hostile data until checked: names and labels (bodies, joints, forces, outputs,
-analyses, points, markers) are non-empty printable text of at most :data:`MAX_NAME_CHARS`
+analyses, points, markers) are non-empty printable text of at most ``system_values.MAX_NAME_CHARS``
 characters without ``.``, ``/``, ``\\`` (they make marker references, CSV file names and column
 names); every number is finite; inertia, rotations and points are lists of numbers of the right
 shape; the body count and the output samples of a dynamic analysis (t_end / output_step) are
@@ -29,30 +30,20 @@ from pathlib import Path
 
 import numpy as np
 
-from flexsid import schema
 from flexsid.errors import InputError
 from flexsid.limits import check_count
 from flexsid.schema import Table, load_toml
 
-from .assembly import BodyInSystem, System
-from .bodies_rigid import inertia_matrix, rigid_body_data
-from .body_flexible import NodeData
-from .forces import ForceElement
-from .joints import Drive, Joint
-from .markers import NODE_ROTATIONS, Marker
-from .parameters import is_finite_number, resolve_parameters, short, substitute
-from .rotations import matrix_from_rotvec
+from . import system_items
+from .assembly import System
+from .integrators import METHODS, check_options
+from .markers import NODE_ROTATIONS
+from .parameters import resolve_parameters, short, substitute
+from .system_values import check_label, listing
 
-BODY_TYPES = ("rigid", "flexible")
-JOINT_TYPES = ("revolute", "prismatic", "spherical", "fixed")
-DRIVE_TYPES = ("angle", "angular_velocity", "spinup", "smooth_angle")
-FORCE_TYPES = ("spring_damper", "rotational_spring_damper", "friction", "node_load")
 OUTPUT_TYPES = ("position", "angle", "deformation", "reaction", "internal_forces", "energy", "coordinates",
                 "force_element")
 ANALYSIS_TYPES = ("static", "dynamic")
-INTEGRATORS = ("BDF", "Radau", "LSODA", "DOP853", "RK45", "generalized-alpha")
-MAX_NAME_CHARS = 100  # longest name or label
-MAX_ABS = getattr(schema, "MAX_ABS", 1e30)  # largest magnitude of a number read as a list (inertia, points)
 MAX_LOAD_STEPS = 100_000  # load steps of a static analysis
 MAX_NEWTON_ITERATIONS = 10_000  # Newton iterations per load step
 MIN_T_END = 1e-200  # shortest dynamic analysis [s]
@@ -61,63 +52,31 @@ MAX_STEPS = 1e9  # most integration steps that t_end / max_step or t_end / step 
 MAX_ENTRIES = {"joints": 10_000, "forces": 10_000, "outputs": 10_000, "analyses": 200}
 
 
-def name_problem(v, *, dots: bool = False) -> str | None:
-    """Why ``v`` cannot be a name or label (None when it can): empty, too long, not printable,
-    or holding ``/``, ``\\`` or (unless ``dots``) ``.``."""
-    if not isinstance(v, str):
-        return f"must be a string, got {short(v)}"
-    if not v:
-        return 'must not be empty ("")'
-    if len(v) > MAX_NAME_CHARS:
-        return f"must have at most {MAX_NAME_CHARS} characters, got {len(v)}"
-    if not v.isprintable():
-        return f"must be printable text (no control characters such as NUL or newline), got {short(v)}"
-    bad = [c for c in ("/", "\\") + (() if dots else (".",)) if c in v]
-    if bad:
-        return (f"must not hold {' or '.join(repr(c) for c in bad)} (names become marker references, "
-                f"file and column names), got {short(v)}")
-    if v.startswith("."):
-        return f"must not start with '.', got {short(v)}"
-    return None
-
-
-def _check_label(t: Table, key: str, v, *, dots: bool = False):
-    why = name_problem(v, dots=dots)
-    if why:
-        raise t.error(key, why)
-    return v
-
-
-def _labels(t: Table, key: str, table: dict) -> None:
-    """The keys of a table of labels (``points``, ``markers``) are names."""
-    for lab in table:
-        why = name_problem(lab)
-        if why:
-            raise t.error(key, f"label {short(lab, 40)} {why}")
-
-
-def number_array(v, shapes: tuple) -> np.ndarray | None:
-    """``v`` (lists of numbers) as a float array when its shape is one of ``shapes`` and every entry is
-    a finite number (no bool, no string) of magnitude <= MAX_ABS; else None."""
-    if not isinstance(v, list):
-        return None
-    rows = v if v and all(isinstance(r, list) for r in v) else [v]
-    if len({len(r) for r in rows}) != 1:
-        return None
-    if not all(is_finite_number(a) and abs(a) <= MAX_ABS for r in rows for a in r):
-        return None
-    a = np.array(v, dtype=float)
-    return a if a.shape in shapes else None
-
-
-def _listing(names, n: int = 8) -> str:
-    names = [short(x, 40) if not isinstance(x, str) or len(x) > 40 else x for x in names]
-    return ", ".join(names[:n]) + (f", ... ({len(names)} in all)" if len(names) > n else "") if names else "none"
-
-
 @dataclass
 class SystemDoc:
-    """A validated system file: the substituted document and what was read from it."""
+    """A validated system file: the substituted document and what was read from it.
+
+    Attributes
+    ----------
+    path : Path
+        The system file.
+    data : dict
+        The document with its parameters substituted (``[parameters]`` kept as written).
+    params : dict
+        The resolved parameters, name -> value.
+    name, description : str
+        ``[system]`` name (the file's stem when not given) and description.
+    gravity : ndarray (3,)
+        Gravity [m/s^2], inertial axes.
+    stiffening : bool
+        Whether the first-order (geometric stiffening) terms of the flexible bodies are on.
+    node_rotation : str
+        How node frames rotate, "exponential" or "linear" (``mbs.markers``).
+    analyses, outputs : list of dict
+        The checked [[analyses]] (with their defaults) and the [[outputs]] tables.
+    sid_resolver : callable or None
+        ``resolver(spec, base=, file=, field=) -> Path``: makes a SID named by model and mode set.
+    """
 
     path: Path
     data: dict
@@ -133,11 +92,16 @@ class SystemDoc:
 
     @property
     def folder(self) -> Path:
+        """The folder of the system file (SID paths are relative to it)."""
         return self.path.parent
 
 
 @dataclass
 class BuiltSystem:
+    """A document made into a :class:`mbs.assembly.System` (:func:`build_system`): the system, the
+    document, body / marker ("body.marker") / joint / force name -> index, and the names of the
+    force elements and joints the analysis removed."""
+
     system: System
     doc: SystemDoc
     body_index: dict
@@ -168,7 +132,7 @@ def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | 
     if name is None:
         name = "".join(c if c.isprintable() and c not in "/\\" else "_" for c in p.stem.replace(".toml", ""))
     else:
-        _check_label(st, "name", name, dots=True)
+        check_label(st, "name", name, dots=True)
     description = st.string("description", "")
     gravity = np.array(st.vector("gravity", 3, [0.0, 0.0, 0.0]))
     stiff = st.boolean("geometric_stiffening", True)
@@ -194,6 +158,38 @@ def _names(root: Table, key: str) -> list[str]:
 
 
 def _check_structure(root: Table, doc: SystemDoc):
+    """Check the parts of the document: the names of every array of tables, then the analyses
+    (into ``doc.analyses``, with their defaults) and the outputs (``doc.outputs``)."""
+    seen = _check_names(root, doc)
+    root.raw("ground", {})
+    if not _names(root, "bodies"):
+        raise root.error("bodies", "needs at least one body ([[bodies]])")
+    doc.outputs = _names(root, "outputs")
+    analyses = _names(root, "analyses")
+    if not analyses:
+        analyses = [{"name": "static", "type": "static"}]
+    done = set()
+    checked = []
+    for k, a in enumerate(analyses):
+        t = Table(a, doc.path, f"analyses[{k}]")
+        out = _check_analysis(t, doc, seen, done)
+        t.finish()
+        done.add(out["name"])
+        checked.append(out)
+    doc.analyses = checked
+    for k, o in enumerate(doc.outputs):
+        t = Table(o, doc.path, f"outputs[{k}]")
+        t.string("name", None)
+        typ = t.string("type", choices=OUTPUT_TYPES)
+        _check_output(t, typ, seen)
+        for key in ("marker", "markers", "joint", "body", "node", "force", "nodes"):
+            t.raw(key, None)
+        t.finish()
+
+
+def _check_names(root: Table, doc: SystemDoc) -> dict[str, set]:
+    """The names of [[bodies]], [[joints]], [[forces]], [[outputs]], [[analyses]]: each array within
+    its size limit, every name a label used once ("ground" reserved). Returns key -> names."""
     seen = {}
     check_count(len(_names(root, "bodies")), "bodies", file=str(doc.path), field="bodies")
     for key in ("bodies", "joints", "forces", "outputs", "analyses"):
@@ -206,85 +202,80 @@ def _check_structure(root: Table, doc: SystemDoc):
             nm = t.string("name", None if key != "outputs" else f"output_{k}")
             if nm is None:
                 raise t.error("name", "is required")
-            _check_label(t, "name", nm)
+            check_label(t, "name", nm)
             if nm in names:
                 raise t.error("name", f"{short(nm)} is used twice in [[{key}]]")
             if key == "bodies" and nm == "ground":
                 raise t.error("name", "'ground' is reserved for the inertial frame")
             names.add(nm)
         seen[key] = names
-    root.raw("ground", {})
-    if not _names(root, "bodies"):
-        raise root.error("bodies", "needs at least one body ([[bodies]])")
-    doc.outputs = _names(root, "outputs")
-    analyses = _names(root, "analyses")
-    if not analyses:
-        analyses = [{"name": "static", "type": "static"}]
-    done = set()
-    checked = []
-    for k, a in enumerate(analyses):
-        t = Table(a, doc.path, f"analyses[{k}]")
-        nm = t.string("name")
-        typ = t.string("type", choices=ANALYSIS_TYPES)
-        frm = t.string("from", None)
-        if frm is not None and frm not in done:
-            raise t.error("from", f"must name an earlier analysis, got {short(frm)}" +
-                          (f" (earlier: {_listing(sorted(done))})" if done else ""))
-        rem = t.raw("remove", [])
-        if not isinstance(rem, list) or not all(isinstance(r, str) for r in rem):
-            raise t.error("remove", f"must be a list of force element or joint names, got {short(rem)}")
-        for r in rem:
-            if r not in seen["forces"] and r not in seen["joints"]:
-                raise t.error("remove", f"names no force element or joint: {short(r)}")
-        setv = t.raw("set", {})
-        if not isinstance(setv, dict):
-            raise t.error("set", "must be a table of dotted fields, e.g. {\"joints.A.drive.angle\" = 1.0}")
-        out = {"name": nm, "type": typ, "from": frm, "remove": rem, "set": setv}
-        if typ == "static":
-            out["load_steps"] = t.number("load_steps", 1, integer=True, positive=True)
-            out["tol"] = t.number("tol", 1e-10, positive=True)
-            out["maxiter"] = t.number("maxiter", 40, integer=True, positive=True)
-            for key, cap in (("load_steps", MAX_LOAD_STEPS), ("maxiter", MAX_NEWTON_ITERATIONS)):
-                if out[key] > cap:
-                    raise t.error(key, f"must be at most {cap}, got {short(out[key])}")
-        else:
-            out["t_end"] = t.number("t_end", positive=True)
-            if out["t_end"] < MIN_T_END:
-                raise t.error("t_end", f"must be at least {MIN_T_END:g} s, got {out['t_end']!r}")
-            out["output_step"] = t.number("output_step", None, positive=True)
-            dt = out["output_step"] or out["t_end"] / 200.0
-            check_count(out["t_end"] / dt + 1, "output_samples", file=str(doc.path),
-                        field=t.field("output_step" if out["output_step"] else "t_end"))
-            out["method"] = t.string("method", "BDF", choices=INTEGRATORS)
-            out["rtol"] = t.number("rtol", 1e-6, positive=True)
-            out["atol"] = t.number("atol", 1e-8, positive=True)
-            out["max_step"] = t.number("max_step", None, positive=True) or float("inf")
-            out["step"] = t.number("step", None, positive=True)
-            for key in ("max_step", "step"):
-                if out[key] is not None and not out["t_end"] / out[key] <= MAX_STEPS:
-                    raise t.error(key, f"asks for {out['t_end'] / out[key]:.3g} integration steps (t_end / {key}), "
-                                       f"more than {MAX_STEPS:g}")
-            out["spectral_radius"] = t.number("spectral_radius", None)
-            if out["method"] != "generalized-alpha" and (out["step"] is not None or out["spectral_radius"] is not None):
-                raise t.error("step" if out["step"] is not None else "spectral_radius",
-                              "belongs to method = \"generalized-alpha\" (fixed step [s], spectral radius in [0, 1])")
-            if out["spectral_radius"] is not None and not 0.0 <= out["spectral_radius"] <= 1.0:
-                raise t.error("spectral_radius", f"must lie in [0, 1], got {out['spectral_radius']}")
-            out["until_rest"] = t.number("until_rest", None, positive=True)
-            out["final_static"] = t.boolean("final_static", False)
-            out["project"] = t.boolean("project", True)
-        t.finish()
-        done.add(nm)
-        checked.append(out)
-    doc.analyses = checked
-    for k, o in enumerate(doc.outputs):
-        t = Table(o, doc.path, f"outputs[{k}]")
-        t.string("name", None)
-        typ = t.string("type", choices=OUTPUT_TYPES)
-        _check_output(t, typ, seen)
-        for key in ("marker", "markers", "joint", "body", "node", "force", "nodes"):
-            t.raw(key, None)
-        t.finish()
+    return seen
+
+
+def _check_analysis(t: Table, doc: SystemDoc, seen: dict, done: set) -> dict:
+    """One [[analyses]] entry with its defaults: name, type, ``from`` (an earlier analysis of
+    ``done``), ``remove`` (names of ``seen`` force elements or joints), ``set``, and the settings
+    of its type."""
+    nm = t.string("name")
+    typ = t.string("type", choices=ANALYSIS_TYPES)
+    frm = t.string("from", None)
+    if frm is not None and frm not in done:
+        raise t.error("from", f"must name an earlier analysis, got {short(frm)}" +
+                      (f" (earlier: {listing(sorted(done))})" if done else ""))
+    rem = t.raw("remove", [])
+    if not isinstance(rem, list) or not all(isinstance(r, str) for r in rem):
+        raise t.error("remove", f"must be a list of force element or joint names, got {short(rem)}")
+    for r in rem:
+        if r not in seen["forces"] and r not in seen["joints"]:
+            raise t.error("remove", f"names no force element or joint: {short(r)}")
+    setv = t.raw("set", {})
+    if not isinstance(setv, dict):
+        raise t.error("set", "must be a table of dotted fields, e.g. {\"joints.A.drive.angle\" = 1.0}")
+    out = {"name": nm, "type": typ, "from": frm, "remove": rem, "set": setv}
+    if typ == "static":
+        _check_static(t, out)
+    else:
+        _check_dynamic(t, out, doc)
+    return out
+
+
+def _check_static(t: Table, out: dict) -> None:
+    """The Newton settings of a static analysis into ``out``: load_steps, tol, maxiter."""
+    out["load_steps"] = t.number("load_steps", 1, integer=True, positive=True)
+    out["tol"] = t.number("tol", 1e-10, positive=True)
+    out["maxiter"] = t.number("maxiter", 40, integer=True, positive=True)
+    for key, cap in (("load_steps", MAX_LOAD_STEPS), ("maxiter", MAX_NEWTON_ITERATIONS)):
+        if out[key] > cap:
+            raise t.error(key, f"must be at most {cap}, got {short(out[key])}")
+
+
+def _check_dynamic(t: Table, out: dict, doc: SystemDoc) -> None:
+    """The settings of a dynamic analysis into ``out``: t_end [s], output_step [s], the method and
+    the options the file gives it (checked by the method), until_rest [J], final_static, project."""
+    out["t_end"] = t.number("t_end", positive=True)
+    if out["t_end"] < MIN_T_END:
+        raise t.error("t_end", f"must be at least {MIN_T_END:g} s, got {out['t_end']!r}")
+    out["output_step"] = t.number("output_step", None, positive=True)
+    dt = out["output_step"] or out["t_end"] / 200.0
+    check_count(out["t_end"] / dt + 1, "output_samples", file=str(doc.path),
+                field=t.field("output_step" if out["output_step"] else "t_end"))
+    out["method"] = t.string("method", "BDF", choices=tuple(METHODS))
+    out["rtol"] = t.number("rtol", 1e-6, positive=True)
+    out["atol"] = t.number("atol", 1e-8, positive=True)
+    out["max_step"] = t.number("max_step", None, positive=True) or float("inf")
+    out["step"] = t.number("step", None, positive=True)
+    for key in ("max_step", "step"):
+        if out[key] is not None and not out["t_end"] / out[key] <= MAX_STEPS:
+            raise t.error(key, f"asks for {out['t_end'] / out[key]:.3g} integration steps (t_end / {key}), "
+                               f"more than {MAX_STEPS:g}")
+    out["spectral_radius"] = t.number("spectral_radius", None)
+    out["until_rest"] = t.number("until_rest", None, positive=True)
+    out["final_static"] = t.boolean("final_static", False)
+    out["project"] = t.boolean("project", True)
+    # the options this file gives, checked by the method (mbs.integrators); the others take its defaults
+    out["options"] = {k: out[k] for k in ("rtol", "atol", "max_step", "step", "spectral_radius", "project")
+                      if k in t}
+    check_options(out["method"], out["options"], file=str(doc.path), where=t.path)
 
 
 # what each output type needs: key -> the [[...]] whose names it refers to (None: a marker or node)
@@ -312,7 +303,7 @@ def _check_output(t: Table, typ: str, seen: dict) -> None:
         t.string(key)
         if section is not None and v not in seen[section]:
             raise t.error(key, f"names no entry of [[{section}]]: {short(v)} "
-                               f"(defined: {_listing(sorted(seen[section]))})")
+                               f"(defined: {listing(sorted(seen[section]))})")
 
 
 # ------------------------------------------------------------------------------------------
@@ -335,297 +326,20 @@ def _apply_set(data: dict, setv: dict, file: str, field: str):
         tgt[parts[-1]] = value
 
 
-def _rotation(t: Table, prefix: str = "") -> np.ndarray:
-    """A rotation from ``rotation`` (rotation vector [rad] or 3x3 matrix with the axes as columns),
-    ``angle`` (about z [rad]) or ``angle_deg`` (about z [deg])."""
-    keys = [k for k in ("rotation", "angle", "angle_deg") if k in t]
-    if len(keys) > 1:
-        raise t.error(keys[1], f"conflicts with {keys[0]}: give one of rotation, angle, angle_deg")
-    if "rotation" in t:
-        v = t.raw("rotation")
-        a = number_array(v, ((3,), (3, 3)))
-        if a is not None and a.shape == (3,):
-            if not np.isfinite(np.linalg.norm(a)):
-                raise t.error("rotation", f"must be a rotation vector of finite length [rad], got {short(v)}")
-            return matrix_from_rotvec(a)
-        if a is not None and a.shape == (3, 3):
-            if not np.abs(a.T @ a - np.eye(3)).max() <= 1e-9 or not np.linalg.det(a) > 0:
-                raise t.error("rotation", "must be a rotation matrix (orthonormal, det +1)")
-            return a
-        raise t.error("rotation", f"must be a rotation vector [rx, ry, rz] [rad] or a 3x3 matrix of finite numbers "
-                                  f"of magnitude at most {MAX_ABS:g}, got {short(v)}")
-    if "angle" in t:
-        return matrix_from_rotvec([0.0, 0.0, t.number("angle")])
-    if "angle_deg" in t:
-        return matrix_from_rotvec([0.0, 0.0, np.radians(t.number("angle_deg"))])
-    return np.eye(3)
-
-
 def build_system(doc: SystemDoc, *, remove=(), set_values: dict | None = None, field: str = "analyses") -> BuiltSystem:
     """The System of a document, with ``remove`` (force/joint names) taken out and ``set_values``
-    applied (dotted fields)."""
-    from .sid_adapter import load_sid_body
-
+    applied (dotted fields). Each item type is built by its function in ``mbs.system_items``, in
+    the order of the file: bodies, ground markers, joints, forces, the markers outputs name."""
     data = copy.deepcopy(doc.data)
     file = str(doc.path)
     if set_values:
         _apply_set(data, set_values, file, field)
-    bodies, body_index, markers_decl = [], {}, {}
-    for k, b in enumerate(data.get("bodies", [])):
-        t = Table(b, file, f"bodies[{k}]")
-        name = t.string("name")
-        typ = t.string("type", choices=BODY_TYPES)
-        if typ == "rigid":
-            mass = t.number("mass", positive=True)
-            com = t.vector("com", 3, [0.0, 0.0, 0.0])
-            iv = t.raw("inertia")
-            ia = number_array(iv, ((3,), (6,), (3, 3)))
-            if ia is None:
-                raise t.error("inertia", "must be 3 principal values, 6 values [xx, yy, zz, xy, yz, zx] or a 3x3 "
-                                         f"list of finite numbers of magnitude at most {MAX_ABS:g} [kg m^2], "
-                                         f"got {short(iv)}")
-            inertia = inertia_matrix(ia)
-            about = t.string("inertia_about", "com", choices=("com", "origin"))
-            pts = t.raw("points", {})
-            if not isinstance(pts, dict):
-                raise t.error("points", "must be a table label = [x, y, z]")
-            check_count(len(pts), "nodes", file=file, field=t.field("points"))
-            _labels(t, "points", pts)
-            if "origin" in pts:
-                raise t.error("points", "label 'origin' is reserved for the body frame origin")
-            points = {}
-            for lab, pv in pts.items():
-                pa = number_array(pv, ((3,),))
-                if pa is None:
-                    raise t.error(f"points.{lab}", f"must be [x, y, z] of finite numbers of magnitude at most "
-                                                   f"{MAX_ABS:g} [m], got {short(pv)}")
-                points[lab] = pa
-            bd = rigid_body_data(name, mass, com, inertia, about=about, nodes=points)
-            if not (np.all(np.isfinite(bd.J0)) and np.all(np.isfinite(bd.mdCM0))):
-                raise t.error(None, "mass, com and inertia give a non-finite inertia about the body origin "
-                                    "(values too large: the products overflow)")
-            if np.linalg.eigvalsh(bd.J0).min() < -1e-12 * max(1.0, np.abs(bd.J0).max()):
-                raise t.error("inertia", "is not positive semi-definite")
-        else:
-            sp = _sid_path(doc, t)
-            bd = load_sid_body(sp, name)
-            zeta = t.number("damping_ratio", 0.0, nonnegative=True)
-            ray = t.vector("rayleigh", 2, [0.0, 0.0])
-            if zeta or any(ray):
-                bd = copy.copy(bd)
-                d = np.diag(bd.Me)
-                w = np.sqrt(np.maximum(np.diag(bd.Ke), 0.0) / d)
-                bd.De = bd.De + np.diag(2 * zeta * w * d) + ray[0] * bd.Me + ray[1] * bd.Ke
-            if not doc.stiffening:
-                bd = bd.without_stiffening()
-        R0 = _rotation(t)
-        pos = np.array(t.vector("position", 3, [0.0, 0.0, 0.0]))
-        vel = np.array(t.vector("velocity", 3, [0.0, 0.0, 0.0]))
-        w_in = np.array(t.vector("angular_velocity", 3, [0.0, 0.0, 0.0]))
-        q = np.zeros(bd.nq)
-        qd = np.zeros(bd.nq)
-        if bd.nq:
-            q = np.array(t.vector("q", bd.nq, [0.0] * bd.nq))
-            qd = np.array(t.vector("qdot", bd.nq, [0.0] * bd.nq))
-        from .rotations import quat_from_matrix
-
-        x0 = np.concatenate([pos, quat_from_matrix(R0), q])
-        u0 = np.concatenate([vel, R0.T @ w_in, qd])
-        mk = t.raw("markers", {})
-        if not isinstance(mk, dict):
-            raise t.error("markers", "must be a table label = { node = ... }")
-        _labels(t, "markers", mk)
-        markers_decl[name] = (mk, f"bodies[{k}].markers", bd)
-        t.finish()
-        body_index[name] = len(bodies)
-        bodies.append(BodyInSystem(bd, x0, u0))
-    gt = Table(data.get("ground", {}), file, "ground")
-    gmk = gt.raw("markers", {})
-    if not isinstance(gmk, dict):
-        raise gt.error("markers", f"must be a table of named markers, got {short(gmk)}")
-    _labels(gt, "markers", gmk)
-    gt.finish()
-    markers: list[Marker] = []
-    marker_index: dict = {}
-
-    def marker(ref, fieldname):
-        if not isinstance(ref, str) or "." not in ref or not ref.isprintable() or len(ref) > 2 * MAX_NAME_CHARS + 1:
-            raise InputError(f"must name a marker as 'body.marker' (or 'ground.marker'), got {short(ref)}", file=file,
-                             field=fieldname)
-        if ref in marker_index:
-            return marker_index[ref]
-        bname, mname = ref.split(".", 1)
-        if bname == "ground":
-            decl = gmk.get(mname)
-            if decl is None:
-                raise InputError(f"names ground marker {short(mname, 40)}, which [ground.markers] does not define "
-                                 f"(defined: {_listing(list(gmk))})", file=file, field=fieldname)
-            mt = Table(decl, file, f"ground.markers.{mname}")
-            node = NodeData.rigid(mname, mt.vector("position", 3, [0.0, 0.0, 0.0]))
-            rot = _rotation(mt)
-            mt.finish()
-            body = -1
-        else:
-            if bname not in body_index:
-                raise InputError(f"names body {short(bname, 40)}, which is not defined "
-                                 f"(bodies: {_listing(list(body_index))})", file=file, field=fieldname)
-            body = body_index[bname]
-            mk, mfield, bd = markers_decl[bname]
-            if mname in mk:
-                mt = Table(mk[mname], file, f"{mfield}.{mname}")
-                if "node" in mt and "position" in mt:
-                    raise mt.error("position", "conflicts with node: a marker sits at a node or at a position")
-                if "position" in mt:
-                    if bd.nq:
-                        raise mt.error("position", "a marker on a flexible body must sit at a SID node (node = ...)")
-                    node = NodeData.rigid(mname, mt.vector("position", 3))
-                else:
-                    lab = mt.raw("node")
-                    if isinstance(lab, bool) or not isinstance(lab, (str, int)):
-                        raise mt.error("node", f"must be a node label, got {short(lab)}")
-                    lab = str(lab)
-                    node = _node(bd, lab, file, f"{mfield}.{mname}.node")
-                rot = _rotation(mt)
-                mt.finish()
-            else:
-                node = _node(bd, mname, file, fieldname)
-                rot = np.eye(3)
-        marker_index[ref] = len(markers)
-        markers.append(Marker(ref, body, node, rot))
-        return marker_index[ref]
-
-    def marker_pair(t: Table, what: str) -> tuple[int, int]:
-        """The two markers named by ``t``'s ``markers`` entry."""
-        mlist = t.raw("markers")
-        if not (isinstance(mlist, list) and len(mlist) == 2):
-            raise t.error("markers", f"must be {what}, got {short(mlist)}")
-        return marker(mlist[0], t.field("markers") + "[0]"), marker(mlist[1], t.field("markers") + "[1]")
-
-    joints, joint_index = [], {}
-    for k, j in enumerate(data.get("joints", [])):
-        t = Table(j, file, f"joints[{k}]")
-        name = t.string("name")
-        typ = t.string("type", choices=JOINT_TYPES)
-        if name in remove:
-            continue
-        i, jj = marker_pair(t, "[base, follower] marker names")
-        if markers[i].body == markers[jj].body:
-            raise t.error("markers", "joins a body to itself")
-        axis = np.array(t.vector("axis", 3, [1.0, 0.0, 0.0] if typ == "prismatic" else [0.0, 0.0, 1.0]))
-        if not np.linalg.norm(axis) > 0 or not np.isfinite(np.linalg.norm(axis)):
-            raise t.error("axis", f"must be a non-zero vector of finite length, got {short(list(axis))}")
-        drive = None
-        if "drive" in t:
-            if typ != "revolute":
-                raise t.error("drive", "is only for revolute joints")
-            dt = t.table("drive")
-            kind = dt.string("type", choices=DRIVE_TYPES)
-            if kind == "angle":
-                drive = Drive("angle", angle0=dt.number("angle"))
-            elif kind == "angular_velocity":
-                drive = Drive("angular_velocity", angle0=dt.number("angle0", 0.0), omega=dt.number("omega"))
-            elif kind == "spinup":
-                drive = Drive("spinup", angle0=dt.number("angle0", 0.0), omega=dt.number("omega"),
-                              ramp_time=dt.number("ramp_time", positive=True))
-            else:
-                drive = Drive("smooth_angle", angle0=dt.number("angle0", 0.0), angle1=dt.number("angle1"),
-                              ramp_time=dt.number("ramp_time", positive=True))
-            dt.finish()
-        t.finish()
-        joint_index[name] = len(joints)
-        joints.append(Joint(name, typ, i, jj, axis, drive))
-    forces, force_index = [], {}
-    for k, f in enumerate(data.get("forces", [])):
-        t = Table(f, file, f"forces[{k}]")
-        name = t.string("name")
-        typ = t.string("type", choices=FORCE_TYPES)
-        if name in remove:
-            continue
-        fe = ForceElement(name, typ)
-        if typ == "spring_damper":
-            fe.i, fe.j = marker_pair(t, "two marker names")
-            fe.stiffness = t.number("stiffness", 0.0, nonnegative=True)
-            fe.damping = t.number("damping", 0.0, nonnegative=True)
-            fe.length = t.number("length", 0.0, nonnegative=True)
-            fe.preload = t.number("preload", 0.0)
-        elif typ in ("rotational_spring_damper", "friction"):
-            jn = t.string("joint")
-            if jn not in joint_index:
-                raise t.error("joint", f"names no joint of the system: {short(jn)}"
-                              + (" (removed)" if jn in remove else ""))
-            jt = joints[joint_index[jn]]
-            want = "revolute" if typ == "rotational_spring_damper" else "prismatic"
-            if jt.type != want:
-                raise t.error("joint", f"must be a {want} joint, {jn!r} is {jt.type}")
-            fe.i, fe.j, fe.axis, fe.joint = jt.i, jt.j, jt.axis, joint_index[jn]
-            if typ == "rotational_spring_damper":
-                fe.stiffness = t.number("stiffness", 0.0, nonnegative=True)
-                fe.damping = t.number("damping", 0.0, nonnegative=True)
-                fe.length = t.number("angle0", 0.0)
-                fe.preload = t.number("preload", 0.0)
-            else:
-                fe.coefficient = t.number("coefficient", nonnegative=True)
-                fe.velocity_scale = t.number("velocity_scale", 1e-3, positive=True)
-        else:
-            fe.i = marker(t.string("marker"), t.field("marker"))
-            fe.force = np.array(t.vector("force", 3, [0.0, 0.0, 0.0]))
-            fe.torque = np.array(t.vector("torque", 3, [0.0, 0.0, 0.0]))
-            fe.frame = t.string("frame", "inertial", choices=("inertial", "marker"))
-        t.finish()
-        force_index[name] = len(forces)
-        forces.append(fe)
-    # markers named by outputs
-    for k, o in enumerate(doc.outputs):
-        for key in ("marker",):
-            if o.get(key) is not None:
-                marker(o[key], f"outputs[{k}].{key}")
-        for ref in o.get("markers", None) or []:
-            marker(ref, f"outputs[{k}].markers")
-    system = System(doc.name, bodies, markers, joints, forces, gravity=doc.gravity,
+    bodies, body_index, markers_decl = system_items.bodies(doc, data)
+    markers = system_items.MarkerTable(file, system_items.ground_markers(data, file), body_index, markers_decl)
+    joints, joint_index = system_items.joints(data, file, markers, remove)
+    forces, force_index = system_items.forces(data, file, markers, joints, joint_index, remove)
+    system_items.output_markers(doc.outputs, markers)
+    system = System(doc.name, bodies, markers.markers, joints, forces, gravity=doc.gravity,
                     node_rotation=doc.node_rotation)
-    # rows of the prismatic joints' normal reactions for friction
-    for fe in forces:
-        if fe.type == "friction":
-            r0 = system.joints.row0[fe.joint]
-            fe.normal_rows = np.array([r0, r0 + 1])
-    return BuiltSystem(system, doc, body_index, marker_index, joint_index, force_index, list(remove))
-
-
-def _sid_path(doc: SystemDoc, t: Table) -> Path:
-    """The SID file of a flexible body: ``sid = "file"`` (relative to the system file) or
-    ``sid = { model = ..., modeset = ..., overrides = {...} }`` made by the document's resolver."""
-    sid = t.raw("sid")
-    if isinstance(sid, dict):
-        st = Table(sid, str(doc.path), t.field("sid"))
-        spec = {"model": st.string("model"), "modeset": st.string("modeset")}
-        ov = st.raw("overrides", {})
-        if not isinstance(ov, dict) or not all(isinstance(v, (int, float, str, bool, list)) for v in ov.values()):
-            raise st.error("overrides", f"must be a table of dotted model fields and values, got {short(ov)}")
-        spec["overrides"] = ov
-        st.finish()
-        for key in ("model", "modeset"):
-            v = spec[key]
-            if not v or not v.isprintable() or len(v) > 1000:
-                raise st.error(key, "must be a file or the name of a shipped one (printable text of 1 to 1000 "
-                                    f"characters), got {short(v)}")
-        if doc.sid_resolver is None:
-            raise t.error("sid", f"names a SID by model {spec['model']!r} and mode set {spec['modeset']!r}, which "
-                                 "only a caller that reduces can make (flexsid run does); give a SID file instead")
-        sp = Path(doc.sid_resolver(spec, base=doc.folder, file=str(doc.path), field=t.field("sid")))
-    elif isinstance(sid, str):
-        sp = Path(sid)
-        if not sp.is_absolute():
-            sp = doc.folder / sp
-    else:
-        raise t.error("sid", "must be a SID file (a string) or a table { model = ..., modeset = ... }, "
-                             f"got {short(sid)}")
-    if not sp.is_file():
-        raise t.error("sid", f"SID file not found: {sp}")
-    return sp
-
-
-def _node(bd, label, file, fieldname):
-    if label in bd.nodes:
-        return bd.nodes[label]
-    raise InputError(f"names node {short(label, 40)} of body {bd.name!r}, which has none such "
-                     f"(nodes: {_listing(list(bd.nodes))})", file=file, field=fieldname)
+    system_items.friction_rows(system, forces)
+    return BuiltSystem(system, doc, body_index, markers.by_name, joint_index, force_index, list(remove))

@@ -65,12 +65,14 @@ def write_system(text: str, name: str = "system") -> Path:
 
 
 def run_file(path, overrides: dict | None = None, analysis: str | None = None, stiffening: bool | None = None,
-             time_series: bool = True):
+             time_series: bool = True) -> dict:
+    """Run a system file's analyses: name -> its record with the final state, as ``flexsid run``
+    writes them (``mbs.run_result.RunResult.records``)."""
     from mbs.runner import run_analyses
     from mbs.system_file import load_system_file
 
     doc = load_system_file(path, overrides or {}, stiffening=stiffening)
-    return run_analyses(doc, analysis, progress=False, time_series=time_series)
+    return run_analyses(doc, analysis, progress=False, time_series=time_series).records()
 
 
 def crossing_times(t, y, level: float = 0.0):

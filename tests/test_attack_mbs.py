@@ -257,10 +257,10 @@ def test_overflowing_products_found_at_the_start(tmp_path, monkeypatch, capsys, 
     """With the magnitude bound of the schema lifted, numbers whose products overflow are still refused
     before anything runs: the initial state's masses, forces, positions and energy must be finite."""
     import flexsid.schema
-    import mbs.system_file
+    import mbs.system_values
 
     monkeypatch.setattr(flexsid.schema, "MAX_ABS", float("inf"), raising=False)
-    monkeypatch.setattr(mbs.system_file, "MAX_ABS", float("inf"))
+    monkeypatch.setattr(mbs.system_values, "MAX_ABS", float("inf"))
     text, args, code, fragments, env = _unpack(next(c for c in CASES if c[0] == cid))
     rc, out, err = _in_process(tmp_path, monkeypatch, capsys, text, args, env)
     _check(rc, err, 1, ("not finite",))

@@ -16,6 +16,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from mbs.run_result import AnalysisResult, RunResult
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -203,7 +205,7 @@ def test_run_plot_draws_the_bent_beam(tmp_path, fields):
     from mbs.plots import configuration_figure, plot_configurations
 
     res = _static_run(tmp_path, "paper_beam", "T2", "1", "3", -2.0, fields=fields)
-    tip = np.array(res["loaded"]["final"]["outputs"]["tip"])
+    tip = np.array(res.analyses["loaded"].record["final"]["outputs"]["tip"])
     assert tip[1] < -0.05  # a visible deflection
     fig = configuration_figure(res, "fig")
     ax = fig.axes[0]
@@ -230,7 +232,7 @@ def test_run_plot_of_a_2d_body_places_its_mesh_by_the_body_origin(tmp_path):
     from mbs.plots import configuration_figure
 
     res = _static_run(tmp_path, "l_bracket", "tangent_n_plus_interface", "root", "tip", -300.0)
-    tip = np.array(res["loaded"]["final"]["outputs"]["tip"])
+    tip = np.array(res.analyses["loaded"].record["final"]["outputs"]["tip"])
     # true scale: the rigid tip face drawn is centred on the computed tip (0.275, 0.175 + v) m
     ax = configuration_figure(res, "").axes[0]
     P = np.unique(np.vstack([s for c in ax.collections if isinstance(c, LineCollection) for s in c.get_segments()]),
@@ -277,7 +279,8 @@ def _fake_results():
              {"name": "f", "type": "internal_forces"}]
     built = SimpleNamespace(doc=SimpleNamespace(outputs=specs))
     ts = {"t": t.tolist(), "columns": {k: np.asarray(v).tolist() for k, v in cols.items()}}
-    return {"static": {"type": "static"}, "swing": {"type": "dynamic", "time_series": ts, "_built": built}}
+    return RunResult({"static": AnalysisResult("static", {"type": "static"}),
+                      "swing": AnalysisResult("swing", {"type": "dynamic", "time_series": ts}, built)})
 
 
 EXPECTED_UNITS = {"tip": {"m"}, "ang": {"rad"}, "rx": {"N", "N m"}, "q": {"kg^1/2 m", "rad"}, "e": {"J"},
@@ -327,7 +330,7 @@ def test_histories_choice_of_outputs_and_unknown_name(tmp_path):
     msg = str(exc.value)
     assert "--plot-outputs" in msg and "'nosuch'" in msg and "available: tip, ang, rx, q, e, sp, f" in msg
     assert not (tmp_path / "h.png").exists()
-    assert plot_histories({"s": {"type": "static"}}, tmp_path / "none.png") is False
+    assert plot_histories(RunResult({"s": AnalysisResult("s", {"type": "static"})}), tmp_path / "none.png") is False
 
 
 def test_histories_of_a_run(tmp_path):
@@ -346,7 +349,7 @@ def test_histories_of_a_run(tmp_path):
     panels = _history_panels(history_figure(res))
     assert [ax.get_label()[8:] for ax in panels] == names  # every output of the file
     assert all(ax.get_xlabel() == "t [s]" and "[" in ax.get_ylabel() for ax in panels)
-    assert res["swing"]["final"]["units"]["tip"] == {"x": "m", "y": "m", "z": "m"}
+    assert res.analyses["swing"].record["final"]["units"]["tip"] == {"x": "m", "y": "m", "z": "m"}
     png = tmp_path / "h.png"
     assert plot_histories(res, png, outputs=["tip"])
     ink = (mpimg.imread(png)[..., :3] < 0.9).any(axis=2)

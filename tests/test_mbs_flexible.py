@@ -247,7 +247,7 @@ def test_torque_through_a_bracket_at_a_deformed_node(node_rotation):
     M = 0.25 * EI / 2.0
     doc = load_system_file(write_system(BRACKET_TORQUE, "bracket_torque"), {"sid": str(sid), "moment": M},
                            node_rotation=node_rotation)
-    out = run_analyses(doc, progress=False)["loaded"]["final"]["outputs"]
+    out = run_analyses(doc, progress=False).analyses["loaded"].record["final"]["outputs"]
     th = out["tip"]["theta"][2]
     if node_rotation == "exponential":
         assert th == pytest.approx(0.25, rel=1e-9)

@@ -22,7 +22,7 @@ def _run(path, overrides=None, analysis=None):
     from mbs.runner import run_analyses
     from mbs.system_file import load_system_file
 
-    return run_analyses(load_system_file(path, overrides or {}), analysis, progress=False)
+    return run_analyses(load_system_file(path, overrides or {}), analysis, progress=False).records()
 
 
 @pytest.mark.parametrize("mass, length", [(2.0, 1.0), (3.0, 0.8)])
@@ -229,9 +229,7 @@ set = {"bodies.rod.angle_deg" = -80.0}
 def test_the_other_side_by_damped_dynamics_or_by_the_initial_angle(tmp_path):
     """From 80 deg (where the static analysis finds the top), a damped swing settles at the bottom: its
     final static and a static analysis 'from' it are stable; so is a static one whose initial angle is set
-    to -80 deg. The keys reach the JSON of runner.public."""
-    from mbs.runner import public
-
+    to -80 deg. The keys reach the JSON records (RunResult.records)."""
     p = tmp_path / "damped.toml"
     p.write_text(DAMPED)
     res = _run(p, {"angle0_deg": 80.0})
@@ -241,7 +239,7 @@ def test_the_other_side_by_damped_dynamics_or_by_the_initial_angle(tmp_path):
     for name in ("rest", "moved"):
         assert res[name]["stable"] is True, name
         assert res[name]["final"]["outputs"]["rod_angle"]["alpha3"] == pytest.approx(-np.pi / 2, abs=1e-8)
-    out = json.loads(json.dumps(public(res)))
+    out = json.loads(json.dumps(res))
     for k in KEYS:
         assert k in out["hanging"] and k in out["rest"] and k in out["settle"]["final_static"], k
     assert out["hanging"]["negative_eigenvalues"] == 1 and out["rest"]["negative_eigenvalues"] == 0
@@ -263,18 +261,18 @@ def test_command_line_warns_in_one_line_and_writes_the_keys(tmp_path):
 
 def test_dynamic_progress_bar_through_the_console(monkeypatch, capsys):
     """simulate's bar: forced on by FLEXSID_PROGRESS=1 (progress=None), never with progress=False."""
-    from mbs.dynamics import simulate
+    from mbs.dynamics import Sampling, simulate
     from mbs.statics import assemble
     from mbs.system_file import build_system, load_system_file
 
     sysm = build_system(load_system_file(PENDULUM)).system
     x, u = assemble(sysm, 0.0)
     monkeypatch.setenv("FLEXSID_PROGRESS", "1")
-    simulate(sysm, 0.2, x0=x, u0=u, method="DOP853", output_step=0.1, progress=None)
+    simulate(sysm, 0.2, x0=x, u0=u, method="DOP853", sampling=Sampling(step=0.1, progress=None))
     err = capsys.readouterr().err
     assert "pendulum_rigid" in err and "s(sim)" not in err and "/0.2 s" in err, err
-    simulate(sysm, 0.2, x0=x, u0=u, method="DOP853", output_step=0.1, progress=False)
+    simulate(sysm, 0.2, x0=x, u0=u, method="DOP853", sampling=Sampling(step=0.1, progress=False))
     assert capsys.readouterr().err == ""
     monkeypatch.setenv("FLEXSID_PROGRESS", "0")
-    simulate(sysm, 0.2, x0=x, u0=u, method="DOP853", output_step=0.1, progress=None)
+    simulate(sysm, 0.2, x0=x, u0=u, method="DOP853", sampling=Sampling(step=0.1, progress=None))
     assert capsys.readouterr().err == ""

@@ -170,7 +170,7 @@ def run(args) -> int:
     from flexsid.paths import resolve_data_file
     from flexsid.shipped_sids import SidResolver
     from mbs.parameters import parse_overrides
-    from mbs.runner import analyses_to_run, public, run_analyses
+    from mbs.runner import analyses_to_run, run_analyses
     from mbs.system_file import load_system_file
 
     t0 = time.perf_counter()
@@ -195,19 +195,20 @@ def run(args) -> int:
     failure = None
     try:
         try:
-            results = run_analyses(doc, args.analysis, progress=show, on_done=done)
+            run_result = run_analyses(doc, args.analysis, progress=show, on_done=done)
         finally:
             bar.close()
     except (FlexsidError, KeyboardInterrupt, MemoryError, RecursionError) as exc:
         if not hasattr(exc, "results"):  # stopped before any analysis ran: nothing to keep
             raise
-        failure, results = exc, exc.results  # keep and write what was finished (and the stopped run's samples)
-        stopped = list(results)[-1]
-        _print_result(stopped, results[stopped], types)
+        failure, run_result = exc, exc.results  # keep and write what was finished (and the stopped run's samples)
+        stopped = list(run_result.analyses)[-1]
+        _print_result(stopped, run_result.analyses[stopped].record, types)
+    results = run_result.records()
     status = "finished" if failure is None else results[list(results)[-1]]["status"]
     out = {"system": doc.name, "system_file": str(path), "parameters": doc.params,
            "geometric_stiffening": doc.stiffening, "status": status,
-           "not_run": [n for n in todo if n not in results], "analyses": public(results),
+           "not_run": [n for n in todo if n not in results], "analyses": results,
            "wall_time_s": time.perf_counter() - t0}
     if args.json:
         write_json(args.json, out)
@@ -223,11 +224,11 @@ def run(args) -> int:
     if args.plot and not isinstance(failure, KeyboardInterrupt):
         from mbs.plots import plot_configurations, plot_histories
 
-        plot_configurations(results, args.plot, title=doc.name)
+        plot_configurations(run_result, args.plot, title=doc.name)
         console.wrote(args.plot, "configurations (PNG)")
         p = Path(args.plot)
         hist = p.with_name(p.stem + "_history" + (p.suffix or ".png"))
-        if plot_histories(results, hist, outputs=plot_outputs, title=doc.name):
+        if plot_histories(run_result, hist, outputs=plot_outputs, title=doc.name):
             console.wrote(hist, "time histories (PNG)")
     if failure is not None:
         raise failure

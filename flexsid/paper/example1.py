@@ -173,8 +173,7 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
     analysis = "configuration_I" if config == "I" else {"dynamic": "configuration_II", "static":
                                                         "configuration_II_static",
                                                         "hanging": "configuration_II_hanging"}[route]
-    results = run_analyses(doc, analysis, progress=False, time_series=history)
-    res = results[analysis]
+    res = run_analyses(doc, analysis, progress=False, time_series=history).analyses[analysis].record
     fin = res["final"]
     out = fin["outputs"]
     bodies = fin["bodies"]

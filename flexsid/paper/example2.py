@@ -186,7 +186,7 @@ def run_case(model: str, config: str, params: dict | None = None, *, stiffening:
     t0 = time.perf_counter()
     doc, E = load_doc(model, params, stiffening=stiffening, node_rotation=node_rotation)
     params.pop("youngs_modulus", None)
-    res = run_analyses(doc, "equilibrium", progress=False)["equilibrium"]
+    res = run_analyses(doc, "equilibrium", progress=False).analyses["equilibrium"].record
     fin = res["final"]
     out, bodies = fin["outputs"], fin["bodies"]
     nodes = NODES[model]
@@ -309,12 +309,13 @@ def run_motion(model: str = "ref", params: dict | None = None, *, shapes_at=None
 
     error = None
     try:
-        res = run_analyses(doc, "motion", progress=False)
+        run = run_analyses(doc, "motion", progress=False)
     except IntegrationFailed as exc:
-        if not partial or "time_series" not in exc.results.get("motion", {}):
+        stopped = exc.results.analyses.get("motion")
+        if not partial or stopped is None or "time_series" not in stopped.record:
             raise
-        res, error = exc.results, exc.message
-    mo = res["motion"]
+        run, error = exc.results, exc.message
+    mo = run.analyses["motion"].record
     ts = mo["time_series"]
     c = ts["columns"]
     t = np.asarray(ts["t"], float)
@@ -368,10 +369,10 @@ def reaction_work(model: str = "A", t_end: float = 6.0, params: dict | None = No
     doc.outputs = []
     next(a for a in doc.analyses if a["name"] == "motion")["t_end"] = float(t_end)
     try:
-        mo = run_analyses(doc, "motion", progress=False, time_series=False)["motion"]
+        mo = run_analyses(doc, "motion", progress=False, time_series=False).analyses["motion"]
     except IntegrationFailed as exc:
-        mo = exc.results["motion"]
-    dr, sysm = mo["_dynamic"], mo["_built"].system
+        mo = exc.results.analyses["motion"]
+    dr, sysm = mo.dynamic, mo.built.system
     p_react, p_damp = [], []
     for t, xx, uu, ll in zip(dr.t, dr.x, dr.u, dr.lam):
         ev = sysm.evaluate(float(t), xx, uu, lam=ll)
