@@ -1,29 +1,10 @@
 """Comparing mode sets (the paper's section 2.4 as a tool): frequencies, MAC, static Ritz solutions
 and their internal forces against the full FE model and against the boundary values of eq. (7).
 
-For each mode set, under the support of its frame (chord: simply supported, tangent: cantilever,
-Buckens: free with inertia relief):
-
-- reduced frequencies: Ritz values of K, M on the set's span with the frame's rigid modes
-  removed, matched to the FE modes of the same support by the MAC;
-- a static load case (``reducer.loadcase``): the Ritz solution q = (X^T K X)^-1 X^T f, u = X q
-  (K with K_G(N) if the load case has prestress), its displacements at the named nodes, and its
-  internal forces F_n(x) = EA w1', L_b(x) = EI w2'' from the modal fields (what the SID's modal
-  stresses give a multibody code), against the FE solution and against the boundary values that
-  the loads imply (the paper's eq. 7): F_n(0) = -F_1^{1,1}, L_b(0) = -L_3^{1,1},
-  F_n(l) = F_1^{k,1}, L_b(l) = L_3^{k,1}, support reactions included.
-
-The reduced modes of a set that mixes eigenmodes and static modes are split (``mode_types``): the
-Ritz modes in the span of the set's eigenmodes are compared with the FE modes; the others, from the
-static modes, have no FE eigenfrequency to compare with and are reported by their Rayleigh quotient
-frequency.
-
-The boundary values assume loads in equilibrium on the free body (its joint forces and weight);
-:func:`equilibrium` measures the remainder, which the frame's supports take as reactions (inertia
-relief in a Buckens frame), and :func:`compare` logs a warning when it exceeds
-:data:`EQUILIBRIUM_RTOL` of the loads.
-
-All sets share one SolverCache (one factorisation per support) and one eigen solve per support.
+Each set under the support of its frame (chord, tangent, Buckens); reduced modes split into those
+of the set's eigenmodes and of its static modes; the load case's out-of-balance measured by
+:func:`equilibrium` (warned above :data:`EQUILIBRIUM_RTOL`); one SolverCache and one eigen solve
+per support for all sets. docs/compare.md states the method and what it prints.
 """
 
 from __future__ import annotations
