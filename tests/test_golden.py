@@ -68,21 +68,36 @@ def test_sid_hashes_of_every_shipped_pair():
         assert str(e.value).splitlines()[0][:200] == first_line
 
 
-def _same_numbers(new: dict, old: dict, rtol: float = 1e-12) -> list[str]:
-    """Keys whose computed value moved by more than rtol (relative to the largest |value| of its unit)."""
-    assert set(new) == set(old), f"entries differ: {sorted(set(new) ^ set(old))[:5]}"
+def _leaves(obj, path=()):
+    """(path, value) of every number and string in a JSON document."""
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _leaves(v, path + (str(k),))
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _leaves(v, path + (str(i),))
+    else:
+        yield path, obj
+
+
+def _same_numbers(new, old, rtol: float = 1e-12) -> list[str]:
+    """Entries whose value moved by more than rtol: relative to the value, or where that is near zero
+    to 1e-3 of the largest value beside it (same parent; a value that is 0 in the paper's table)."""
+    a, b = dict(_leaves(new)), dict(_leaves(old))
+    if set(a) != set(b):
+        return [f"entries differ: {sorted(set(a) ^ set(b))[:5]}"]
     scale: dict = {}
-    for r in old.values():
-        if isinstance(r["computed"], (int, float)):
-            scale[r["unit"]] = max(scale.get(r["unit"], 0.0), abs(r["computed"]))
+    for path, v in b.items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            scale[path[:-1]] = max(scale.get(path[:-1], 0.0), abs(v))
     bad = []
-    for k, r in old.items():
-        a, b = new[k]["computed"], r["computed"]
-        if isinstance(b, (int, float)):
-            if abs(a - b) > rtol * max(abs(b), 1e-3 * scale[r["unit"]]):
-                bad.append(f"{k}: {a!r} != {b!r}")
-        elif a != b:
-            bad.append(f"{k}: {a!r} != {b!r}")
+    for path, v in b.items():
+        w = a[path]
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and isinstance(w, (int, float)):
+            if abs(w - v) > rtol * max(abs(v), 1e-3 * scale[path[:-1]]):
+                bad.append(f"{'/'.join(path)}: {w!r} != {v!r}")
+        elif w != v:
+            bad.append(f"{'/'.join(path)}: {w!r} != {v!r}")
     return bad
 
 
