@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import sys
 
+from flexsid import console
+
 
 def add_arguments(p):
     p.add_argument("pipeline", help="The pipeline file (TOML, see docs/batch.md) or the name of a shipped one "
@@ -30,7 +32,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from flexsid import console
     from reducer.batch import run as run_batch
 
     res = run_batch(args.pipeline, workers=args.workers, scheduler=args.scheduler, resume=args.resume,

@@ -20,6 +20,7 @@ import numpy as np
 from flexsid.atomic import write_json
 from flexsid.console import wrote
 from flexsid.errors import UsageError
+from flexsid.limits import check_count
 
 
 def add_arguments(p):
@@ -47,7 +48,6 @@ def add_arguments(p):
 def stations_arg(text) -> int:
     """``--stations``: a positive integer within the "stations" cap; else a one-line usage error (exit 2)
     or, above the cap, an input error naming the limit and how to raise it."""
-    from flexsid.limits import check_count
 
     try:
         n = int(str(text).strip())

@@ -6,7 +6,7 @@ forces) for the models C7 and ref against the paper's Table 1 and eqs. (10)-(11)
 
 from __future__ import annotations
 
-
+from flexsid.console import progress, say
 from flexsid.errors import UsageError
 
 MAX_COUNT = 20  # the closed forms and the table are read by a person: a screenful of modes
@@ -22,7 +22,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from flexsid.console import progress
     from preprocess.closed_form import axial_frequencies, bending_frequencies
     from preprocess.eigen import solve_modes
     from preprocess.model_file import load_model
@@ -60,7 +59,6 @@ def _example1():
     """The paper's example 1 for C7 (configurations I and II) and the nodal ref (II)."""
     import time
 
-    from flexsid.console import progress, say
     from flexsid.paper.example1 import comparison_rows, paper_values, run_case
 
     print("\nexample 1 (Schwertassek, v. Dombrowski, Wallrapp 1999): beam + bracketed body + spring;")

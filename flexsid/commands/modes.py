@@ -6,6 +6,8 @@ import math
 import time
 
 from flexsid.atomic import write_json
+from flexsid.commands._stages import Stages
+from flexsid.console import wrote
 from flexsid.errors import UsageError
 from flexsid.limits import check_count, check_memory
 
@@ -30,8 +32,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from flexsid.commands._stages import Stages
-    from flexsid.console import wrote
     from preprocess.eigen import beam_check, kind_rule, solve_modes
     from preprocess.interface import describe_ties, ties_lines
     from preprocess.model_file import load_model

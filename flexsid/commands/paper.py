@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from flexsid import console
+from flexsid.atomic import write_json, write_text
 from flexsid.console import say
 from flexsid.errors import UsageError
 
@@ -118,8 +120,6 @@ def run(args) -> int:
     _check_all_flags(args)
     if args.example == "example2":
         return _run_example2(args)
-    from flexsid import console
-    from flexsid.atomic import write_json
     from flexsid.paper import example1 as ex
 
     params = _params(args.param)
@@ -168,7 +168,6 @@ def all_locations(args, name: str) -> tuple[Path, Path | None]:
 def _doc_and_figures(args, name: str, make_figures):
     """The document's path and the figures made by ``make_figures(folder)``, their paths relative to the
     document where they can be."""
-    from flexsid import console
 
     doc, figdir = all_locations(args, name)
     if figdir is None:
@@ -188,8 +187,6 @@ def _doc_and_figures(args, name: str, make_figures):
 def _run_all(args, params) -> int:
     import time
 
-    from flexsid import console
-    from flexsid.atomic import write_json, write_text
     from flexsid.paper import example1 as ex
     from flexsid.paper.example1_doc import document
 
@@ -234,8 +231,6 @@ MOTION_UNITS = {"t": "s", "crank_angle": "rad", "slider_x": "m", "drive_torque":
 def _run_example2(args) -> int:
     """``flexsid paper example2 --model M --config I|II|motion [--param ...] [-o OUT] [--csv OUT] [--plot PNG]``;
     ``--all``: Table 3 against the paper, example2.md and Figures 14-16."""
-    from flexsid import console
-    from flexsid.atomic import write_json
     from flexsid.paper import example2 as ex
 
     params = _params2(args.param)
@@ -297,8 +292,6 @@ def _run_example2(args) -> int:
 def _run_all2(args, params, stiff) -> int:
     import time
 
-    from flexsid import console
-    from flexsid.atomic import write_json, write_text
     from flexsid.paper import example2 as ex
     from flexsid.paper.example2_doc import document, figures, run_all
 
