@@ -18,8 +18,8 @@ import numpy as np
 
 from flexsid import __version__
 from flexsid.errors import InputError
-from flexsid.sid import (CONVENTIONS, GROUP_MODES, GROUP_SECTION_FORCES, GROUP_STIFFENING, SID, Refmod,
-                         write_sid_hdf5)
+from flexsid.sid import CONVENTIONS, GROUP_MODES, GROUP_SECTION_FORCES, GROUP_STIFFENING, SID, Refmod, format_for
+from flexsid.sid import write as write_sid
 from preprocess.eigen import check_direction, kind_rule, kind_scheme
 from preprocess.fe_model import FEModel
 from preprocess.interface import describe_ties
@@ -249,9 +249,27 @@ def _near(A: np.ndarray, B: np.ndarray, rtol: float = 1e-8) -> bool:
 
 def reduce_to_file(model: FEModel, modeset: ModeSet | str | Path, output: str | Path, *, fields: bool = True,
                    stage=None) -> SID:
-    """reduce() and write the SID to ``output`` (HDF5, atomically); returns the SID. ``stage`` as
-    in :func:`reduce`, called with "write" before the file is written."""
+    """reduce() and write the SID to ``output`` atomically; returns the SID.
+
+    Parameters
+    ----------
+    model : FEModel
+        The FE model of the body.
+    modeset : ModeSet, str or Path
+        The mode set (an object, a shipped name or a file).
+    output : str or Path
+        The SID file, in the format its suffix names (:func:`flexsid.sid.format_for`: ``.sid_fem``
+        SID_FEM, ``.vtu`` VTU); any other name is HDF5 (``.sid.h5`` by convention).
+    fields : bool
+        Keep the mesh and the full-field mode shapes in the file.
+    stage : callable, optional
+        As in :func:`reduce`, called with "write" before the file is written.
+    """
     sid = reduce(model, modeset, fields=fields, stage=stage)
     (stage or _no_stage)("write")
-    write_sid_hdf5(sid, output)
+    try:
+        fmt = format_for(output, None, "writer").name
+    except InputError:  # a name that no format claims: HDF5, as flexsid always wrote
+        fmt = "hdf5"
+    write_sid(sid, output, fmt)
     return sid

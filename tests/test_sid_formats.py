@@ -159,6 +159,14 @@ def test_export_from_sid_fem_to_hdf5_and_back_gives_the_same_text(files, tmp_pat
     assert text.read_text() == files["sid_fem"].read_text()
 
 
+def test_reduce_writes_the_format_its_output_suffix_names(files, tmp_path):
+    text, other = tmp_path / "direct.SID_FEM", tmp_path / "direct.bin"
+    assert main(["-q", "reduce", "paper_beam", "--modeset", "T2", "-o", str(text)]) == 0
+    assert main(["-q", "reduce", "paper_beam", "--modeset", "T2", "-o", str(other)]) == 0
+    assert text.read_text() == files["sid_fem"].read_text()  # as exported from the HDF5 file
+    assert sidmod.format_for(other).name == "hdf5"  # a name no format claims: HDF5, as always
+
+
 # ------------------------------------------------------------------------------------------
 # the round trip and what SID_FEM keeps
 # ------------------------------------------------------------------------------------------

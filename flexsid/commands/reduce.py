@@ -13,7 +13,8 @@ def add_arguments(p):
     p.add_argument("model", help="A model file (TOML) or the name of a shipped model (data/models).")
     p.add_argument("--modeset", required=True, metavar="NAME_OR_FILE",
                    help="A mode-set file, or a name in data/modesets (C1..C7, T2, T7, B2, B7, B8, ...).")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.sid.h5", help="The SID file to write.")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.sid.h5", help="The SID file to write: HDF5 (OUT.sid.h5), or the format its suffix names "
+                        "(.sid_fem: SID_FEM text, .vtu: mode shapes for ParaView).")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                    help="Override a model field, e.g. discretisation.elements=80 (repeatable).")
     p.add_argument("--no-fields", action="store_true", help="Leave the mesh and full-field shapes out of the SID.")
