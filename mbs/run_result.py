@@ -10,13 +10,11 @@ to JSON: type, status, Newton or integrator statistics, final outputs, time seri
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # annotations only
-    from .dynamics import DynamicResult
-    from .system_file import BuiltSystem
+from .dynamics import DynamicResult
+from .system_file import BuiltSystem
 
 
 @dataclass

@@ -164,3 +164,34 @@ type = "static"
     rx = res["final"]["reactions"]
     Fy = rx["A"]["i"]["F_inertial"][1] + rx["D"]["i"]["F_inertial"][1]
     assert Fy == pytest.approx(-3.0 * 9.81, rel=1e-10)
+
+
+def test_run_result_holds_the_objects_behind_each_record():
+    """run_analyses gives a RunResult: per analysis its record, the system it ran on, the samples of a
+    dynamic run and the final state; records() adds the state to each record, as the JSON has it."""
+    import numpy as np
+
+    from mbs.run_result import FinalState, RunResult
+    from mbs.runner import run_analyses
+
+    doc = _load(ROOT / "tests" / "data" / "mbs_rigid_pendulum.toml", {"t_end": 0.02, "rtol": 1e-6})
+    run = run_analyses(doc, progress=False)
+    assert isinstance(run, RunResult) and list(run.analyses) == ["swing"]
+    ar = run.analyses["swing"]
+    assert ar.record["status"] == "finished" and not any(k.startswith("_") for k in ar.record)
+    assert isinstance(ar.state, FinalState) and ar.state.t == ar.dynamic.t[-1] == ar.record["t"]
+    assert np.array_equal(ar.state.x, ar.dynamic.x[-1]) and ar.built.system.nx == len(ar.state.x)
+    rec = run.records()["swing"]
+    assert list(rec)[-1] == "state" and rec["state"]["x"] == ar.state.x.tolist()
+    assert "state" not in ar.record  # the record itself stays as the analysis left it
+
+
+def test_only_the_sid_adapter_reads_the_sids_side_groups():
+    """The SID's side groups, mesh and fields are read in mbs/sid_adapter.py alone (into BodyData)."""
+    import re
+
+    pattern = re.compile(r"groups\[|groups\.get|\.mesh\b|\.fields\b|\.sid\b")
+    hits = [f"{p.name}:{i}: {line.strip()}" for p in sorted((ROOT / "mbs").glob("*.py")) if p.name != "sid_adapter.py"
+            for i, line in enumerate(p.read_text().splitlines(), 1)
+            if pattern.search(line) and not line.lstrip().startswith(("from ", "import ", "#", '"""'))]
+    assert hits == []
