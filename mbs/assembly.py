@@ -42,6 +42,8 @@ from .rotations import normalize_quat, quat_from_rotvec, quat_multiply, quat_rat
 
 @dataclass
 class BodyInSystem:
+    """A body of a system: its objects and its initial state x0 (7 + nq,), u0 (6 + nq,)."""
+
     data: BodyData
     x0: np.ndarray  # (7 + nq,)
     u0: np.ndarray  # (6 + nq,)
@@ -130,6 +132,21 @@ class System:
                  inertia: bool = True) -> dict:
         """Everything of the descriptor form at (t, x, u).
 
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x, u : ndarray (nx,), (nv,)
+            Positions and velocities of all bodies.
+        jacobian, jets : bool
+            Also the constraint Jacobians G, Gf; also gdot and gddot.
+        lam : ndarray (m,), optional
+            Multipliers, for the force elements that depend on the reactions (friction).
+        load_factor : float
+            Scales gravity and the applied loads (load stepping).
+        forces, inertia : bool
+            Include the force elements; include the inertia (velocity) terms of the bodies.
+
         Returns M (nv, nv), Q (nv,) (bodies and force elements), g (m,), and with ``jacobian``
         G, Gf (m, nv); with ``jets`` gdot (= G u + g_t) and gddot (velocity part; gamma = -gddot);
         ``ms`` the marker state, ``grads`` the joint row gradients. Only active rows.
@@ -209,7 +226,17 @@ class System:
     # ---------------------------------------------------------------------------------------
     def accelerations(self, t: float, x: np.ndarray, u: np.ndarray, ev: dict | None = None,
                       lam_guess: np.ndarray | None = None):
-        """Solve the index-1 system for u_dot and lambda. Returns (u_dot, lambda, ev)."""
+        """Solve the index-1 system for u_dot and lambda. Returns (u_dot, lambda, ev).
+
+        Parameters
+        ----------
+        t, x, u : float, ndarray (nx,), ndarray (nv,)
+            The time [s] and the state.
+        ev : dict, optional
+            :meth:`evaluate` at (t, x, u), when the caller has it.
+        lam_guess : ndarray (m,), optional
+            Multipliers to evaluate the reaction-dependent forces with (default: the last ones).
+        """
         if ev is None:
             lam0 = lam_guess if lam_guess is not None else self._lam_cache
             if lam0 is not None and len(lam0) != self.m:
@@ -263,7 +290,21 @@ class System:
 
     def project_positions(self, t: float, x: np.ndarray, tol: float = 1e-12, maxiter: int = 50,
                           what: str = "positions") -> np.ndarray:
-        """Move x onto g(x, t) = 0 by M-metric minimum-norm Gauss-Newton steps."""
+        """Move x onto g(x, t) = 0 by M-metric minimum-norm Gauss-Newton steps.
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (drives).
+        x : ndarray (nx,)
+            The positions to move.
+        tol : float
+            Largest |g| accepted (m, rad).
+        maxiter : int
+            Most Gauss-Newton steps.
+        what : str
+            What is projected, for the message when it does not converge.
+        """
         x = self.normalize(x)
         if self.m == 0:
             return x

@@ -23,7 +23,20 @@ def rigid_body_data(name: str, mass: float, com, inertia, about: str = "com",
     """A rigid body: ``mass`` [kg], ``com`` (3,) [m] in the body frame, ``inertia`` (3, 3) [kg m^2]
     about the centre of mass (``about="com"``) or about the body frame origin (``about="origin"``).
 
-    ``nodes``: label -> position (3,) in the body frame (points where markers may sit).
+    Parameters
+    ----------
+    name : str
+        The body's name.
+    mass : float
+        m [kg], positive.
+    com : array (3,)
+        The centre of mass in the body frame [m].
+    inertia : array (3, 3)
+        The inertia tensor [kg m^2] about ``about``.
+    about : str
+        "com" (the centre of mass) or "origin" (the body frame origin).
+    nodes : dict, optional
+        Label -> position (3,) in the body frame [m] (points where markers may sit).
     """
     if not mass > 0:
         raise ValueError(f"mass must be > 0, got {mass}")

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexsid.errors import InputError
 from flexsid.sid import omega_products
 
 from .rotations import cross, quat_to_matrix, skew
@@ -145,8 +146,6 @@ class BodyData:
             if geo is None:
                 if name == "Cr" and not np.any(total + total.transpose(2, 1, 0)):
                     continue  # an antisymmetric Cr.M1 is all mass part
-                from flexsid.errors import InputError
-
                 raise InputError(f"has no geometric part of {name}.M1 (group 'stiffening'), so the "
                                  "stiffening terms cannot be switched off", file=self.source)
             setattr(out, name + "1", total - np.asarray(geo, dtype=float).reshape(total.shape))

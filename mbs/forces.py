@@ -31,6 +31,9 @@ from .rotations import cross
 
 @dataclass
 class ForceElement:
+    """A force element between markers i and j (or at marker i, or in joint ``joint``); which of
+    the fields apply depends on ``type`` (see the module docstring and ``mbs.system_items``)."""
+
     name: str
     type: str  # spring_damper | rotational_spring_damper | friction | node_load
     i: int = -1  # marker index
@@ -62,7 +65,21 @@ class ForceSet:
 
     def evaluate(self, ms, nv: int, lam: np.ndarray | None = None, load_factor: float = 1.0,
                  values: bool = False):
-        """Generalized forces (nv,) of all elements; with ``values`` also per-element data."""
+        """Generalized forces (nv,) of all elements; with ``values`` also per-element data.
+
+        Parameters
+        ----------
+        ms : MarkerState
+            The markers at the state.
+        nv : int
+            Velocity coordinates of the system.
+        lam : ndarray (m,), optional
+            Multipliers (the normal reaction of friction).
+        load_factor : float
+            Scales the node loads (load stepping).
+        values : bool
+            Also return the force, length and rate of each element.
+        """
         ncol = nv + 1
         Qflat = np.zeros(ncol)
         info = {}

@@ -95,6 +95,9 @@ class Drive:
 
 @dataclass
 class Joint:
+    """A joint between the markers i (base) and j (follower), along or about ``axis`` (base marker
+    axes), with an optional drive; ``type`` one of ROWS' keys."""
+
     name: str
     type: str
     i: int  # marker index (base)
@@ -192,7 +195,20 @@ class JointSet:
     def evaluate(self, ms, t: float, nv: int, jacobian: bool = True, jets_pass: bool = True):
         """g (m,), and when asked G, Gf (m, nv) dense, gdot, gddot (m,) (u_dot = 0), gradients.
 
-        ``ms``: MarkerState. gdot = G u + g_t; gddot = the velocity part of g_ddot (= -gamma).
+        gdot = G u + g_t; gddot = the velocity part of g_ddot (= -gamma).
+
+        Parameters
+        ----------
+        ms : MarkerState
+            The markers at the state.
+        t : float
+            Time [s] (drives).
+        nv : int
+            Velocity coordinates of the system.
+        jacobian : bool
+            Also G and Gf.
+        jets_pass : bool
+            Also gdot and gddot.
         """
         m = self.m
         g = np.zeros(m)

@@ -59,6 +59,11 @@ class Marker:
 
 @dataclass
 class MarkerState:
+    """The markers at one state (leading axis: marker): position p, axes A (columns) and their
+    first (pd, Ad) and velocity-dependent second (pdd, Add) time derivatives, inertial angular
+    velocity, the Jacobians MJ, MJf, the wrench map W and the global velocity columns ``cols``
+    (see the module docstring)."""
+
     p: np.ndarray  # (nM, 3)
     A: np.ndarray  # (nM, 3, 3) columns = axes, inertial
     pd: np.ndarray
@@ -131,6 +136,19 @@ class MarkerSet:
         self.cols = cols
 
     def evaluate(self, groups, Xg, Ug, Rg, jacobians: bool = True) -> MarkerState:
+        """The markers at the state of the body groups.
+
+        Parameters
+        ----------
+        groups : list of BodyGroup
+            The body groups of the system.
+        Xg, Ug : list of ndarray (nb, nx), (nb, nv)
+            Positions and velocities per group.
+        Rg : list of ndarray (nb, 3, 3)
+            The rotation matrices of the bodies per group.
+        jacobians : bool
+            Also MJ, MJf and W.
+        """
         nM, nvmax = self.nM, self.nvmax
         p = np.zeros((nM, 3))
         A = np.zeros((nM, 3, 3))

@@ -194,8 +194,22 @@ def internal_forces(bd, q):
 
 def evaluate_outputs(built, t: float, x: np.ndarray, u: np.ndarray, lam: np.ndarray, specs: list[dict],
                      *, full: bool = True) -> dict:
-    """Values of the named outputs (``specs``: the [[outputs]] tables) and, with ``full``, the state
-    of every body, every joint's reactions and the energy."""
+    """Values of the named outputs and, with ``full``, the state of every body, every joint's
+    reactions and the energy.
+
+    Parameters
+    ----------
+    built : BuiltSystem
+        The system and its name indices.
+    t : float
+        Time [s].
+    x, u, lam : ndarray (nx,), (nv,), (m,)
+        The state and the multipliers.
+    specs : list of dict
+        The [[outputs]] tables.
+    full : bool
+        Add the bodies, reactions, energy and units (a final state); False for a time-series sample.
+    """
     sysm = built.system
     ev = sysm.evaluate(t, x, u, jets=False, lam=lam if len(lam) == sysm.m else None)
     ms = ev["ms"]

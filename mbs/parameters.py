@@ -21,12 +21,13 @@ every intermediate value must be a finite number (``exp(1000)``, ``1e300 * 1e300
 from __future__ import annotations
 
 import ast
+import difflib
 import math
 import operator
 import tomllib
 
 from flexsid.errors import InputError, UsageError
-from flexsid.schema import show
+from flexsid.schema import did_you_mean, show
 
 _FUNCS = {name: getattr(math, name) for name in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "exp",
                                                  "log", "radians", "degrees")}
@@ -186,8 +187,6 @@ def resolve_parameters(raw: dict, overrides: dict, *, file: str) -> dict:
         raise InputError("must be a table", file=file, field="parameters")
     unknown = [k for k in overrides if k not in table]
     if unknown:
-        from flexsid.schema import did_you_mean
-
         hint = did_you_mean(unknown[0], list(table))
         raise InputError(f"--param {unknown[0]} is not a parameter of this file{hint}", file=file, field="parameters")
     for name, v in table.items():
@@ -209,8 +208,6 @@ def substitute(value, params: dict, *, file: str, field: str):
             return evaluate_expression(value[2:-1], params, file=file, field=field)
         name = value[1:]
         if name not in params:
-            import difflib
-
             close = difflib.get_close_matches(name, list(params), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise InputError(f"refers to unknown parameter {name!r}{hint}", file=file, field=field)

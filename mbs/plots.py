@@ -25,6 +25,7 @@ from flexsid.atomic import atomic_path
 from flexsid.errors import InputError
 
 from .outputs import unit_of
+from .rotations import quat_to_matrix
 
 log = logging.getLogger(__name__)
 
@@ -75,8 +76,17 @@ def body_drawing(bd, r, R, q, deformation_scale: float = 1.0) -> dict:
     """What to draw of one body at the state (r [m], R, q), in inertial coordinates [m]:
     ``{"lines": [(k, 3) polylines], "segments": (n, 2, 3) outline segments, "inner": (n, 2, 3)
     faint cell edges, "points": (k, 3) dots, "source": "mesh" | "nodes" | "rigid",
-    "max_elastic": largest elastic displacement of a drawn point [m] (true scale)}``; the
-    elastic displacements are drawn ``deformation_scale`` times their size."""
+    "max_elastic": largest elastic displacement of a drawn point [m] (true scale)}``.
+
+    Parameters
+    ----------
+    bd : BodyData
+        The body.
+    r, R, q : ndarray (3,), (3, 3), (nq,)
+        Position [m] and rotation of its frame, its elastic coordinates.
+    deformation_scale : float
+        The elastic displacements are drawn this many times their size.
+    """
     r = np.asarray(r, dtype=float)
     R = np.asarray(R, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -145,8 +155,6 @@ def configuration_figure(results, title: str = "", deformation_scale: float = 1.
     :class:`mbs.run_result.RunResult`."""
     plt = _pyplot()
     from matplotlib.collections import LineCollection
-
-    from .rotations import quat_to_matrix
 
     fig, ax = plt.subplots(figsize=(7, 5.5))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]

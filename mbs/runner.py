@@ -146,7 +146,20 @@ def _stopped(exc: BaseException) -> str:
 def run_analyses(doc: SystemDoc, only: str | None = None, *, progress: bool | None = None,
                  time_series: bool = True, on_done=None) -> RunResult:
     """Run all analyses (or ``only`` one and those it starts from). Returns a RunResult, every
-    record with ``status`` "finished". ``on_done(name, record)`` is called as each one finishes.
+    record with ``status`` "finished".
+
+    Parameters
+    ----------
+    doc : SystemDoc
+        The checked system file.
+    only : str, optional
+        The name of the one analysis to run (with those it starts from).
+    progress : bool, optional
+        Progress bars of the dynamic runs (None: as the console decides).
+    time_series : bool
+        Keep the outputs at every sample of a dynamic run (``record["time_series"]``).
+    on_done : callable, optional
+        ``on_done(name, record)``, called as each analysis finishes.
 
     Every system is built and checked before the first analysis runs. When an analysis fails
     (FlexsidError, numerical trouble) or is interrupted (Ctrl-C, SIGTERM), the exception is

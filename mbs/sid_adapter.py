@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from flexsid.errors import InputError
-from flexsid.sid import GROUP_SECTION_FORCES, GROUP_STIFFENING, M1_INDEX_ORDER, skew
+from flexsid.sid import GROUP_SECTION_FORCES, GROUP_STIFFENING, M1_INDEX_ORDER, physics_problems, read, skew
 
 from .body_flexible import BodyData, NodeData
 
@@ -116,8 +116,6 @@ def load_sid_body(path, name: str) -> BodyData:
     (flexsid.sid.physics_problems: non-finite values, mass <= 0, Me not symmetric positive
     definite, Ke not symmetric positive semi-definite, side groups of wrong shape) and adapt it;
     files are read once per process (keyed by path, size and modification time)."""
-    from flexsid.sid import physics_problems, read
-
     p = Path(path).resolve()
     if not p.is_file():
         raise InputError("SID file not found", file=str(path))

@@ -33,6 +33,8 @@ import numpy as np
 
 from flexsid.errors import NumericalError
 
+from .integrator_scipy import coordinate_scales
+
 log = logging.getLogger(__name__)
 
 # Central-difference step of the tangent stiffness, in scaled coordinates (m, rad, mode displacement m):
@@ -51,7 +53,19 @@ ZERO_RTOL = 1e-9
 
 def assemble(system, t: float = 0.0, x0=None, u0=None, *, detect_redundant: bool = True):
     """A consistent initial state near (x0, u0): positions on g = 0, redundant rows switched off,
-    velocities on G u + g_t = 0. Returns (x, u)."""
+    velocities on G u + g_t = 0. Returns (x, u).
+
+    Parameters
+    ----------
+    system : System
+        The system.
+    t : float
+        Time [s].
+    x0, u0 : ndarray (nx,), (nv,), optional
+        The state to start from (default: the system's initial state).
+    detect_redundant : bool
+        Switch redundant constraint rows off.
+    """
     x = system.x0() if x0 is None else np.asarray(x0, dtype=float)
     u = system.u0() if u0 is None else np.asarray(u0, dtype=float)
     x = system.normalize(x)
@@ -101,7 +115,25 @@ def body_colouring(system) -> list[list[int]]:
 def coloured_fd_columns(system, classes, rows, steps: np.ndarray, residual, r0: np.ndarray, J: np.ndarray) -> None:
     """Fill J[:, v] for every velocity column v by finite differences with a body colouring: one call of
     ``residual(d)`` per colour class and body column, d (nv,) carrying ``steps[v]`` on the columns of the
-    class's bodies; of each perturbed body only its ``rows[b]`` are read (they are untouched by the others)."""
+    class's bodies; of each perturbed body only its ``rows[b]`` are read (they are untouched by the others).
+
+    Parameters
+    ----------
+    system : System
+        The system (bodies and their velocity columns).
+    classes : list of list of int
+        Body colour classes: bodies of one class do not share residual rows.
+    rows : list of ndarray
+        Per body the residual rows it touches.
+    steps : ndarray (nv,)
+        Finite-difference step per velocity column.
+    residual : callable
+        ``residual(d) -> r`` at the increment d (nv,).
+    r0 : ndarray
+        The residual at d = 0.
+    J : ndarray
+        The Jacobian to fill in, column by column.
+    """
     nvb = [b.data.nv for b in system.bodies]
     for cls in classes:
         for k in range(max(nvb[b] for b in cls)):
@@ -147,6 +179,9 @@ class Stability:
 
 @dataclass
 class StaticResult:
+    """A static equilibrium: positions x, multipliers lam, Newton iterations, the load steps taken,
+    the final residual, the iteration history and the stability of the equilibrium."""
+
     x: np.ndarray
     lam: np.ndarray
     iterations: int
@@ -191,6 +226,8 @@ class StaticSolver:
         return r, ev
 
     def jacobian(self, x, lam, s_load, r0, ev0):
+        """The Jacobian of the static residual at (x, lam) and load factor s_load (r0, ev0: the
+        residual and the evaluation there): coloured finite differences, -Gf^T exactly."""
         sysm = self.sys
         nv, m = sysm.nv, sysm.m
         Jm = np.zeros((nv + m, nv + m))
@@ -212,6 +249,23 @@ class StaticSolver:
 
     def solve(self, x0, lam0=None, *, load_steps: int = 1, min_step: float = 1.0 / 1024, label: str = "static",
               check_stability: bool = True) -> StaticResult:
+        """Newton with load stepping from x0 (lam0) to the equilibrium.
+
+        Parameters
+        ----------
+        x0 : ndarray (nx,)
+            The configuration to start from.
+        lam0 : ndarray (m,), optional
+            Multipliers to start from.
+        load_steps : int
+            Steps of the load factor from 0 to 1 (halved on failure down to ``min_step``).
+        min_step : float
+            Smallest load step.
+        label : str
+            What is solved, for messages.
+        check_stability : bool
+            Also the stability of the equilibrium (:func:`stability`).
+        """
         sysm = self.sys
         x = sysm.normalize(np.asarray(x0, dtype=float))
         lam = np.zeros(sysm.m) if lam0 is None or len(lam0) != sysm.m else np.asarray(lam0, dtype=float).copy()
@@ -294,7 +348,25 @@ class StaticSolver:
 
 def static_equilibrium(system, x0, lam0=None, *, t: float = 0.0, load_steps: int = 1, tol: float = 1e-10,
                        maxiter: int = 40, label: str = "static") -> StaticResult:
-    """Static equilibrium from the configuration x0 (assembled); see :class:`StaticSolver`."""
+    """Static equilibrium from the configuration x0 (assembled); see :class:`StaticSolver`.
+
+    Parameters
+    ----------
+    system : System
+        The system.
+    x0 : ndarray (nx,)
+        The configuration to start from.
+    lam0 : ndarray (m,), optional
+        Multipliers to start from.
+    t : float
+        Time [s].
+    load_steps : int
+        Steps of the load factor from 0 to 1.
+    tol, maxiter : float, int
+        Newton tolerance on the scaled residual and most iterations per load step.
+    label : str
+        What is solved, for messages.
+    """
     return StaticSolver(system, t, tol=tol, maxiter=maxiter).solve(x0, lam0, load_steps=load_steps, label=label)
 
 
@@ -320,8 +392,6 @@ def stability(system, x, lam, *, t: float = 0.0, load_factor: float = 1.0, solve
     of its mode [m] (``mbs.integrator_scipy.coordinate_scales``), Z an orthonormal basis of the null space
     of G T. Eigenvalues in N/m (translations, mode displacements) and N m/rad (rotations).
     """
-    from .integrator_scipy import coordinate_scales
-
     sol = solver if solver is not None else StaticSolver(system, t)
     nv, m = system.nv, system.m
     lam = np.zeros(m) if lam is None else np.asarray(lam, dtype=float)

@@ -115,10 +115,20 @@ def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | 
                      node_rotation: str | None = None, sid_resolver=None) -> SystemDoc:
     """Read, substitute parameters and validate a system file (everything but the SID files).
 
-    ``stiffening=False`` switches the first-order stiffening terms off; ``node_rotation`` overrides the
-    file's [system] node_rotation ("exponential" | "linear", see ``mbs.markers``); ``sid_resolver``
-    (``resolver(spec, base=folder, file=..., field=...) -> Path``) makes the SIDs that bodies name as
-    ``sid = { model = ..., modeset = ... }``."""
+    Parameters
+    ----------
+    path : str or Path
+        The system file (TOML).
+    overrides : dict, optional
+        [parameters] values that replace the file's (``--param NAME=VALUE``).
+    stiffening : bool, optional
+        False switches the first-order stiffening terms off (None: as the file says).
+    node_rotation : str, optional
+        Overrides the file's [system] node_rotation ("exponential" | "linear", see ``mbs.markers``).
+    sid_resolver : callable, optional
+        ``resolver(spec, base=folder, file=..., field=...) -> Path``: makes the SIDs that bodies name
+        as ``sid = { model = ..., modeset = ... }``.
+    """
     p = Path(path)
     raw = load_toml(p, "system file")
     file = str(p)

@@ -389,7 +389,19 @@ def spring_damper(t: Table, fe: ForceElement, markers: MarkerTable) -> None:
 def joint_force(t: Table, fe: ForceElement, joint_list: list[Joint], joint_index: dict, remove) -> None:
     """A force element acting in a joint: a ``rotational_spring_damper`` in a revolute joint
     (``stiffness`` [N m/rad], ``damping`` [N m s/rad], ``angle0`` [rad], ``preload`` [N m]) or
-    dry ``friction`` in a prismatic joint (``coefficient``, ``velocity_scale`` [m/s])."""
+    dry ``friction`` in a prismatic joint (``coefficient``, ``velocity_scale`` [m/s]).
+
+    Parameters
+    ----------
+    t : Table
+        The [[forces]] entry.
+    fe : ForceElement
+        The element to fill in (its ``type`` says which of the two).
+    joint_list, joint_index : list of Joint, dict
+        The joints of the system and name -> index.
+    remove : sequence of str
+        The names the analysis removes (a removed joint is named in the message).
+    """
     jn = t.string("joint")
     if jn not in joint_index:
         raise t.error("joint", f"names no joint of the system: {short(jn)}"
