@@ -1,32 +1,13 @@
 """Bodies of the floating frame of reference formulation, evaluated from their SID objects.
 
-A body has the position coordinates x = [r (3), p (4), q (nq)] and the velocity coordinates
-u = [v (3), omega (3), q_dot (nq)]: r and v the position and velocity of the body frame origin in
-the inertial frame, p the Euler parameters of the body frame, omega its angular velocity in body
-coordinates, q the elastic coordinates. A rigid body is the case nq = 0 (``mbs.bodies_rigid``).
-
-The equations of motion of one body (docs/sid.md#equations-of-motion, with the translational row
-multiplied by R so that v_dot is the inertial acceleration; a_b = R^T v_dot):
-
-    M(q) u_dot = Q(x, u) + (node forces) - (constraint forces)
-
-    M = [[m I,        R mdCM~^T,  R Ct^T],
-         [mdCM~ R^T,  J,          Cr^T  ],
-         [Ct R^T,     Cr,         Me    ]]
-
-    Q = [ m g - R (w~ w~ mdCM + 2 w~ Ct^T q_dot),
-          mdCM~ g_b - w~ J w - Gr(q_dot) w,
-          Ct g_b - Ge(q_dot) w - Oe Omega - ksigma - Ke q - De q_dot ]
-
-with g_b = R^T g and every object at the current q through its Taylor expansion
-M(q) = M0 + M1 q. Ct(q) (a - g) carries self-weight and acceleration stiffening, Oe(q) the spin
-stiffening; node forces enter through phi(q)^T F and psi(q)^T L (``mbs.markers``), which carries
-the stiffening by node forces. ``BodyData.without_stiffening`` removes the geometric first-order
-parts (Ct.M1, phi.M1, psi.M1, ksigma.M1 and the geometric parts of Oe.M1 and Cr.M1) to show what
-they do.
-
-Bodies with the same nq are stacked in a :class:`BodyGroup` and evaluated together with einsum:
-there is no Python loop over bodies or nodes inside an evaluation.
+A body has the positions x = [r (3), p (4, Euler parameters), q (nq)] and the velocities
+u = [v (3, inertial), omega (3, body axes), q_dot (nq)]; a rigid body is the case nq = 0
+(``mbs.bodies_rigid``). :class:`BodyGroup` evaluates the mass matrix M(q) and the right-hand side
+Q(x, u) of the SID's equations of motion (docs/sid.md#equations-of-motion, the translational row
+multiplied by R; docs/mbs.md, "Coordinates and equations") with every object at the current q,
+M0 + M1 q, for all bodies of equal nq at once (einsum, no Python loop over bodies or nodes).
+``BodyData.without_stiffening`` removes the geometric first-order parts (Ct.M1, phi.M1, psi.M1,
+ksigma.M1 and the geometric parts of Oe.M1 and Cr.M1) to show what they do.
 """
 
 from __future__ import annotations

@@ -16,10 +16,8 @@ drive          on a revolute joint: theta(x) - theta_d(t) = 0, theta the angle a
                n_i from t1_i to t1_j (wrapped to (-pi, pi] about theta_d)
 =============  =====================================================================  =====
 
-Drives (prescribed motion): ``angle`` theta_d = constant; ``angular_velocity``
-theta_d = angle0 + Omega t; ``spinup`` Kane's profile
-theta_d = (Omega/T)(t^2/2 + (T/2pi)^2 (cos(2 pi t/T) - 1)) for t < T, Omega (t - T/2) after;
-``smooth_angle`` from angle0 to angle1 over [0, T] with a C2 quintic.
+Drives (prescribed motion): ``angle``, ``angular_velocity``, ``spinup`` (Kane's profile), ``smooth_angle``
+(docs/mbs.md, "Drive profiles").
 
 The multiplier of a row is the generalized constraint force; the force and torque a joint exerts
 on the body at marker m follow from the rows' gradients: F = -sum_r lambda_r dg_r/dp_m,

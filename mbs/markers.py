@@ -6,32 +6,12 @@ A_b(q) R_m in body coordinates (columns = marker axes), R_m a fixed rotation of 
 to the node frame (e.g. the paper's Gamma^{3,1}). A bracket at a deformed node therefore carries the
 node's rotation. In the inertial frame p = r + R o and A = R A_b.
 
-The node frame A_b(q) (``node_rotation``):
+The node frame A_b(q) (``node_rotation``): ``"exponential"`` (default) the rotation exp(theta~) AP0
+with theta = psi.M0 q, orthonormal; ``"linear"`` the Taylor expansion AP0 + AP1 q itself
+(docs/mbs.md, "Node frames").
 
-- ``"exponential"`` (default): the rotation exp(theta~) AP0 of the SID's linearised rotation vector
-  theta = psi.M0 q (the SID reader checks AP.M1 = skew(psi.M0) AP0). The
-  node frame stays orthonormal, its angle about a plane's normal is the body angle + theta exactly
-  (the paper's linearised alpha_3 = alpha_body + psi q), and a torque L transmitted by a joint does
-  the work L . psi0 dq on the elastic coordinates, as the linear theory's psi^T L;
-- ``"linear"``: the Taylor expansion AP0 + AP1 q itself. Its axes are not unit vectors (in a plane
-  (1, theta) for the x axis): the frame's angle is the body angle + atan(theta) and a torque held
-  by a joint acts on theta with 1/(1 + theta^2) of its value, so at a node that turns by 0.17 rad a
-  bracket's torque loads the beam 3 % less (docs/mbs.md, "Node frames").
-
-For every marker the evaluation gives (leading axis: marker):
-
-- p (3), A (3, 3) and their first and second time derivatives along the motion (the second with
-  u_dot = 0, i.e. the velocity-dependent part: what joints need for gamma);
-- the kinematic Jacobian MJ (12, nv_body) of the 12 marker coordinates (p, a_0, a_1, a_2) with
-  respect to the body's velocity coordinates, the exact derivative of the position-level
-  expressions: d p = [I, -R o~, R origin1] du, d a_c = [0, -(R a_c)~ R, R AP1_c] du;
-- the force Jacobian MJf: as MJ with phi(q) = phi0 + phi1 q in place of origin1 and a rotation
-  psi1 q added for the axes: joint reactions enter the body equations through MJf^T, so that
-  phi(q)^T F (and psi(q)^T L) carry the stiffening by node forces;
-- the wrench map W (6, nv_body) = [[I, -R o~, R phi(q)], [0, R, R psi(q)]] (``exponential``: with
-  J(theta) psi0 + psi.M1 q for psi(q), J the left Jacobian of exp): generalized force of
-  a force F and a torque L (inertial) applied at the marker is W^T [F; L];
-- the inertial angular velocity of the marker, R (omega + psi0 q_dot) (``exponential``: J(theta) psi0 q_dot).
+The evaluation gives, for every marker, its position and axes with their first and second time
+derivatives, the kinematic and force Jacobians and the wrench map: docs/mbs.md, "Marker kinematics".
 
 Columns are padded to the largest nv of all bodies; ``cols`` maps them to global velocity
 columns (padding and ground markers map to a dummy column, dropped by the assembly).
