@@ -188,7 +188,8 @@ def _static_run(tmp_path, model, modeset, root, tip, fy, fields=True):
     from mbs.runner import run_analyses
     from mbs.system_file import load_system_file
     from preprocess.model_file import load_model
-    from reducer.reduce import reduce, write_sid_hdf5
+    from flexsid.sid import write_sid_hdf5
+    from reducer.reduce import reduce
 
     sid = tmp_path / f"{model}_{'f' if fields else 'n'}.sid.h5"
     write_sid_hdf5(reduce(load_model(model), modeset, fields=fields), sid)
