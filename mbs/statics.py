@@ -391,6 +391,21 @@ def stability(system, x, lam, *, t: float = 0.0, load_factor: float = 1.0, solve
     the solver's coloured Jacobian columns), T the scaling that makes an elastic coordinate the displacement
     of its mode [m] (``mbs.integrator_scipy.coordinate_scales``), Z an orthonormal basis of the null space
     of G T. Eigenvalues in N/m (translations, mode displacements) and N m/rad (rotations).
+
+    Parameters
+    ----------
+    system : System
+        The system.
+    x, lam : ndarray (nx,), (m,)
+        The equilibrium and its multipliers (None: zero).
+    t : float
+        Time [s].
+    load_factor : float
+        The load factor of the equilibrium.
+    solver : StaticSolver, optional
+        The solver whose colouring and residual to use (default: a new one).
+    step : float
+        The central-difference step.
     """
     sol = solver if solver is not None else StaticSolver(system, t)
     nv, m = system.nv, system.m
