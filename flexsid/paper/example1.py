@@ -29,6 +29,7 @@ foreshortening it is not a stress (tens of kN here), see docs/example1.md.
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +38,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 from flexsid.paths import data_dir
+from flexsid.sid import read_sid_hdf5
 
 BEAM_MODELS = ("C1", "C2", "C3", "C4", "C5", "C6", "C7", "T2", "T7", "B2", "B7", "B8")
 MODELS = BEAM_MODELS + ("ref",)
@@ -133,13 +135,18 @@ def _stations(bf: dict, key: str, x0: float) -> dict:
     return {"x": x + x0, "left": left, "right": right}
 
 
+@functools.lru_cache(maxsize=32)
+def _mesh_and_shapes(sid_path: Path, stamp: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """(points (n, 2) [m], displacement shapes (nq, n, 2)) of a SID file; ``stamp`` (size, mtime, inode)
+    makes a rewritten file a new entry: a motion's snapshots read each body's SID once."""
+    sid = read_sid_hdf5(sid_path)
+    return (np.asarray(sid.mesh["points"], float)[:, :2], np.asarray(sid.fields["displacement"], float)[:, :, :2])
+
+
 def _beam_shape(sid_path: Path, body: dict, npts: int | None = None) -> np.ndarray:
     """Inertial (x, y) of the SID mesh points of a planar body in the given state."""
-    from flexsid.sid import read_sid_hdf5
-
-    sid = read_sid_hdf5(sid_path)
-    pts = np.asarray(sid.mesh["points"], float)[:, :2]
-    disp = np.asarray(sid.fields["displacement"], float)[:, :, :2]
+    st = os.stat(sid_path)
+    pts, disp = _mesh_and_shapes(Path(sid_path), (st.st_size, st.st_mtime_ns, st.st_ino))
     q = np.asarray(body["q"], float)
     u = np.tensordot(q, disp, axes=(0, 0)) if q.size else 0.0
     xy = (_rot(body["alpha3"]) @ (pts + u).T).T + np.asarray(body["position"][:2])
