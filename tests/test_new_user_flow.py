@@ -1,7 +1,8 @@
 """A new user's first session, as one test, from a temporary folder outside the repository: the shipped
 2D L-bracket mesh with two named interfaces -> modes with a plot that shows every mode -> a mode set
 with static modes -> reduce -> validate -> a pendulum system of the bracket -> run, with the
-stability of each equilibrium reported.
+stability of each equilibrium reported. The first command runs as the installed program does (a
+subprocess without the repository on its path), the others in this process from the same folder.
 
 Independent values: the bracket's mass is its area times thickness times density,
 (0.3 x 0.05 + 0.05 x 0.15) m^2 x 5 mm x 7850 kg/m^3 = 0.883125 kg (exact for any mesh of the shape);
@@ -23,6 +24,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexsid import console
+from flexsid.cli import main
+
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.81
 MASS = (0.3 * 0.05 + 0.05 * 0.15) * 0.005 * 7850.0
@@ -34,12 +38,31 @@ DATA = Path(__file__).parent / "data"  # the files the new user writes: a mode s
 
 
 def flexsid(cwd, *args, ok=True):
+    """``flexsid ARGS`` as the installed command, run in ``cwd`` without the repository on PYTHONPATH."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     r = subprocess.run([sys.executable, "-m", "flexsid.cli", *map(str, args)], cwd=cwd, env=env,
                        capture_output=True, text=True, timeout=300)
     if ok:
         assert r.returncode == 0, f"flexsid {' '.join(map(str, args))}: {r.stderr}"
     return r
+
+
+@pytest.fixture
+def flexsid_here(monkeypatch, capsys):
+    """``flexsid ARGS`` in this process (``flexsid.cli.main``) from ``cwd``: the steps after the first,
+    without a second of interpreter start each; returns (returncode, stdout, stderr) as a subprocess."""
+
+    def run(cwd, *args, ok=True):
+        monkeypatch.chdir(cwd)
+        capsys.readouterr()
+        code = main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        console.configure(console.NORMAL)
+        if ok:
+            assert code == 0, f"flexsid {' '.join(map(str, args))}: {err}"
+        return subprocess.CompletedProcess(args, code, out, err)
+
+    return run
 
 
 def _ink_per_panel(png: Path) -> list[float]:
@@ -54,7 +77,7 @@ def _ink_per_panel(png: Path) -> list[float]:
     return [float(band[:, int(k * w / 4) + 5:int((k + 1) * w / 4) - 5].mean()) for k in range(4)]
 
 
-def test_new_user_flow(tmp_path):
+def test_new_user_flow(tmp_path, flexsid_here):
     work = tmp_path / "my_project"
     work.mkdir()
     assert ROOT not in work.resolve().parents
@@ -73,20 +96,20 @@ def test_new_user_flow(tmp_path):
     # 2. a mode set of the user's own: 4 eigenmodes + static modes at the tip interface
     shutil.copy(DATA / "bracket_set.toml", work)
     # 3. reduce and validate
-    r = flexsid(work, "reduce", "l_bracket", "--modeset", "bracket_set.toml", "-o", "bracket.sid.h5")
+    r = flexsid_here(work, "reduce", "l_bracket", "--modeset", "bracket_set.toml", "-o", "bracket.sid.h5")
     assert "7 elastic coordinates" in r.stdout and "wrote" in r.stdout
-    r = flexsid(work, "validate", "bracket.sid.h5", "--json", "validate.json")
+    r = flexsid_here(work, "validate", "bracket.sid.h5", "--json", "validate.json")
     checks = json.loads((work / "validate.json").read_text())
     assert r.returncode == 0 and "identities hold" in r.stdout
     assert checks and all(c["ok"] for c in checks["checks"])
-    r = flexsid(work, "info", "bracket.sid.h5", "-o", "info.json")
+    r = flexsid_here(work, "info", "bracket.sid.h5", "-o", "info.json")
     assert "mesh file" in r.stdout and "sha256" in r.stdout and "rigid tie" in r.stdout
     info = json.loads((work / "info.json").read_text())
     assert float(info["mass_kg"]) == pytest.approx(MASS, rel=1e-10)
 
     # 4. the bracket as a pendulum, run from the stable side and from the other one
     shutil.copy(DATA / "bracket_pendulum.toml", work / "pendulum.toml")
-    r = flexsid(work, "run", "pendulum.toml", "-o", "hang.json", "--plot", "hang.png")
+    r = flexsid_here(work, "run", "pendulum.toml", "-o", "hang.json", "--plot", "hang.png")
     assert "stable" in r.stdout and "UNSTABLE" not in r.stdout and "warning" not in r.stderr
     hang = json.loads((work / "hang.json").read_text())["analyses"]["hang"]
     assert hang["stable"] is True and hang["negative_eigenvalues"] == 0
@@ -94,7 +117,7 @@ def test_new_user_flow(tmp_path):
     assert hang["lowest_eigenvalue"] == pytest.approx(MASS * G * d, rel=1e-3)
     assert (work / "hang.png").stat().st_size > 0
 
-    r = flexsid(work, "run", "pendulum.toml", "--param", "angle0_deg=80", "-o", "top.json")
+    r = flexsid_here(work, "run", "pendulum.toml", "--param", "angle0_deg=80", "-o", "top.json")
     top = json.loads((work / "top.json").read_text())["analyses"]["hang"]
     assert top["stable"] is False and top["negative_eigenvalues"] == 1
     assert top["lowest_eigenvalue"] == pytest.approx(-MASS * G * d, rel=1e-3)
