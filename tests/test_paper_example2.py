@@ -172,7 +172,7 @@ def test_motion_cli_writes_csv_json_png(tmp_path):
     js = tmp_path / "m.json"
     png = tmp_path / "m.png"
     assert main(["paper", "example2", "--model", "A", "--config", "motion", "--param", "youngs_modulus=7e13",
-                 "--param", "motion_step=0.2", "--param", "crank_speed=1.0", "--param", "motion_ramp=0.5",
+                 "--param", "motion_step=0.2", "--param", "crank_speed=2.0", "--param", "motion_ramp=0.5",
                  "--csv", str(out), "--json", str(js), "--plot", str(png)]) == 0
     lines = out.read_text().splitlines()
     assert lines[0].split(",") == list(ex.MOTION_COLUMNS)
