@@ -76,7 +76,11 @@ def test_flexible_cantilever_frequency():
     s = read_sid_hdf5(sid)
     k = s.mode_kinds.index("bending")
     f_sid = s.frequencies_hz[k]
-    p = write_system(_galpha(CANTILEVER, step=1.0 / (f_sid * 200), spectral_radius=1.0), "galpha_cantilever")
+    # 200 steps a period, no numerical damping: the scheme's period error, (w h)^2 / 12 = 8.2e-5 (measured
+    # -7.9e-5), is well inside the 1e-3 tolerance; samples every 0.05 s (57 a period) for the crossings
+    text = _galpha(CANTILEVER, step=1.0 / (f_sid * 200), spectral_radius=1.0)
+    assert "output_step = 0.01" in text
+    p = write_system(text.replace("output_step = 0.01", "output_step = 0.05"), "galpha_cantilever")
     res = run_file(p, {"sid": str(sid)})["release"]
     ts = res["time_series"]
     tc = crossing_times(ts["t"], np.array(ts["columns"][f"q.q{k + 1}"]))
