@@ -236,8 +236,10 @@ SLOW_WRITER = textwrap.dedent("""
 def test_sigterm_in_the_middle_of_a_write(tmp_path, sig):
     target = tmp_path / "out.json"
     target.write_text("old")
+    # the signal's default disposition in the child: a test runner's worker may ignore SIGHUP (as nohup
+    # does), and flexsid keeps an ignored SIGHUP ignored
     p = subprocess.Popen([sys.executable, "-c", SLOW_WRITER, str(target)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(sig, signal.SIG_DFL))
     try:
         assert p.stdout.readline().strip() == "writing"
         assert len(leftovers(tmp_path)) == 1
