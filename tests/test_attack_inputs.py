@@ -340,8 +340,10 @@ def _startup_s():
 def _subprocess_case(tmp_path, build, code, expect):
     argv, env = build(tmp_path)
     r, wall = run_cli(argv, env)
-    # fast: the refusal itself under 2 s beyond the interpreter's start (a loaded machine starts slowly)
-    check(tmp_path, r.returncode, r.stderr, wall, code, expect, fast=FAST_S + _startup_s())
+    # fast: the refusal itself under 2 s beyond three interpreter starts (measured here: a loaded machine,
+    # or one running the tests on every core, starts slowly and runs slowly alike); a refusal that
+    # allocated or solved what the input asks for would take minutes
+    check(tmp_path, r.returncode, r.stderr, wall, code, expect, fast=FAST_S + 3 * _startup_s())
 
 
 @pytest.mark.parametrize("build,code,expect", [c[1:] for c in CASES if c[0] in SUBPROCESS],
