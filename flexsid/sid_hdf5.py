@@ -21,11 +21,13 @@ Every refusal is one :class:`flexsid.errors.InputError` naming the file and the 
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import io
 import json
 import os
 import stat
+from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
@@ -499,13 +501,50 @@ def read_sid_hdf5(path) -> SID:
     return sid
 
 
+# SIDs read cleanly in this process, by the SHA-256 of the file's bytes and the FLEXSID_* limits: a
+# system of ten bodies of one SID, or a study running a hundred cases, checks a file once
+_READ_CACHE: OrderedDict = OrderedDict()
+READ_CACHE_ENTRIES = 16
+READ_CACHE_MAX_BYTES = 64 * 2**20
+
+
+def _bytes_key(path: str) -> tuple | None:
+    """(SHA-256 of the file's bytes, the FLEXSID_* environment) or None for a file too large to key."""
+    try:
+        if os.stat(path).st_size > READ_CACHE_MAX_BYTES:
+            return None
+        with open(path, "rb") as fh:
+            digest = hashlib.sha256(fh.read(READ_CACHE_MAX_BYTES + 1)).hexdigest()
+    except OSError:
+        return None
+    return digest, tuple(sorted((k, v) for k, v in os.environ.items() if k.startswith("FLEXSID_")))
+
+
 def read_sid_hdf5_checked(path) -> tuple[SID, str | None]:
     """:func:`read_sid_hdf5`, except that a checksum problem is returned (second item) instead of
-    raised, for ``flexsid validate`` to report beside the other checks. Everything else is refused."""
-    import h5py
+    raised, for ``flexsid validate`` to report beside the other checks. Everything else is refused.
 
+    A file whose bytes (and limits) match one read cleanly before in this process is not checked
+    again: the result is a copy of that read. The key is taken before and after the read; a file
+    that changed meanwhile is not remembered."""
     path = str(path)
     _regular_file(path)
+    key = _bytes_key(path)
+    if key is not None and key in _READ_CACHE:
+        _READ_CACHE.move_to_end(key)
+        return copy.deepcopy(_READ_CACHE[key]), None
+    sid, problem = _read_checked(path)
+    if problem is None and key is not None and _bytes_key(path) == key:
+        _READ_CACHE[key] = copy.deepcopy(sid)
+        while len(_READ_CACHE) > READ_CACHE_ENTRIES:
+            _READ_CACHE.popitem(last=False)
+    return sid, problem
+
+
+def _read_checked(path: str) -> tuple[SID, str | None]:
+    """The read behind :func:`read_sid_hdf5_checked`, every check made."""
+    import h5py
+
     try:
         f = h5py.File(path, "r")
     except (OSError, RuntimeError, ValueError) as exc:

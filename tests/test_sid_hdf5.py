@@ -185,3 +185,22 @@ def test_identity_check_catches_a_broken_file(c7, c7_file):
         reseal(f)
     failed = [c[0] for c in check_identities(read_sid_hdf5(c7_file)) if not c[1]]
     assert failed == ["Ge_l = 2 Cr.M1_l (mass part)"]
+
+
+def test_a_file_read_again_is_a_copy_and_a_changed_one_is_checked_again(c7_file, monkeypatch):
+    """The per-process read cache (by the bytes of the file and the FLEXSID_* limits): an unchanged file
+    gives an equal, independent SID; one flipped byte (same size) is read afresh and refused; a tighter
+    memory limit is a new key, so its check runs."""
+    a = read_sid_hdf5(c7_file)
+    b = read_sid_hdf5(c7_file)
+    assert b is not a and np.array_equal(a.Me.M0, b.Me.M0)
+    b.Me.M0[0, 0] = -1.0  # the caller owns its copy
+    assert read_sid_hdf5(c7_file).Me.M0[0, 0] == a.Me.M0[0, 0]
+    monkeypatch.setenv("FLEXSID_MAX_MEMORY", "1K")
+    with pytest.raises(InputError, match="FLEXSID_MAX_MEMORY"):
+        read_sid_hdf5(c7_file)
+    monkeypatch.delenv("FLEXSID_MAX_MEMORY")
+    with h5py.File(c7_file, "a") as f:  # a changed number: the checksum catches it on the fresh read
+        f["Me/M0"][0, 0] = 2.0 * f["Me/M0"][0, 0]
+    with pytest.raises(InputError, match="checksum mismatch"):
+        read_sid_hdf5(c7_file)
