@@ -200,7 +200,7 @@ def flip_experiment(good: Path, tmp: Path, flips: int, seed: int, classify_all: 
 
 
 def test_single_bit_flips_that_change_numbers_never_pass(good, tmp_path):
-    counts = flip_experiment(good, tmp_path, 40, seed=13, classify_all=False)
+    counts = flip_experiment(good, tmp_path, 24, seed=13, classify_all=False)  # 300 with -m slow
     assert counts["passed_changed"] == 0, counts
     assert counts["refused"] > 0
 
