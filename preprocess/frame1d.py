@@ -307,18 +307,8 @@ class FrameFamily(ElementFamily):
     def exact_end_forces(self, u, qx=None, qy=None, normal_force=None, prestress=None):
         """Section forces at every node from :meth:`element_end_forces`: at the first node from the
         left end of the first element, at every other node from the right end of the element before
-        it (parameters as :meth:`preprocess.family.ElementFamily.exact_end_forces`).
-
-        Parameters
-        ----------
-        u : (ndof,) array
-            The static solution [m, rad].
-        qx, qy : callable, optional
-            Line loads q(x) [N/m] along x and y.
-        normal_force : callable, optional
-            N(x) [N] of K_G.
-        prestress : (ndof,) array, optional
-            Or the displacement whose normal force (EA u', constant per element) K_G is of.
+        it (parameters as :meth:`preprocess.family.ElementFamily.exact_end_forces`; ``prestress``: its
+        normal force is EA u', constant per element).
         """
         if prestress is not None:
             normal_force = self.normal_force_of(prestress)
