@@ -10,20 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mbs_helpers import fixture_text
 
 from flexsid.errors import UsageError
 
 ROOT = Path(__file__).resolve().parents[1]
 PENDULUM = (ROOT / "data" / "systems" / "pendulum_rigid.toml").read_text().replace("t_end = 5.0", "t_end = 0.1")
-SECOND_SWING = """
-[[analyses]]
-name = "swing2"
-type = "dynamic"
-from = "hanging"
-t_end = 0.05
-output_step = 0.01
-method = "DOP853"
-"""
+SECOND_SWING = fixture_text("cli_run_paper_second_swing.toml")
 
 
 def _system(tmp_path, extra: str = "") -> Path:

@@ -5,26 +5,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+from mbs_helpers import fixture_text
+
 ROOT = Path(__file__).resolve().parent.parent
 
-ROD = """
-[system]
-name = "{name}"
-gravity = [0.0, -9.81, 0.0]
-
-[[bodies]]
-name = "rod"
-type = "rigid"
-mass = 1.0
-com = [0.5, 0.0, 0.0]
-inertia = [1e-6, 0.1, 0.1]
-angle_deg = 1.0
-points = {{ tip = [1.0, 0.0, 0.0] }}
-
-[ground]
-markers = {{ O = {{ position = [0.0, 0.0, 0.0] }}, P = {{ position = [1.0, 0.0, 0.0] }} }}
-{extra}
-"""
+ROD = fixture_text("mbs_failures_rod.toml")
 
 
 def run(tmp_path, text, *args):

@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-
 from mbs_helpers import crossing_times, fixture_text, run_file, sid_file, write_system
 
 G = 9.81
@@ -41,51 +40,7 @@ def test_cantilever_free_vibration_at_first_sid_frequency():
     assert abs(1.0 / np.mean(np.diff(tct)) / f_sid - 1) < 1e-2
 
 
-HANGING = """
-[system]
-gravity = [0.0, -9.81, 0.0]
-[parameters]
-sid = "x.sid.h5"
-tip_mass = 3.0
-[[bodies]]
-name = "beam"
-type = "flexible"
-sid = "$sid"
-angle_deg = -90.0
-[[bodies]]
-name = "weight"
-type = "rigid"
-mass = "$tip_mass"
-com = [0.0, 0.0, 0.0]
-inertia = [0.01, 0.01, 0.01]
-position = [0.0, -2.0, 0.0]
-angle_deg = -90.0
-[ground]
-markers = { A = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "pin"
-type = "revolute"
-markers = ["ground.A", "beam.1"]
-[[joints]]
-name = "bracket"
-type = "fixed"
-markers = ["beam.3", "weight.origin"]
-[[outputs]]
-name = "pin"
-type = "reaction"
-joint = "pin"
-[[outputs]]
-name = "bracket"
-type = "reaction"
-joint = "bracket"
-[[outputs]]
-name = "forces"
-type = "internal_forces"
-body = "beam"
-[[analyses]]
-name = "hanging"
-type = "static"
-"""
+HANGING = fixture_text("mbs_flexible_hanging.toml")
 
 
 @pytest.mark.parametrize("modeset", ["C7", "T7"])
@@ -172,63 +127,9 @@ def test_paper_example1_configuration_I_C1_and_reaction_balance():
     assert np.abs(Msum).max() < 1e-9 * 6.0 * G * 0.4
 
 
-TIP_TORQUE = """
-name = "T_tip_torque"
-description = "tangent frame: the static mode of a tip torque (exact for a pure end moment)"
-frame = "tangent"
-[[static]]
-name = "torque at 3"
-support = "cantilever"
-load = "node_torque"
-node = "3"
-"""
+TIP_TORQUE = fixture_text("mbs_flexible_tip_torque.toml")
 
-BRACKET_TORQUE = """
-[system]
-gravity = [0.0, 0.0, 0.0]
-[parameters]
-sid = "x.sid.h5"
-moment = 4.0
-[[bodies]]
-name = "beam"
-type = "flexible"
-sid = "$sid"
-[[bodies]]
-name = "lever"
-type = "rigid"
-mass = 1.0
-com = [0.0, 0.0, 0.0]
-inertia = [0.01, 0.01, 0.01]
-position = [2.0, 0.0, 0.0]
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "clamp"
-type = "fixed"
-markers = ["ground.O", "beam.1"]
-[[joints]]
-name = "bracket"
-type = "fixed"
-markers = ["beam.3", "lever.origin"]
-[[forces]]
-name = "moment"
-type = "node_load"
-marker = "lever.origin"
-torque = [0.0, 0.0, "$moment"]
-[[outputs]]
-name = "tip"
-type = "deformation"
-body = "beam"
-node = "3"
-[[outputs]]
-name = "lever"
-type = "angle"
-marker = "lever.origin"
-[[analyses]]
-name = "loaded"
-type = "static"
-load_steps = 4
-"""
+BRACKET_TORQUE = fixture_text("mbs_flexible_bracket_torque.toml")
 
 
 @pytest.mark.parametrize("node_rotation", ["exponential", "linear"])
@@ -239,8 +140,8 @@ def test_torque_through_a_bracket_at_a_deformed_node(node_rotation):
     The exponential node frame passes the lever's torque to theta with psi0^T L exactly, and the lever
     turns by theta. The linear Taylor frame (I + theta~, axes of length sqrt(1 + theta^2)) passes
     M / (1 + theta^2), so theta (1 + theta^2) = M l / EI and the lever turns by atan(theta)."""
-    from mbs.system_file import load_system_file
     from mbs.runner import run_analyses
+    from mbs.system_file import load_system_file
 
     sid = sid_file(TIP_TORQUE)
     EI = 7.0e10 * 4.5e-10

@@ -3,7 +3,6 @@ reactions at rest, constraint drift."""
 
 import numpy as np
 import pytest
-
 from mbs_helpers import crossing_times, fixture_text, run_file, write_system
 
 G = 9.81
@@ -52,44 +51,7 @@ def test_energy_drift_large_swing_4_periods():
     assert _energy_drift(4) < 1e-7
 
 
-TOP = """
-[system]
-gravity = [0.0, 0.0, -9.81]
-[parameters]
-tilt = 0.5
-spin = 60.0
-precession = 1.0
-[[bodies]]
-name = "top"
-type = "rigid"
-mass = 1.5
-com = [0.0, 0.0, 0.1]
-inertia = [4.0e-3, 4.0e-3, 6.0e-3]
-rotation = ["$tilt", 0.0, 0.0]
-angular_velocity = [0.0, 0.0, 0.0]
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "tip"
-type = "spherical"
-markers = ["ground.O", "top.origin"]
-[[outputs]]
-name = "com"
-type = "position"
-marker = "top.c"
-[[outputs]]
-name = "reaction"
-type = "reaction"
-joint = "tip"
-[[analyses]]
-name = "spin"
-type = "dynamic"
-t_end = 0.5
-output_step = 0.01
-method = "DOP853"
-rtol = 1e-10
-atol = 1e-10
-"""
+TOP = fixture_text("mbs_rigid_top.toml")
 
 
 def test_heavy_top_steady_precession():
@@ -134,59 +96,7 @@ def test_reactions_of_hanging_pendulum_and_drift():
     assert res["final"]["bodies"]["rod"]["alpha3"] == pytest.approx(-np.pi / 2, abs=1e-12)
 
 
-DOUBLE = """
-[system]
-gravity = [0.0, -9.81, 0.0]
-[[bodies]]
-name = "a"
-type = "rigid"
-mass = 1.0
-com = [0.5, 0.0, 0.0]
-inertia = [1e-4, 0.0833, 0.0833]
-angle = 0.3
-[[bodies]]
-name = "b"
-type = "rigid"
-mass = 1.0
-com = [0.5, 0.0, 0.0]
-inertia = [1e-4, 0.0833, 0.0833]
-position = [0.955, 0.2955, 0.0]
-angle = 1.0
-[bodies.markers]
-end = { position = [0.0, 0.0, 0.0] }
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "p1"
-type = "revolute"
-markers = ["ground.O", "a.origin"]
-[[joints]]
-name = "p2"
-type = "spherical"
-markers = ["a.tip", "b.end"]
-[[bodies]]
-name = "c"
-type = "rigid"
-mass = 0.5
-inertia = [1e-3, 1e-3, 1e-3]
-position = [2.0, 0.0, 0.0]
-velocity = [0.0, 0.0, 0.5]
-[[joints]]
-name = "p3"
-type = "spherical"
-markers = ["b.tip", "c.origin"]
-[[outputs]]
-name = "energy"
-type = "energy"
-[[analyses]]
-name = "chaos"
-type = "dynamic"
-t_end = 15.0
-output_step = 0.25
-method = "DOP853"
-rtol = 1e-8
-atol = 1e-8
-"""
+DOUBLE = fixture_text("mbs_rigid_double.toml")
 
 
 @pytest.mark.slow  # over 10 s on the 2-core machine; runs with -m slow

@@ -4,56 +4,11 @@ spun faster than its first bending frequency, diverges (centrifugal softening on
 
 import numpy as np
 import pytest
+from mbs_helpers import KANE_MODEL, fixture_text, run_file, sid_file, write_system
 
-from mbs_helpers import KANE_MODEL, run_file, sid_file, write_system
+KANE_BENDING = fixture_text("mbs_stiffening_kane_bending.toml")
 
-KANE_BENDING = """
-name = "kane_bending"
-description = "tangent frame: 3 bending cantilever eigenmodes"
-frame = "tangent"
-[[eigenmodes]]
-support = "cantilever"
-direction = "bending"
-count = 3
-"""
-
-SPINUP = """
-[system]
-gravity = [0.0, 0.0, 0.0]
-[parameters]
-sid = "x.sid.h5"
-omega = 6.0
-ramp = 15.0
-t_end = 14.0
-[[bodies]]
-name = "beam"
-type = "flexible"
-sid = "$sid"
-[ground]
-markers = { O = { position = [0.0, 0.0, 0.0] } }
-[[joints]]
-name = "hub"
-type = "revolute"
-markers = ["ground.O", "beam.root"]
-drive = { type = "spinup", omega = "$omega", ramp_time = "$ramp" }
-[[outputs]]
-name = "tip"
-type = "deformation"
-body = "beam"
-node = "tip"
-[[outputs]]
-name = "hub"
-type = "reaction"
-joint = "hub"
-[[analyses]]
-name = "spinup"
-type = "dynamic"
-t_end = "$t_end"
-output_step = 0.05
-method = "Radau"
-rtol = 1e-6
-atol = 1e-7
-"""
+SPINUP = fixture_text("mbs_stiffening_spinup.toml")
 
 
 def _run(stiffening: bool, t_end: float):

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mbs_helpers import fixture_text
 
 ROOT = Path(__file__).resolve().parent.parent
 PENDULUM = ROOT / "data" / "systems" / "pendulum_rigid.toml"
@@ -53,28 +54,7 @@ def test_rigid_pendulum_inverted_is_unstable_and_hanging_stable(mass, length, ca
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
 
 
-OFF_ORIGIN = """
-[system]
-gravity = [0.0, -9.81, 0.0]
-[[bodies]]
-name = "rod"
-type = "rigid"
-mass = 2.0
-com = [0.0, 0.0, 0.0]
-inertia = [1.0e-6, 0.1, 0.1]
-position = [0.1, 0.49, 0.0]
-angle_deg = {angle}
-points = {{ end = [-0.5, 0.0, 0.0] }}
-[ground]
-markers = {{ O = {{ position = [0.0, 0.0, 0.0] }} }}
-[[joints]]
-name = "pivot"
-type = "revolute"
-markers = ["ground.O", "rod.end"]
-[[analyses]]
-name = "eq"
-type = "static"
-"""
+OFF_ORIGIN = fixture_text("statics_stability_off_origin.toml")
 
 
 @pytest.mark.parametrize("angle, sign", [(80.0, -1), (-80.0, 1)])
@@ -107,24 +87,7 @@ def test_free_rotation_is_a_zero_eigenvalue(tmp_path, caplog):
     assert not [rec for rec in caplog.records if rec.levelno >= logging.WARNING]
 
 
-FLEXIBLE = """
-[system]
-gravity = [0.0, -9.81, 0.0]
-[[bodies]]
-name = "beam"
-type = "flexible"
-sid = "{sid}"
-angle_deg = {angle}
-[ground]
-markers = {{ A = {{ position = [0.0, 0.0, 0.0] }} }}
-[[joints]]
-name = "pin"
-type = "revolute"
-markers = ["ground.A", "beam.1"]
-[[analyses]]
-name = "eq"
-type = "static"
-"""
+FLEXIBLE = fixture_text("statics_stability_flexible.toml")
 
 
 @pytest.fixture(scope="module")
