@@ -5,7 +5,7 @@ import json
 import pytest
 
 from flexsid.errors import InputError, UsageError
-from mbs_helpers import tmp_dir, write_system
+from mbs_helpers import fixture_text, tmp_dir, write_system
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 PENDULUM = ROOT / "data" / "systems" / "pendulum_rigid.toml"
@@ -100,62 +100,7 @@ def test_run_command_bad_input_exit_code(capsys):
 def test_redundant_planar_loop_rows_detected():
     """A planar four-bar of spatial revolute joints has redundant out-of-plane rows: they are
     found and switched off, and the static equilibrium is still found."""
-    text = """
-[system]
-gravity = [0.0, -9.81, 0.0]
-[[bodies]]
-name = "crank"
-type = "rigid"
-mass = 1.0
-com = [0.5, 0.0, 0.0]
-inertia = [1e-3, 0.08, 0.08]
-angle_deg = 90.0
-points = { tip = [1.0, 0.0, 0.0] }
-[[bodies]]
-name = "coupler"
-type = "rigid"
-mass = 1.0
-com = [1.0, 0.0, 0.0]
-inertia = [1e-3, 0.3, 0.3]
-position = [0.0, 1.0, 0.0]
-points = { tip = [2.0, 0.0, 0.0] }
-[[bodies]]
-name = "rocker"
-type = "rigid"
-mass = 1.0
-com = [0.5, 0.0, 0.0]
-inertia = [1e-3, 0.08, 0.08]
-position = [2.0, 0.0, 0.0]
-angle_deg = 90.0
-points = { tip = [1.0, 0.0, 0.0] }
-[ground]
-markers = { A = { position = [0.0, 0.0, 0.0] }, D = { position = [2.0, 0.0, 0.0] } }
-[[joints]]
-name = "A"
-type = "revolute"
-markers = ["ground.A", "crank.origin"]
-[[joints]]
-name = "B"
-type = "revolute"
-markers = ["crank.tip", "coupler.origin"]
-[[joints]]
-name = "C"
-type = "revolute"
-markers = ["coupler.tip", "rocker.tip"]
-[[joints]]
-name = "D"
-type = "revolute"
-markers = ["ground.D", "rocker.origin"]
-[[forces]]
-name = "k"
-type = "rotational_spring_damper"
-joint = "A"
-stiffness = 50.0
-angle0 = 1.5707963267948966
-[[analyses]]
-name = "eq"
-type = "static"
-"""
+    text = fixture_text("mbs_system_file_fourbar.toml")
     from mbs_helpers import run_file
 
     p = write_system(text, "fourbar")
