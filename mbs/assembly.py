@@ -1,27 +1,6 @@
 """The descriptor form of a multibody system: coordinates, mass matrix, forces, constraints.
 
-Coordinates of all bodies stacked: x (positions, 7 + nq per body: r, Euler parameters p, q) and
-u (velocities, 6 + nq per body: v inertial, omega in body axes, q_dot). With the multipliers
-lambda of the joint rows the equations are
-
-    x_dot = H(x) u                       (r_dot = v, p_dot = 1/2 L(p)^T omega, q_dot)
-    M(x) u_dot + Gf(x)^T lambda = Q(x, u, t)
-    g(x, t) = 0
-
-G = dg/dx H (the velocity-space constraint Jacobian) and Gf its force counterpart (phi(q) in
-place of phi0: ``mbs.markers``); without geometric stiffening Gf = G. Differentiating g twice
-gives G u_dot = gamma = -(g_ddot at u_dot = 0), the index-1 form solved for u_dot and lambda:
-
-    [ M   Gf^T ] [ u_dot  ]   [ Q     ]
-    [ G   0    ] [ lambda ] = [ gamma ]
-
-Bodies are evaluated stacked per group of equal nq (``mbs.body_flexible``), markers stacked
-(``mbs.markers``), joints and force elements stacked per type: the only Python loops in an
-evaluation run over body groups and element types, never over nodes.
-
-Redundant constraint rows (a planar loop of spatial revolute joints has three) are found at the
-assembled initial configuration by a column-pivoted QR of G^T and switched off; their reactions
-are reported as 0 (the statically indeterminate part is then carried by the rows kept).
+Details: docs/mbs.md, section "The module `mbs/assembly.py`".
 """
 
 from __future__ import annotations

@@ -1,22 +1,6 @@
 """Force elements: forces and torques applied at markers, and their generalized forces.
 
-A force F and a torque L (inertial) applied at a marker give the generalized force W^T [F; L]
-on its body (``mbs.markers``: W holds phi(q) and psi(q), so node forces stiffen). Elements:
-
-- ``spring_damper`` between markers i and j: tension f = k (l - l0) + c l_dot + f0 along
-  e = (p_j - p_i) / l; on j: -f e, on i: +f e. Potential 1/2 k (l - l0)^2 + f0 l.
-- ``rotational_spring_damper`` in a revolute joint (its markers and axis n_i): torque on j about
-  n_i: tau = -k (theta - theta0) - c theta_dot + tau0, theta the joint angle (as the drive's),
-  theta_dot = n_i . (omega_j - omega_i); on i: -tau n_i. Potential 1/2 k (theta - theta0)^2 - tau0 theta.
-- ``friction`` (dry, Coulomb) in a prismatic joint: f = -mu |N| v / sqrt(v^2 + v_eps^2) along the
-  slide axis, v = n_i . (p_dot_j - p_dot_i) the sliding velocity, |N| the magnitude of the joint's
-  normal reaction (its two normal multipliers). The regularisation v / sqrt(v^2 + v_eps^2) is
-  smooth, odd, tends to sign(v) for |v| >> v_eps and is 0.71 sign(v) at |v| = v_eps. Torque
-  reactions of the joint do not add friction (a point-contact slider).
-- ``node_load``: a constant force and torque at a marker, in inertial axes or in the marker's axes
-  (a follower load), scaled by the load factor of statics.
-
-Gravity is a system-wide acceleration (``mbs.body_flexible``, through Ct(q) g_b).
+Details: docs/mbs.md, section "The module `mbs/forces.py`".
 """
 
 from __future__ import annotations

@@ -1,28 +1,6 @@
 """Joints: constraint equations g(x, t) = 0 between two markers i (base) and j (follower).
 
-Every joint is written once as rows of functions of the marker vectors (points p, axes a_c),
-with the operations of ``mbs.jets``; evaluated on duals they give the rows' gradients, on jets the
-time derivatives (gamma). A joint's axis n is given in the frame of marker i (t1, t2 complete it
-to a right-handed triple t1, t2, n); the same coefficients give n_j, t1_j, t2_j in marker j:
-
-=============  =====================================================================  =====
-type           rows                                                                   count
-=============  =====================================================================  =====
-spherical      p_j - p_i = 0 (inertial components)                                    3
-revolute       spherical + n_j . t1_i = 0, n_j . t2_i = 0 (rotation about n)           5
-prismatic      (p_j - p_i) . t1_i = 0, . t2_i = 0; n_j . t1_i, n_j . t2_i, t1_j . t2_i    5
-fixed          spherical + n_j . t1_i, n_j . t2_i, t1_j . t2_i (a bracket)                6
-drive          on a revolute joint: theta(x) - theta_d(t) = 0, theta the angle about     +1
-               n_i from t1_i to t1_j (wrapped to (-pi, pi] about theta_d)
-=============  =====================================================================  =====
-
-Drives (prescribed motion): ``angle``, ``angular_velocity``, ``spinup`` (Kane's profile), ``smooth_angle``
-(docs/mbs.md, "Drive profiles").
-
-The multiplier of a row is the generalized constraint force; the force and torque a joint exerts
-on the body at marker m follow from the rows' gradients: F = -sum_r lambda_r dg_r/dp_m,
-L = -sum_r lambda_r sum_c a_c x dg_r/da_c (inertial; ``mbs.outputs`` resolves them in the body
-frame, the paper's F^{k,i}, L^{k,i}).
+Details: docs/mbs.md, section "The module `mbs/joints.py`".
 """
 
 from __future__ import annotations

@@ -1,28 +1,6 @@
 """Outputs named in a system file, evaluated at a state (t, x, u, lambda).
 
-========================  ===================================================================
-type                      values
-========================  ===================================================================
-``position``              inertial position of a marker (``marker``) or of several (``markers``)
-``angle``                 orientation of a marker frame in the inertial frame: ``alpha3`` (about
-                          z, the paper's alpha_3 of a planar system) and the rotation vector
-``deformation``           at a node of a flexible body (``body``, ``node``): rotational deformation
-                          theta = psi0 q (the paper's theta, relative to the body frame) and
-                          displacement phi0 q, in body axes
-``reaction``              a joint's force F and torque L on each of its two bodies at the marker
-                          point, resolved in that body's frame (the paper's F^{k,i}, L^{k,i}), from
-                          the multipliers; also in inertial axes
-``internal_forces``       along a flexible beam (``body``): F_n(x) = N(x) + EA (w2')^2 / 2 and
-                          L_b(x) = M(x) from the SID's modal section forces (group
-                          ``section_forces``, else the node sigma), Q(x)
-``energy``                kinetic, elastic, gravity, springs, total [J]
-``coordinates``           q1 ... qn of a body, its frame position and planar angle alpha3
-``force_element``         a force element's force/torque, length/angle and rates
-========================  ===================================================================
-
-Every output is a dict of numbers and lists; :func:`flatten` turns it into scalar columns for CSV.
-The unit of every value is in :data:`UNITS` (:func:`unit_of`); the full evaluation carries them
-as ``units``: output name -> flattened column -> unit.
+Details: docs/mbs.md, section "The module `mbs/outputs.py`".
 """
 
 from __future__ import annotations

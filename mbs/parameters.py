@@ -1,21 +1,6 @@
 """Named parameters of a system file: ``[parameters]`` and the references to them.
 
-A value anywhere in the file (outside ``[parameters]``) that is a string
-
-- ``"$name"`` is replaced by the parameter's value (any TOML type: number, list, string, bool);
-- ``"${expression}"`` is replaced by the value of an arithmetic expression of numbers and
-  parameters: + - * / ** and parentheses, unary minus, and sin cos tan asin acos atan atan2 sqrt
-  exp log abs radians degrees, pi (e.g. ``"${mass * length**2 / 3}"``).
-
-Parameters may themselves be expressions of parameters defined before them. ``--param NAME=VALUE``
-overrides a parameter before anything refers to it (VALUE is read as TOML: ``k=300``,
-``flag=true``, ``axis=[0,0,1]``, ``name="x"``; anything else is taken as a string). Unknown names
-are errors that name the file and the field.
-
-An expression is data, never code: at most :data:`MAX_EXPRESSION_CHARS` characters,
-:data:`MAX_EXPRESSION_NODES` syntax nodes and :data:`MAX_EXPRESSION_DEPTH` levels of nesting;
-every intermediate value must be a finite number (``exp(1000)``, ``1e300 * 1e300``, ``1 / 0``,
-``sqrt(-1)`` are input errors naming the file and the field).
+Details: docs/mbs.md, section "The module `mbs/parameters.py`".
 """
 
 from __future__ import annotations

@@ -1,39 +1,6 @@
 """Lowest eigenpairs of K x = lambda M x by block shift-invert Krylov-Schur (thick-restarted block Lanczos).
 
-One factorisation of K - sigma M is applied to blocks of ``p`` vectors at a time: SuperLU's
-multi-RHS solve costs 0.35-0.4x per column of one-at-a-time solves at 1e5-1e6 DOFs (p = 8), and
-there is no ARPACK reverse-communication loop around it (docs/solvers.md has the numbers). In the
-M-inner product the operator
-
-    C = P (K - sigma M)^-1 M,     P = I - R R^T M   (R: M-orthonormal rigid fields, optional)
-
-is self-adjoint; its eigenvalues are theta = 1 / (lambda - sigma), and the wanted lambdas
-(nearest sigma: the lowest ones for sigma below the spectrum) are the largest |theta|.
-
-- Start: a random block taken into the range of C (one block solve, as ARPACK does for
-  generalized problems). A raw random block carries every frequency; what of it stays in the
-  Ritz vectors, K amplifies by lambda_max / lambda and the residuals sit far above round-off.
-- Expansion: W = C V_j (one block solve); classical Gram-Schmidt against the M-orthonormal
-  basis, first over V_{j-1}, V_j (where the block Lanczos vector lives in exact arithmetic), then
-  once over the whole basis, a second full sweep only where DGKS asks for it (both full right
-  after a restart: CGS2, "twice is enough"); SVQB within the block (twice if ill-conditioned).
-  H = V^T M C V is filled block column by block column (its sub-diagonal block is the SVQB factor).
-- After every block: Rayleigh-Ritz on H (a small dense eigh). A pair (theta, x = V s) has the
-  residual ||C x - theta x||_M = ||B_c s|| (B_c: coupling to the residual block) and is converged
-  when that is at most ``tol * |theta|``; the iteration stops once the k wanted ones are.
-- Full basis: Krylov-Schur restart, keep the best Ritz vectors, H becomes diagonal plus the
-  coupling to the residual block, expansion goes on from that block.
-- Output: each Ritz vector is replaced by C x / theta = x + V_next B_c s / theta, which the
-  Krylov relation gives without a solve; its residual is ||M r|| / theta^2 instead of
-  ||(K - sigma M) r|| / theta, i.e. the K-amplified part of r is gone. Then (``refine``, on by
-  default) one real block solve of the k vectors, with Rayleigh-Ritz for C, removes the round-off
-  that Gram-Schmidt cancellation left in the basis: residuals at their floor. The eigenvalues are
-  always sigma + 1 / theta (as ARPACK's), not Rayleigh quotients x^T K x, whose round-off is
-  eps |x|^T |K| |x| / x^T K x (1e-6 on the first mode of the 1e6-DOF strip).
-
-Deflated rigid fields never enter: every block is projected with P after the solve, exactly as
-:func:`preprocess.eigen._lanczos_modes` projects the ARPACK operator, so every returned vector
-is M-orthogonal to them to round-off.
+Details: docs/solvers.md, section "The module `preprocess/block_eigen.py`".
 """
 
 from __future__ import annotations

@@ -1,31 +1,6 @@
 """Reference nodes tied to a section of a 2D mesh: rigid and averaging (RBE3-like) interfaces.
 
-A named node of a 2D model is a reference point (x0, y0) [m, model frame] with three master
-DOFs (U, V, Theta). It is tied to the mesh nodes i of a section (a cut x = const, or a node
-set of an imported mesh) by linear constraints G x = 0 (rows of ``FEModel.constraints``):
-
-rigid (the section moves as a rigid body with the node), for every section node i::
-
-    u_i - U + (y_i - y0) Theta = 0
-    v_i - V - (x_i - x0) Theta = 0
-
-averaging (RBE3-like: the node follows the weighted mean motion of the section, which stays
-free to deform), with the section's integration weights w_i (sum 1), their weighted centroid
-c = sum w_i (x_i, y_i) and J = sum w_i r_i^2, r_i measured from c::
-
-    Theta - sum w_i (-(y_i - cy) u_i + (x_i - cx) v_i) / J = 0
-    U + (y0 - cy) Theta - sum w_i u_i = 0
-    V - (x0 - cx) Theta - sum w_i v_i = 0
-
-For a node on the centroid (the usual case: y0 = 0 on a symmetric strip, or a set's centroid)
-these are U = sum w_i u_i, V = sum w_i v_i and Theta = sum w_i (-(y_i - y0) u_i + (x_i - x0) v_i) / J.
-Measuring the rotation from c and transferring it rigidly to (x0, y0) keeps every planar rigid
-motion admissible for any node position.
-
-The weights are the integrals of each node's shape function along the section facets, divided
-by the section length (for quadratic elements Simpson's 1/6, 4/6, 1/6 per facet), so
-``sum w_i f_i`` is the exact mean of the FE field f over the section; a node set without facets
-gets equal weights. Mesh DOF numbering: scalar DOF s has displacement DOFs 2 s (x), 2 s + 1 (y).
+Details: docs/plane2d.md, section "The module `preprocess/interface.py`".
 """
 
 from __future__ import annotations

@@ -1,37 +1,6 @@
 """Static load-case files (TOML) for mode-set comparisons: loads on one body in its body frame.
 
-Schema (docs/loadcases.md)::
-
-    [loadcase]
-    name = "..."
-    description = "..."
-
-    [[node_force]]            # a force at a named node [N], body-frame components
-    node = "1"
-    fx = -157.7
-    fy = -5.72
-
-    [[node_torque]]           # a torque about z at a named node [N m]
-    node = "3"
-    mz = -11.44
-
-    [[line_load]]             # q(x) from q0 at x0 to q1 at x1 [N/m] along x or y
-    direction = "y"
-    q0 = 1.0
-    q1 = 1.0                  # default q0 (uniform)
-
-    [gravity]                 # self-weight, gravitational acceleration in body coordinates [m/s^2]
-    g = [9.81, 0.0]
-
-    [prestress]               # stress stiffening K_G(N) in the bending response
-    normal_force = "self"     # N(x) of this load case's own axial solution, or
-    # normal_force = [N0, N1] # N(x) = N0 + N1 x [N]
-    balance_lateral = ["1", "3"]  # optional: lateral forces at these two nodes corrected so that
-                              # the loads are in equilibrium on the deformed body (second order)
-
-The loads should be self-equilibrated (a body in equilibrium with its joints and weight); any
-remainder is taken by the frame's supports (or balanced by inertia in a Buckens frame), and the
-comparison reports it.
+Details: docs/loadcases.md, section "The module `reducer/loadcase.py`".
 """
 
 from __future__ import annotations

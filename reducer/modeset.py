@@ -1,31 +1,6 @@
 """Mode-set files (TOML): which shape functions span a body's deformation, in which frame.
 
-Schema (docs/modesets.md)::
-
-    name = "C7"                       # default: the file name
-    description = "..."
-    frame = "chord"                   # tangent | chord | buckens
-    origin = "root"                   # body frame origin: root (default) | cm | a node label | [x, y] m
-    root = "1"  tip = "3"             # optional: the frame's support nodes (default: end nodes)
-    orthonormalise = false            # false | true (= "ritz") | "gram-schmidt"
-    damping = "none"                  # or [damping] kind = "rayleigh", alpha, beta | kind = "modal", ratios
-
-    [[eigenmodes]]                    # lowest eigenmodes of a support, one group per table
-    support = "simply-supported"      # free | cantilever | simply-supported | pinned
-    direction = "axial"               # axial | bending | any
-    count = 3
-
-    [[static]]                        # static modes: the deformation under a unit load
-    support = "simply-supported"
-    load = "node_force"               # node_force | node_torque | line_load | acceleration |
-    node = "3"                        #   angular_acceleration | centrifugal
-    direction = "x"                   # node may be a list or "*" (every named node),
-                                      # direction a list or "*" (x and y)
-    [[transform]]
-    kind = "chord_correction"         # W(x) - (x/l) W(l): subtract the rigid rotation about the
-    apply_to = ["pinned"]             #   root that zeroes the lateral tip value (paper's C4)
-
-Parsing checks the file alone; node labels are checked against the model when the basis is built.
+Details: docs/modesets.md, section "The module `reducer/modeset.py`".
 """
 
 from __future__ import annotations

@@ -1,32 +1,6 @@
 """Batch pipeline files (TOML): inputs x parameter variants x mode sets -> a list of reduction tasks.
 
-Schema (docs/batch.md)::
-
-    [pipeline]
-    name = "study"
-    output = "out/study"                  # folder, relative to the pipeline file (a shipped pipeline:
-                                          # relative to the current folder)
-    name_template = "{model}_{modeset}"  # output name; {param} fills in parameter values
-    modesets = ["C1", "C7"]              # names in data/modesets or files
-
-    [[inputs]]
-    model = "paper_beam"                 # model file or shipped name ...
-    # name_template = "..."              # this input's own output names (default: the pipeline's)
-    # mesh = "meshes/*.msh"              # ... or a glob of meshes with a model template:
-    # template = "mesh_model.toml"       #     its [mesh].file is set to each match
-    [inputs.grid]                        # cartesian product of dotted model fields
-    "section.height" = [0.002, 0.003]
-    [inputs.zip]                         # lists of equal length, taken together
-    "geometry.length" = [1.5, 2.0]
-
-    [collect]
-    frequencies = true                   # frequencies into the manifest
-    sid_summary = true                   # mass, nq into the manifest
-
-Every task has a deterministic id (hash of its output name, overrides and the content of every
-file it reads: model, mode set and the mesh the model names), so a resumed run recognises what is
-done and redoes what changed. Identical tasks are merged. The task count is checked against
-``FLEXSID_MAX_TASKS`` before any task is built. Output names are sanitised and cannot leave the output folder.
+Details: docs/batch.md, section "The module `reducer/pipeline.py`".
 """
 
 from __future__ import annotations
