@@ -29,7 +29,26 @@ class BodyInSystem:
 
 
 class System:
-    """A multibody system in descriptor form (see the module docstring)."""
+    """A multibody system in descriptor form (docs/mbs.md, section "The module `mbs/assembly.py`").
+
+    Parameters
+    ----------
+    name : str
+        The system's name (the system file's stem).
+    bodies : list of BodyInSystem
+        The bodies in coordinate order: each one's coordinates x and velocities v follow the previous.
+    markers : list of Marker
+        Every marker that a joint, force element or output names.
+    joints : list of Joint
+        The constraint equations g(x, t) = 0.
+    forces : list of ForceElement
+        The applied forces and torques.
+    gravity : (3,) array
+        The gravitational acceleration in the inertial frame [m/s^2].
+    node_rotation : str
+        A flexible body's node frames A_b(q): "exponential" (the rotation exp(theta~) AP0, theta =
+        psi0 q, orthonormal) or "linear" (the SID's Taylor form AP0 + AP1 q; docs/mbs.md, "Node frames").
+    """
 
     def __init__(self, name: str, bodies: list[BodyInSystem], markers: list[Marker], joints: list[Joint],
                  forces: list[ForceElement], gravity=(0.0, 0.0, 0.0), node_rotation: str = "exponential"):

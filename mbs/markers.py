@@ -66,7 +66,23 @@ def _mv(A, v):
 
 
 class MarkerSet:
-    """All markers of a system, grouped by body group for stacked evaluation."""
+    """All markers of a system, grouped by body group for stacked evaluation.
+
+    Parameters
+    ----------
+    markers : list of Marker
+        Every marker of the system.
+    body_group, body_slot : (nbodies,) int arrays
+        Per body, its group (bodies of equal nq are evaluated together) and its place in that group.
+    groups : list
+        The body groups (:class:`mbs.assembly.System` makes them).
+    body_iv : list of int arrays
+        Per body, the global indices of its velocities.
+    nv_total : int
+        The number of velocities of the system.
+    node_rotation : str
+        "exponential" or "linear" node frames (module docstring).
+    """
 
     def __init__(self, markers: list[Marker], body_group: np.ndarray, body_slot: np.ndarray, groups,
                  body_iv: list[np.ndarray], nv_total: int, node_rotation: str = "exponential"):
