@@ -235,8 +235,10 @@ def test_task_that_kills_its_worker_twice_is_recorded_failed():
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
 @pytest.mark.parametrize("to", ["main", pytest.param("group", marks=pytest.mark.slow)])
 def test_ctrl_c_records_every_finished_task(tmp_path, to):
-    """SIGINT to the main process, or to its whole process group as a terminal's Ctrl-C does."""
-    p = pipeline(tmp_path, n=12, modeset="C7")
+    """SIGINT to the main process, or to its whole process group as a terminal's Ctrl-C does. 40 tasks:
+    the signal, sent once two are recorded, must come while tasks still run, also on a loaded machine
+    (with 12 the batch could finish first)."""
+    p = pipeline(tmp_path, n=40, modeset="C7")
     proc = start("batch", p, "--workers", "2")
     pids = []
     try:
