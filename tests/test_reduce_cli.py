@@ -7,7 +7,7 @@ import pytest
 
 from flexsid.cli import main
 from flexsid.sid import read_sid_hdf5
-from reducer.sid_fem import read_sid_fem
+from flexsid.sid_fem import read_sid_fem
 
 
 @pytest.fixture(scope="module")
