@@ -23,6 +23,7 @@ import numpy as np
 
 from flexsid.atomic import atomic_path
 from flexsid.errors import InputError
+from flexsid.hermite import hermite_cubic
 
 from .outputs import unit_of
 from .rotations import quat_to_matrix
@@ -138,9 +139,7 @@ def _node_drawing(bd, r, R, q, k: float = 1.0) -> dict:
             tang = np.array([e + k * np.cross(nodes[i].psi0 @ q, e) for i in order])
             P, T = pos[order], tang
             L = np.linalg.norm(np.diff(origin0[order], axis=0), axis=1)
-            s_ = np.linspace(0.0, 1.0, _HERMITE_SAMPLES + 1)[:, None]
-            h00, h10 = 2 * s_**3 - 3 * s_**2 + 1, s_**3 - 2 * s_**2 + s_
-            h01, h11 = -2 * s_**3 + 3 * s_**2, s_**3 - s_**2
+            h00, h10, h01, h11 = hermite_cubic(np.linspace(0.0, 1.0, _HERMITE_SAMPLES + 1)[:, None])
             parts = [h00 * P[i] + h10 * L[i] * T[i] + h01 * P[i + 1] + h11 * L[i] * T[i + 1]
                      for i in range(len(L)) if L[i] > 0]
             curve = np.vstack(parts) if parts else P

@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from skfem import Basis, ElementLineHermite, ElementLineP1, LinearForm, MeshLine
 
 from flexsid.errors import InputError
+from flexsid.hermite import hermite_cubic
 
 from .family import ElementFamily, register_family
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel, Material, NamedNode, Section
@@ -29,20 +30,6 @@ GAUSS_POINTS = 4  # per element for K_G of a normal force N(x) and the element l
 @LinearForm
 def _line_load(v, w):
     return w.q * v
-
-
-def hermite_cubic(s, derivative: int = 0) -> list:
-    """The cubic Hermite functions [H1, H2, H3, H4] of s = (x - x1) / h in [0, 1], or their
-    ``derivative`` (0 to 3) with respect to s: v(x) = H1 v1 + h H2 theta1 + H3 v2 + h H4 theta2."""
-    if derivative == 0:
-        return [1 - 3 * s**2 + 2 * s**3, s - 2 * s**2 + s**3, 3 * s**2 - 2 * s**3, -(s**2) + s**3]
-    if derivative == 1:
-        return [-6 * s + 6 * s**2, 1 - 4 * s + 3 * s**2, 6 * s - 6 * s**2, -2 * s + 3 * s**2]
-    if derivative == 2:
-        return [-6 + 12 * s, -4 + 6 * s, 6 - 12 * s, -2 + 6 * s]
-    if derivative == 3:
-        return [12, 6, -12, 6]
-    raise ValueError("derivative must be 0, 1, 2 or 3")
 
 
 def axial_grid(length: float, stations: list[float], elements: int) -> np.ndarray:
