@@ -18,6 +18,7 @@ import contextlib
 import multiprocessing as mp
 import os
 import signal
+import sys
 import threading
 import time
 from collections import deque
@@ -33,6 +34,17 @@ GRACE_S = 1.0  # after the main process is gone: time for a clean stop before a 
 
 def _stop(signum, frame):
     raise SystemExit(128 + signum)
+
+
+def stop_again(unraisable) -> None:
+    """A worker's ``sys.unraisablehook``: a SIGTERM stop (the SystemExit of :func:`_stop`) that landed
+    in a finalizer, where Python swallows exceptions and prints "Exception ignored", is sent again
+    from a helper thread, so that it lands in the task's code and unwinds it (temporary files
+    removed); any other unraisable exception goes to Python's default hook."""
+    if isinstance(unraisable.exc_value, SystemExit):
+        threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGTERM)).start()
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def _watchdog(alive) -> None:
@@ -51,6 +63,7 @@ def worker_main(conn, alive, target) -> None:
     if hasattr(signal, "SIGUSR2"):
         signal.signal(signal.SIGUSR2, signal.SIG_DFL)  # the forkserver's own handler, inherited
     signal.signal(signal.SIGTERM, _stop)
+    sys.unraisablehook = stop_again
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     if os.getppid() != ppid:  # the parent ended before the kernel was asked
         os._exit(1)

@@ -519,3 +519,29 @@ def test_output_folder_under_a_file(tmp_path):
     (tmp_path / "afile").write_text("x")
     r = cli("batch", p, "--output", tmp_path / "afile" / "out")
     assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_stop_swallowed_by_a_finalizer_is_sent_again_silently(monkeypatch, capsys):
+    """A worker's SIGTERM stop can land inside a weakref callback, where Python prints "Exception ignored"
+    with a traceback and goes on: the worker's unraisable hook sends the signal again instead (from a
+    helper thread, so that it lands in the task) and prints nothing; other exceptions are printed as ever."""
+    import threading
+    import types
+
+    from reducer import workpool
+
+    sent = []
+    monkeypatch.setattr(workpool.os, "kill", lambda pid, sig: sent.append((pid, sig)))
+    workpool.stop_again(types.SimpleNamespace(exc_type=SystemExit, exc_value=SystemExit(143), exc_traceback=None,
+                                              err_msg=None, object=None))
+    for t in threading.enumerate():
+        if isinstance(t, threading.Timer):
+            t.join(5)
+    assert sent == [(os.getpid(), signal.SIGTERM)]
+    assert capsys.readouterr().err == ""
+    called = []
+    monkeypatch.setattr(workpool.sys, "__unraisablehook__", called.append)
+    other = types.SimpleNamespace(exc_type=ValueError, exc_value=ValueError("x"), exc_traceback=None, err_msg=None,
+                                  object=None)
+    workpool.stop_again(other)
+    assert called == [other] and len(sent) == 1
