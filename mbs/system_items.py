@@ -283,20 +283,26 @@ def output_markers(outputs: list[dict], markers: MarkerTable) -> None:
 # joints and drives
 # ------------------------------------------------------------------------------------------
 
-def joints(data: dict, file: str, markers: MarkerTable, remove=()) -> tuple[list[Joint], dict]:
-    """The [[joints]] not in ``remove``, and joint name -> index."""
+def named_items(data: dict, key: str, file: str, choices, remove, build) -> tuple[list, dict]:
+    """The ``[[key]]`` tables of a system file whose ``name`` is not in ``remove``, each made by
+    ``build(table, name, type)`` (``type`` one of ``choices``), and name -> index in that list."""
     out, index = [], {}
-    for k, j in enumerate(data.get("joints", [])):
-        t = Table(j, file, f"joints[{k}]")
+    for k, raw in enumerate(data.get(key, [])):
+        t = Table(raw, file, f"{key}[{k}]")
         name = t.string("name")
-        typ = t.string("type", choices=JOINT_TYPES)
+        typ = t.string("type", choices=choices)
         if name in remove:
             continue
-        jt = joint(t, name, typ, markers)
+        item = build(t, name, typ)
         t.finish()
         index[name] = len(out)
-        out.append(jt)
+        out.append(item)
     return out, index
+
+
+def joints(data: dict, file: str, markers: MarkerTable, remove=()) -> tuple[list[Joint], dict]:
+    """The [[joints]] not in ``remove``, and joint name -> index."""
+    return named_items(data, "joints", file, JOINT_TYPES, remove, lambda t, name, typ: joint(t, name, typ, markers))
 
 
 def joint(t: Table, name: str, typ: str, markers: MarkerTable) -> Joint:
@@ -356,13 +362,7 @@ def forces(data: dict, file: str, markers: MarkerTable, joint_list: list[Joint],
     remove : sequence of str
         Names of force elements (and joints) the analysis takes out.
     """
-    out, index = [], {}
-    for k, f in enumerate(data.get("forces", [])):
-        t = Table(f, file, f"forces[{k}]")
-        name = t.string("name")
-        typ = t.string("type", choices=FORCE_TYPES)
-        if name in remove:
-            continue
+    def build(t: Table, name: str, typ: str) -> ForceElement:
         fe = ForceElement(name, typ)
         if typ == "spring_damper":
             spring_damper(t, fe, markers)
@@ -370,10 +370,9 @@ def forces(data: dict, file: str, markers: MarkerTable, joint_list: list[Joint],
             joint_force(t, fe, joint_list, joint_index, remove)
         else:
             node_load(t, fe, markers)
-        t.finish()
-        index[name] = len(out)
-        out.append(fe)
-    return out, index
+        return fe
+
+    return named_items(data, "forces", file, FORCE_TYPES, remove, build)
 
 
 def spring_damper(t: Table, fe: ForceElement, markers: MarkerTable) -> None:
