@@ -29,7 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reduce": ("flexsid.commands.reduce", "Reduce a model with a mode set to a SID file (HDF5)."),
     "info": ("flexsid.commands.info", "Print a readable summary of a SID file, with units and frames."),
     "validate": ("flexsid.commands.validate", "Check a SID file's schema, checksum and identities."),
-    "export": ("flexsid.commands.export", "Export a SID file to another format (SID_FEM text, VTU)."),
+    "export": ("flexsid.commands.export", "Export a SID or a reduced model to another format (SID_FEM, HDF5, VTU, other multibody codes), --check reads it back."),
     "run": ("flexsid.commands.run", "Run the analyses of a multibody system file."),
     "import": ("flexsid.commands.import_deck", "Write a model file for another FE code's deck (its node sets as named nodes)."),
     "campbell": ("flexsid.commands.campbell", "Campbell diagram: a modal analysis over a parameter sweep (PNG, CSV)."),

@@ -20,6 +20,10 @@ Side groups (docs/sid.md#side-groups), coordinates and shapes:
   [N, N m per unit q], EA, EI (ns,); of a space frame (:data:`SECTION_FORCE_KEYS_3D`): member (ns,)
   int, s (ns,) [m] from the member's ``from`` node, xyz (ns, 3) [m, body axes = model axes],
   N, Qy, Qz, T, My, Mz _left/_right (ns, nq) in the member's local axes.
+- ``inertia``: A (3, 3, nq, nq) [kg per unit q^2], A[a, b, k, l] = int Phi_k,a Phi_l,b dm in body axes
+  (a, b = x, y, z): the second-order mass integrals that the first-order objects leave out (every
+  mass-type object of any order follows from A, the rigid fields and the node positions; exports to
+  codes that keep the quadratic inertia terms, such as Exudyn's ObjectFFRFreducedOrder, need them).
 - ``stress_points``: labels (np,) str, xyz (np, 3) [m], sigma (np, 6, nq) [Pa per unit q], Voigt
   order :data:`VOIGT` (xx, yy, zz, yz, xz, xy) in body axes.
 - :attr:`SID.dim`: 2 where every out-of-plane entry is zero (a planar SID), else 3.
@@ -49,9 +53,10 @@ GROUP_MODES = "modes"                    # per-column names, kinds, types, frequ
 GROUP_STIFFENING = "stiffening"          # geometric parts of Cr.M1 and Oe.M1, the load names
 GROUP_SECTION_FORCES = "section_forces"  # beam section forces per unit q at the element ends
 GROUP_STRESS_POINTS = "stress_points"    # solid stresses per unit q at points the model names
+GROUP_INERTIA = "inertia"                # second-order mass integrals A[a, b, k, l] = int Phi_k,a Phi_l,b dm
 GROUP_MESH = "mesh"                      # points and cells of the FE mesh
 GROUP_FIELDS = "fields"                  # full-field mode shapes on the mesh points
-SIDE_GROUPS = (GROUP_MODES, GROUP_STIFFENING, GROUP_SECTION_FORCES, GROUP_STRESS_POINTS)
+SIDE_GROUPS = (GROUP_MODES, GROUP_STIFFENING, GROUP_SECTION_FORCES, GROUP_STRESS_POINTS, GROUP_INERTIA)
 BODY_OBJECTS = ("mdCM", "J", "Ct", "Cr", "Me", "Gr", "Ge", "Oe", "ksigma", "Ke", "De")
 NODE_OBJECTS = ("origin", "phi", "psi", "AP", "sigma")
 REQUIRED_CONVENTIONS = ("units", "frame_type", "mode_normalisation", "ap_convention", "oe_column_order",
@@ -318,7 +323,13 @@ class SIDFormat:
     ``path -> SID`` and a writer ``(sid, path) -> Path`` (None where the format cannot do that),
     ``checked_reader`` ``path -> (SID, checksum problem or None)`` for formats that seal their files,
     ``checksum``: what seals a file, None where the format has no checksum, and ``magic``: the first
-    bytes of every file of the format (recognises a file whose suffix names no format)."""
+    bytes of every file of the format (recognises a file whose suffix names no format).
+
+    For exports (``flexsid export``): ``model_writer`` ``(sid, model, path) -> Path`` writes a body
+    from the SID together with its FE model (a format that carries the FE matrices; None: the SID
+    alone is written), and ``carries`` names the quantities a file of the format keeps (the keys of
+    :data:`EXPORT_QUANTITIES`; None: all of them): ``flexsid export --check`` compares those and
+    lists the others as not carried."""
 
     name: str
     suffixes: tuple[str, ...]
@@ -328,6 +339,29 @@ class SIDFormat:
     checksum: str | None = None
     description: str = ""
     magic: bytes | None = None
+    model_writer: Callable[..., Path] | None = None
+    carries: tuple[str, ...] | None = None
+
+
+# what ``flexsid export --check`` compares between a SID and the file written from it (key: what)
+EXPORT_QUANTITIES = {
+    "mass": "body mass [kg]",
+    "center_of_mass": "centre of mass in body axes [m]",
+    "inertia": "J, inertia tensor about the body origin [kg m^2]",
+    "modal_mass": "Me, modal mass matrix",
+    "modal_stiffness": "Ke, modal stiffness matrix",
+    "frequencies": "eigenfrequencies of (Ke, Me) [Hz]",
+    "modal_damping": "De, modal damping matrix",
+    "node_positions": "node origins [m]",
+    "mode_shapes": "phi at the nodes, translations per unit q [m]",
+    "mode_rotations": "psi at the nodes, rotations per unit q [rad]",
+    "first_order_mass": "Ct, Cr, mdCM, J first-order (mass) terms and Ct0, Cr0",
+    "gyroscopic": "Gr, Ge",
+    "centrifugal": "Oe, zeroth and first order",
+    "stiffening": "geometric first-order terms (node phi, psi M1)",
+    "modal_stresses": "sigma at the nodes",
+    "inertia_second_order": "side group inertia: A[a, b, k, l] = int Phi_k,a Phi_l,b dm",
+}
 
 
 _FORMATS: dict[str, SIDFormat] = {}
@@ -335,7 +369,8 @@ BUILTIN_FORMATS = {"hdf5": "flexsid.sid_hdf5", "sid_fem": "flexsid.sid_fem", "vt
 
 
 def register_format(name: str, suffixes, reader=None, writer=None, *, checked_reader=None,
-                    checksum: str | None = None, description: str = "", magic: bytes | None = None) -> SIDFormat:
+                    checksum: str | None = None, description: str = "", magic: bytes | None = None,
+                    model_writer=None, carries=None) -> SIDFormat:
     """Register (or replace) the SID file format ``name`` for files ending in ``suffixes``
     (matched without regard to case); returns its :class:`SIDFormat`.
 
@@ -360,9 +395,19 @@ def register_format(name: str, suffixes, reader=None, writer=None, *, checked_re
     magic : bytes, optional
         The bytes every file of the format starts with: a file whose suffix names no format is read
         in the format whose ``magic`` it starts with (a SID in HDF5 written under any name).
+    model_writer : callable, optional
+        ``model_writer(sid, model, path) -> Path`` for formats that carry the FE model's matrices
+        beside the reduced body (``flexsid export MODEL --modeset ...``).
+    carries : iterable of str, optional
+        The keys of :data:`EXPORT_QUANTITIES` a file of the format keeps; None: all.
     """
+    if carries is not None:
+        unknown = sorted(set(carries) - set(EXPORT_QUANTITIES))
+        if unknown:
+            raise ValueError(f"format {name}: unknown quantities {unknown}; known: {sorted(EXPORT_QUANTITIES)}")
     fmt = SIDFormat(str(name), tuple(str(s).lower() for s in suffixes), reader, writer, checked_reader, checksum,
-                    description, None if magic is None else bytes(magic))
+                    description, None if magic is None else bytes(magic), model_writer,
+                    None if carries is None else tuple(carries))
     _FORMATS[fmt.name] = fmt
     return fmt
 
@@ -518,6 +563,9 @@ def _side_group_problems(sid: SID) -> list[tuple[str, str]]:
             out.append((f"{GROUP_STIFFENING}/{key}", f"has shape {np.shape(geo[key])}, expected {(n, cols, n)}"))
     out.extend(_section_force_problems(sid.groups.get(GROUP_SECTION_FORCES) or {}, n))
     out.extend(_stress_point_problems(sid.groups.get(GROUP_STRESS_POINTS) or {}, n))
+    inertia = sid.groups.get(GROUP_INERTIA) or {}
+    if "A" in inertia and np.shape(inertia["A"]) != (3, 3, n, n):
+        out.append((f"{GROUP_INERTIA}/A", f"has shape {np.shape(inertia['A'])}, expected {(3, 3, n, n)}"))
     for key, v in (sid.fields or {}).items():
         if np.ndim(v) < 2 or np.shape(v)[0] != n:
             out.append((f"{GROUP_FIELDS}/{key}", f"has shape {np.shape(v)}, expected ({n}, npoints, ...)"))

@@ -34,7 +34,7 @@ from .errors import InputError
 from .limits import check_count, check_memory
 from .schema import file_kind
 from .sid import (BODY_OBJECTS, CONVENTIONS, NODE_OBJECTS, SID, STRUCTURE_DIAGONAL, STRUCTURE_SYMMETRIC,
-                  STRUCTURE_UNIT, STRUCTURE_ZERO, Refmod, SIDNode, SIDSchemaError, Taylor, printable, register_format,
+                  EXPORT_QUANTITIES, STRUCTURE_UNIT, STRUCTURE_ZERO, Refmod, SIDNode, SIDSchemaError, Taylor, printable, register_format,
                   structure_of)
 
 J6 = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))  # rows of the 6 x 1 J: xx, yy, zz, xy, xz, yz
@@ -408,5 +408,6 @@ def read_sid_fem(path) -> SID:
 
 
 register_format("sid_fem", (".sid_fem",), reader=read_sid_fem, writer=write_sid_fem, checksum=None,
+                carries=tuple(q for q in EXPORT_QUANTITIES if q != "inertia_second_order"),
                 description=f"SIMPACK-style text, the standard's objects only, {SIGNIFICANT_DIGITS} significant "
                             "digits (docs/sid-formats.md)")

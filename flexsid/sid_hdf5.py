@@ -34,7 +34,7 @@ import numpy as np
 
 from .errors import InputError
 from .schema import file_kind
-from .sid import (BODY_OBJECTS, CONVENTIONS, GROUP_FIELDS, GROUP_MESH, GROUP_MODES, GROUP_SECTION_FORCES,
+from .sid import (BODY_OBJECTS, CONVENTIONS, GROUP_FIELDS, GROUP_INERTIA, GROUP_MESH, GROUP_MODES, GROUP_SECTION_FORCES,
                   GROUP_STIFFENING, GROUP_STRESS_POINTS, M1_INDEX_ORDER, NODE_OBJECTS, OE_COLUMNS, REQUIRED_CONVENTIONS, SCHEMA_FORMAT,
                   SCHEMA_VERSION, SID, SIDE_GROUPS, Refmod, SIDNode, SIDSchemaError, Taylor, printable,
                   register_format)
@@ -720,6 +720,11 @@ def _declared(r: _Reader) -> dict:
                     r.expect(p, (nq, 3 if k == "Cr" else 6, nq), "num")
                 elif k == "loads":
                     r.expect(p, (None,), "str")
+                else:
+                    continue
+            elif gname == GROUP_INERTIA:
+                if k == "A":
+                    r.expect(p, (3, 3, nq, nq), "num")
                 else:
                     continue
             elif gname == GROUP_STRESS_POINTS:  # labels (np,), xyz (np, 3), sigma (np, 6, nq)

@@ -22,7 +22,7 @@ import numpy as np
 
 from flexsid import __version__
 from flexsid.errors import InputError
-from flexsid.sid import CONVENTIONS, GROUP_MODES, GROUP_SECTION_FORCES, GROUP_STIFFENING, SID, Refmod, format_for
+from flexsid.sid import CONVENTIONS, GROUP_INERTIA, GROUP_MODES, GROUP_SECTION_FORCES, GROUP_STIFFENING, SID, Refmod, format_for
 from flexsid.sid import write as write_sid
 from preprocess.eigen import check_direction, kind_rule, kind_scheme
 from preprocess.fe_model import FEModel
@@ -313,6 +313,9 @@ def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True
                        "description": "geometric parts of Cr.M1 and Oe.M1 (the rest is their mass part); "
                                       "phi, psi, Ct M1 are geometric only"},
     }
+    groups[GROUP_INERTIA] = {"A": mo["A"], "index_order": "a, b, k, l",
+                             "description": "A[a, b, k, l] = int Phi_k,a Phi_l,b dm [kg] in body axes: the "
+                                            "second-order mass integrals (Me = sum_a A[a, a])"}
     if spatial:
         groups.update(_side_groups_3d(model, Se))
     else:

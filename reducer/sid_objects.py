@@ -43,7 +43,8 @@ def moment_fields(model: FEModel, origin) -> dict[tuple[int, int], np.ndarray]:
 
 
 def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | None = None) -> dict:
-    """The mass-type SID data: arrays keyed by object name (M0 and mass parts of M1).
+    """The mass-type SID data: arrays keyed by object name (M0 and mass parts of M1), and ``A``
+    (3, 3, nq, nq), A[a, b, k, l] = int Phi_k,a Phi_l,b dm (the side group ``inertia``).
 
     Planar models below; spatial ones (``model.dim == 3``, origin (3,)) in :func:`mass_objects_3d`."""
     if model.dim == 3:
@@ -95,8 +96,10 @@ def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | N
         Oe0[:, i] = np.einsum("ab,kab->k", E, P)
         Oe1[:, i, :] = E[0, 0] * Mxx + E[1, 1] * Myy + E[0, 1] * A + E[1, 0] * A.T
     mdcm1 = Ct0.T[:, None, :]  # (3, 1, nq)
+    A2 = np.zeros((3, 3, nq, nq))  # the second-order integrals; z components vanish in the plane
+    A2[0, 0], A2[1, 1], A2[0, 1], A2[1, 0] = Mxx, Myy, A, A.T
     return {"mass": mass, "mdCM0": mdcm0, "mdCM1": mdcm1, "J0": J0, "J1": J1, "Ct0": Ct0, "Cr0": Cr0,
-            "Cr1": Cr1, "Me": Me, "Ke": Ke, "Gr": Gr, "Ge": Ge, "Oe0": Oe0, "Oe1": Oe1}
+            "Cr1": Cr1, "Me": Me, "Ke": Ke, "Gr": Gr, "Ge": Ge, "Oe0": Oe0, "Oe1": Oe1, "A": A2}
 
 
 def mass_objects_3d(model: FEModel, Se: np.ndarray, origin, cm: SpatialComponentMasses | None = None) -> dict:
@@ -147,8 +150,9 @@ def mass_objects_3d(model: FEModel, Se: np.ndarray, origin, cm: SpatialComponent
         Oe0[:, i] = np.einsum("ab,kab->k", E, P)
         Oe1[:, i, :] = sum(E[a, b] * A[(a, b)] for a in range(3) for b in range(3) if E[a, b] != 0.0)
     mdcm1 = Ct0.T[:, None, :]
+    A2 = np.array([[A[(a, b)] for b in range(3)] for a in range(3)]).reshape(3, 3, nq, nq)
     return {"mass": mass, "mdCM0": mdcm0, "mdCM1": mdcm1, "J0": J0, "J1": J1, "Ct0": Ct0, "Cr0": Cr0,
-            "Cr1": Cr1, "Me": Me, "Ke": Ke, "Gr": Gr, "Ge": Ge, "Oe0": Oe0, "Oe1": Oe1}
+            "Cr1": Cr1, "Me": Me, "Ke": Ke, "Gr": Gr, "Ge": Ge, "Oe0": Oe0, "Oe1": Oe1, "A": A2}
 
 
 def geometric_terms(loads: list[UnitLoad], G: list[np.ndarray], nq: int, labels) -> dict:
