@@ -32,6 +32,7 @@ from .frames import SolverCache, check_frame_conditions, frame_support
 from .modeset import AXES, EigenGroup, ModeSet, StaticGroup, axes_of, check_model_fit
 
 DEPENDENT_RTOL = 1e-12  # squared energy norm of a column's new part, relative to its own
+MU_FLOOR = 1e-13  # kinetic energy of an N-normalised Ritz direction, relative to the largest, below which it is round-off
 ILL_CONDITIONED = 1e12  # condition number of Me above which the user is told to orthonormalise
 DEGENERATE_RTOL = 1e-8  # eigenvalues omega^2 this close (relative) form one eigenspace (spatial models)
 
@@ -324,26 +325,45 @@ def _independent(G: np.ndarray) -> list[int]:
     return keep
 
 
-def _orthonormal(G: np.ndarray) -> np.ndarray:
-    """C with C^T G C = I, C upper triangular (Gram-Schmidt in column order), Cholesky twice."""
+def _orthonormal(G: np.ndarray, file: str | None = None) -> np.ndarray:
+    """C with C^T G C = I, C upper triangular (Gram-Schmidt in column order), Cholesky twice; a Gram
+    matrix that round-off leaves indefinite (shapes dependent to the last digits) is one InputError
+    line naming the mode set's ``orthonormalise``."""
     C = np.eye(G.shape[0])
     for _ in range(2):
-        L = np.linalg.cholesky(0.5 * (G + G.T))
+        try:
+            L = np.linalg.cholesky(0.5 * (G + G.T))
+        except np.linalg.LinAlgError:
+            raise InputError("its shapes are linearly dependent to round-off (their Gram matrix is not positive "
+                             "definite in double precision); orthonormalise = \"ritz\" drops such directions",
+                             file=file, field="orthonormalise") from None
         Ci = np.linalg.inv(L).T
         C = C @ Ci
         G = Ci.T @ G @ Ci
     return C
 
 
-def _ritz(Gm: np.ndarray, Gk: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
-    """(lam, V): Gk v = lam Gm v, V^T Gm V = I, computed in the energy metric N = Gk + s Gm so
-    that shapes nearly dependent in mass (a static mode next to many eigenmodes) stay accurate:
-    with Z N-orthonormal, Z^T Gm Z v = mu v and lam = 1 / mu - s."""
+def _ritz(X: np.ndarray, K, M, Gk: np.ndarray, Gm: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """(lam, V, dropped): Gk v = lam Gm v, V^T Gm V = I, computed in the energy metric N = Gk + s Gm
+    so that shapes nearly dependent in mass (a static mode next to many eigenmodes) stay accurate:
+    with Z N-orthonormal and Y = X Z, Y^T M Y w = mu Y^T (K + s M) Y w and lam = 1 / mu - s.
+
+    The mass and energy matrices of the N-orthonormal vectors are formed from the vectors Y
+    themselves, not as Z^T Gm Z and I: a direction of tiny kinetic energy (the part of a static mode that the eigenmodes
+    leave, of high frequency) then keeps its own relative accuracy, where Z^T Gm Z would carry the
+    round-off of Gm's large entries into it (mu wrong by orders of magnitude, even negative: NaN
+    shapes). Directions whose mu is still not above round-off (numerically in the span of the
+    others) are dropped; ``dropped`` counts them."""
+    from scipy.linalg import eigh
+
     Z = _orthonormal(Gk + s * Gm)
-    Mz = Z.T @ Gm @ Z
-    mu, W = np.linalg.eigh(0.5 * (Mz + Mz.T))
+    Y = X @ Z
+    Mz = Y.T @ (M @ Y)
+    Nz = Y.T @ (K @ Y) + s * Mz  # = I but for the round-off of forming Y; solved with it, not assumed
+    mu, W = eigh(0.5 * (Mz + Mz.T), 0.5 * (Nz + Nz.T))
     mu, W = mu[::-1], W[:, ::-1]  # largest mu = lowest frequency first
-    return 1.0 / mu - s, Z @ W / np.sqrt(mu)
+    ok = mu > MU_FLOOR * mu[0]
+    return 1.0 / mu[ok] - s, Z @ W[:, ok] / np.sqrt(mu[ok]), int((~ok).sum())
 
 
 def _note(notes: list[str], msg: str) -> None:
@@ -414,7 +434,10 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         types = [types[j] for j in keep]
         groups = [groups[j] for j in keep]
     if ms.orthonormalise == "ritz":
-        _, V = _ritz(Gm, Gk, s)
+        _, V, lost = _ritz(X, model.K, model.M, Gk, Gm, s)
+        if lost:
+            _note(notes, f"dropped {lost} Ritz direction(s) of no kinetic energy above round-off (the shapes "
+                         "span them only numerically)")
         Y = X @ V
         # once more on the new, well-conditioned vectors themselves: Me = I and Ke diagonal to round-off
         Y = Y @ _orthonormal(Y.T @ (model.M @ Y))
@@ -429,7 +452,7 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
     else:
         cond = np.linalg.cond(Gm)
         if ms.orthonormalise == "gram-schmidt":
-            X = X @ _orthonormal(Gm)
+            X = X @ _orthonormal(Gm, ms.file)
             names = [n + ", orthonormalised" for n in names]
         if cond > ILL_CONDITIONED:
             _note(notes, f"the shapes are nearly dependent in mass (condition number of Me {cond:.2g}); "
