@@ -4,8 +4,10 @@ A deck is data: nodes, elements, node and element sets, materials and solid sect
 returns an :class:`AbaqusDeck` whose :meth:`AbaqusDeck.to_meshio` is the ``meshio.Mesh`` that
 :func:`preprocess.mesh3d.build_solid_model` assembles (0-based points in *NODE order, meshio
 cell types, node sets as point sets), and whose :meth:`AbaqusDeck.material` is the deck's
-*MATERIAL (used where the model file gives no ``[material]``). docs/decks.md states what is read,
-what is ignored and what is refused.
+*MATERIAL (used where the model file gives no ``[material]``). ``*RIGID BODY``, ``*KINEMATIC
+COUPLING`` and ``*COUPLING`` with ``*KINEMATIC`` / ``*DISTRIBUTING`` (on a ``*SURFACE``) are ties of
+named nodes on their reference nodes (:mod:`preprocess.deck_ties`). docs/decks.md states what is
+read, what is ignored and what is refused.
 
 Keywords and parameters are case-insensitive; set and material names are matched
 case-insensitively (kept as first written). Every malformed line is a one-line InputError naming
@@ -50,18 +52,29 @@ SOLID_TYPES = {
 # the deck's node order -> meshio's, per meshio cell type (identity: see the module doc)
 ABAQUS_TO_MESHIO = {t: np.arange(n) for t, n in {v[0]: v[1] for v in SOLID_TYPES.values()}.items()}
 # keywords read without effect on the model (loads, output, surfaces, boundary conditions outside steps)
-IGNORED = {"HEADING", "PREPRINT", "SURFACE", "AMPLITUDE", "ORIENTATION", "BOUNDARY", "CLOAD", "DLOAD",
+IGNORED = {"HEADING", "PREPRINT", "AMPLITUDE", "ORIENTATION", "BOUNDARY", "CLOAD", "DLOAD",
            "INITIAL CONDITIONS", "PHYSICAL CONSTANTS", "RESTART", "NODE PRINT", "EL PRINT", "NODE FILE",
            "EL FILE", "NODE OUTPUT", "ELEMENT OUTPUT", "OUTPUT", "TRANSFORM", "SYSTEM"}
 # material options that do not enter linear elastic modes
 MATERIAL_IGNORED = {"EXPANSION", "CONDUCTIVITY", "SPECIFIC HEAT", "DAMPING", "PLASTIC"}
 # keywords that change the mechanics and that flexsid does not model: refused
-REFUSED = {"EQUATION", "MPC", "TIE", "COUPLING", "KINEMATIC", "DISTRIBUTING", "RIGID BODY", "SPRING", "DASHPOT",
+REFUSED = {"EQUATION", "MPC", "TIE", "SPRING", "DASHPOT",
            "MASS", "ROTARY INERTIA", "SHELL SECTION", "BEAM SECTION", "BEAM GENERAL SECTION", "MEMBRANE SECTION",
            "PART", "INSTANCE", "ASSEMBLY", "USER MATERIAL", "HYPERELASTIC", "NODAL THICKNESS", "NORMAL"}
 MAX_ID = 2**31 - 1  # node and element ids (Abaqus's own limit is below)
 DECK_READ_FACTOR = 12  # memory of the reader per byte of the deck (Python lists of the records; estimate)
 _NAME = re.compile(r"^[A-Za-z_][\w\-.]*$")
+# element faces S1.. of the solid types (corners, 1-based; Abaqus Analysis User's Guide, "Three-dimensional
+# solid element library"); a quadratic face adds the mid-side nodes of its edges
+FACES = {"hexahedron": [(1, 2, 3, 4), (5, 8, 7, 6), (1, 5, 6, 2), (2, 6, 7, 3), (3, 7, 8, 4), (4, 8, 5, 1)],
+         "tetra": [(1, 2, 3), (1, 4, 2), (2, 4, 3), (3, 4, 1)],
+         "wedge": [(1, 2, 3), (4, 6, 5), (1, 4, 5, 2), (2, 5, 6, 3), (3, 6, 4, 1)]}
+FACES.update(hexahedron20=FACES["hexahedron"], tetra10=FACES["tetra"])
+# mid-side node (1-based) -> its edge's corners, in the module doc's order
+EDGES = {"tetra10": [(1, 2), (2, 3), (3, 1), (1, 4), (2, 4), (3, 4)],
+         "hexahedron20": [(1, 2), (2, 3), (3, 4), (4, 1), (5, 6), (6, 7), (7, 8), (8, 5), (1, 5), (2, 6), (3, 7), (4, 8)]}
+CORNERS = {"tetra": 4, "tetra10": 4, "hexahedron": 8, "hexahedron20": 8, "wedge": 6}
+RIGID_SETS = ("NSET", "ELSET", "PIN NSET", "TIE NSET")  # *RIGID BODY's sets of tied nodes
 
 
 @dataclass
@@ -96,6 +109,7 @@ class AbaqusDeck:
     materials: dict[str, DeckMaterial] = field(default_factory=dict)
     sections: list[tuple[str, str, int]] = field(default_factory=list)
     ignored: dict[str, int] = field(default_factory=dict)
+    ties: list = field(default_factory=list)  # preprocess.deck_ties.DeckTie of the rigid bodies and couplings
 
     def point_sets(self) -> dict[str, np.ndarray]:
         """Named point sets: the node sets, and the nodes of each element set without a node set of
@@ -106,6 +120,7 @@ class AbaqusDeck:
             if name.upper() not in have:
                 ids = [self.blocks[b][1][rows].ravel() for b, rows in parts]
                 out[name] = np.unique(np.concatenate(ids)) if ids else np.zeros(0, dtype=np.int64)
+        out.update({t.name: t.dependents for t in self.ties})
         return out
 
     def to_meshio(self):
@@ -188,6 +203,9 @@ class _Reader:
         self.sections: list[tuple[str, str, int]] = []
         self.ignored: dict[str, int] = {}
         self.current_material: DeckMaterial | None = None
+        self.surfaces: dict[str, list] = {}  # upper name -> [name, "NODE" | "ELEMENT", [(target, value, line)], line]
+        self.couplings: list[dict] = []  # rigid bodies and couplings, resolved in finish
+        self.pending: dict | None = None  # a *COUPLING waiting for its *KINEMATIC / *DISTRIBUTING
 
     def error(self, line: int, msg: str) -> InputError:
         return InputError(f"line {line}: {msg}", file=self.file)
@@ -251,6 +269,10 @@ class _Reader:
         """The data-line handler of keyword ``kw`` (None: its data lines are skipped)."""
         if kw != "MATERIAL" and kw not in ("ELASTIC", "DENSITY") and kw not in MATERIAL_IGNORED:
             self.current_material = None
+        if self.pending is not None and kw not in ("KINEMATIC", "DISTRIBUTING"):
+            raise self.error(self.pending["line"], "*COUPLING needs *KINEMATIC or *DISTRIBUTING on the next keyword line")
+        if kw in ("RIGID BODY", "KINEMATIC COUPLING", "COUPLING", "KINEMATIC", "DISTRIBUTING", "SURFACE"):
+            return self.tie_keyword(kw, p, line)
         if kw == "INCLUDE":
             raise self.error(line, f"*INCLUDE, INPUT={p.get('INPUT', '?')}: flexsid reads a deck as one file; "
                                    "copy the included file's lines into the deck in place of this line")
@@ -299,6 +321,188 @@ class _Reader:
         what = "is not modelled by flexsid" if kw in REFUSED else "is not a keyword flexsid's deck reader knows"
         raise self.error(line, f"*{kw} {what}; flexsid reads *NODE, *ELEMENT, *NSET, *ELSET, *MATERIAL, *ELASTIC, "
                                "*DENSITY, *SOLID SECTION and skips *STEP blocks (docs/decks.md)")
+
+    # -- rigid bodies, couplings, surfaces ---------------------------------------------------------
+    def ref_node(self, p: dict, line: int, kw: str, key: str = "REF NODE") -> int:
+        if not p.get(key):
+            raise self.error(line, f"*{kw} needs {key}=<node id>")
+        return self.integer(p[key], line, key)
+
+    def only(self, p: dict, allowed: tuple, line: int, kw: str) -> None:
+        bad = [k for k in p if k not in allowed]
+        if bad:
+            raise self.error(line, f"*{kw}, {bad[0]}= is not modelled; flexsid reads {', '.join(allowed)}")
+
+    def tie_keyword(self, kw: str, p: dict, line: int):
+        """*RIGID BODY, *KINEMATIC COUPLING, *COUPLING + *KINEMATIC / *DISTRIBUTING, *SURFACE (the
+        ties of :mod:`preprocess.deck_ties`)."""
+        if kw == "SURFACE":  # read as data; checked where a *COUPLING uses it
+            self.ignored[kw] = self.ignored.get(kw, 0) + 1
+            name = p.get("NAME", "") or f"(unnamed, line {line})"
+            typ = p.get("TYPE", "ELEMENT").upper()
+            entry = self.surfaces.setdefault(name.upper(), [name, typ, [], line])
+            return lambda r, k: self.pair_line(r, k, entry[2])
+        if kw == "RIGID BODY":
+            self.only(p, ("REF NODE", "ROT NODE") + RIGID_SETS, line, kw)
+            sets = [(k, self.name(p, k, line, kw)) for k in RIGID_SETS if k in p]
+            if not sets:
+                raise self.error(line, "*RIGID BODY needs NSET=, ELSET=, PIN NSET= or TIE NSET= (the nodes it ties)")
+            ref = self.ref_node(p, line, kw)
+            rot = self.ref_node(p, line, kw, "ROT NODE") if "ROT NODE" in p else None
+            self.couplings.append(dict(kw=kw, name=f"RIGID_{ref}", kind="rigid", ref=ref, rot=rot, sets=sets,
+                                       line=line))
+            return None
+        if kw == "KINEMATIC COUPLING":
+            self.only(p, ("REF NODE",), line, kw)
+            ref = self.ref_node(p, line, kw)
+            c = dict(kw=kw, name=f"KINEMATIC_{ref}", kind="rigid", ref=ref, targets=[], line=line)
+            self.couplings.append(c)
+            return lambda r, k: self.kinematic_line(r, k, c)
+        if kw == "COUPLING":
+            self.only(p, ("REF NODE", "SURFACE", "CONSTRAINT NAME"), line, kw)
+            ref = self.ref_node(p, line, kw)
+            surf = self.name(p, "SURFACE", line, kw)
+            name = p.get("CONSTRAINT NAME") or f"COUPLING_{ref}"
+            if not _NAME.match(name):
+                raise self.error(line, f"*COUPLING, CONSTRAINT NAME={name!r} is not a name (letters, digits, _ - .)")
+            self.pending = dict(kw=kw, name=name, ref=ref, surface=surf, line=line)
+            return None
+        # *KINEMATIC / *DISTRIBUTING
+        if self.pending is None:
+            raise self.error(line, f"*{kw} without a *COUPLING on the keyword line above")
+        c, self.pending = self.pending, None
+        allowed = ("WEIGHTING METHOD",) if kw == "DISTRIBUTING" else ()
+        self.only(p, allowed, line, kw)
+        if p.get("WEIGHTING METHOD", "UNIFORM").upper() != "UNIFORM":
+            raise self.error(line, f"*DISTRIBUTING, WEIGHTING METHOD={p['WEIGHTING METHOD']}: only UNIFORM is modelled")
+        c.update(kind="rigid" if kw == "KINEMATIC" else "averaging", dofs=[])
+        self.couplings.append(c)
+        return lambda r, k: self.dof_line(r, k, c, kw)
+
+    def pair_line(self, records, k: int, out: list) -> int:
+        line, text = records[k]
+        tok = [t.strip() for t in text.split(",")]
+        if tok and not tok[-1]:
+            tok = tok[:-1]
+        out.append((tok, line))
+        return k + 1
+
+    def dof_range(self, toks: list[str], line: int, kw: str) -> tuple[int, int]:
+        a = self.integer(toks[0], line, "first DOF")
+        b = self.integer(toks[1], line, "last DOF") if len(toks) > 1 and toks[1] else a
+        if not (a == 1 and b in (3, 6)):
+            raise self.error(line, f"*{kw}: DOFs {a} to {b}: flexsid ties the translations of solid nodes: give 1, 3 "
+                                   "or 1, 6")
+        return a, b
+
+    def kinematic_line(self, records, k: int, c: dict) -> int:
+        line, text = records[k]
+        tok = [t.strip() for t in text.split(",")]
+        if len(tok) < 2 or not tok[0]:
+            raise self.error(line, f"*KINEMATIC COUPLING data must be 'node or set, first DOF[, last DOF]', got {text!r}")
+        self.dof_range(tok[1:3], line, "KINEMATIC COUPLING")
+        c["targets"].append((tok[0], line))
+        return k + 1
+
+    def dof_line(self, records, k: int, c: dict, kw: str) -> int:
+        line, text = records[k]
+        tok = [t.strip() for t in text.split(",")]
+        c["dofs"].append(self.dof_range(tok, line, kw))
+        return k + 1
+
+    def node_target(self, tok: str, line: int, what: str) -> list[int]:
+        """The node ids of a node id or a *NSET name."""
+        if re.fullmatch(r"[+-]?\d+", tok):
+            return [self.integer(tok, line, "node id")]
+        if tok.upper() not in self.nsets:
+            raise self.error(line, f"{what} names {tok!r}, which is no node id and no *NSET of the deck")
+        return list(self.nsets[tok.upper()][1])
+
+    def coupling_nodes(self, c: dict, elements: dict) -> tuple[list[int], list[float] | None]:
+        """(node ids, weights or None) a rigid body or coupling ties."""
+        line = c["line"]
+        if c["kw"] == "RIGID BODY":
+            ids = []
+            for key, name in c["sets"]:
+                table = self.esets if key == "ELSET" else self.nsets
+                if name.upper() not in table:
+                    raise self.error(line, f"*RIGID BODY, {key}={name}: the deck has no such set")
+                members = table[name.upper()][1]
+                ids += [n for e in members for n in elements[e][1]] if key == "ELSET" else list(members)
+            return ids, None
+        if c["kw"] == "KINEMATIC COUPLING":
+            return [n for tok, ln in c["targets"] for n in self.node_target(tok, ln, "*KINEMATIC COUPLING")], None
+        if not c.get("dofs"):
+            raise self.error(line, "*COUPLING: its *KINEMATIC / *DISTRIBUTING has no DOF line ('1, 3' or '1, 6')")
+        if c["surface"].upper() not in self.surfaces:
+            raise self.error(line, f"*COUPLING, SURFACE={c['surface']}: the deck has no *SURFACE of that name")
+        _, typ, raw, sline = self.surfaces[c["surface"].upper()]
+        if typ not in ("NODE", "ELEMENT"):
+            raise self.error(sline, f"*SURFACE, TYPE={typ}: a *COUPLING's surface is a node or element surface")
+        rows = []
+        for tok, ln in raw:
+            if not 1 <= len(tok) <= 2 or not tok[0]:
+                raise self.error(ln, f"*SURFACE data must be 'set or id[, face or weight]', got {', '.join(tok)!r}")
+            rows.append((tok[0], tok[1] if len(tok) == 2 else "", ln))
+        ids: list[int] = []
+        if typ == "NODE":
+            weights: list[float] = []
+            for tok, val, ln in rows:
+                n = self.node_target(tok, ln, "*SURFACE")
+                ids += n
+                w = self.number(val, ln, "weight") if val else 1.0
+                if not w > 0:
+                    raise self.error(ln, f"*SURFACE weight must be positive, got {val}")
+                weights += [w] * len(n)
+            return ids, (weights if c["kind"] == "averaging" else None)
+        for tok, face, ln in rows:
+            m = re.fullmatch(r"S(\d)", face.upper())
+            if not m:
+                raise self.error(ln, f"*SURFACE face {face or '(none)'}: a solid element's faces are S1 to S6")
+            if re.fullmatch(r"[+-]?\d+", tok):
+                eids = [self.integer(tok, ln, "element id")]
+            elif tok.upper() in self.esets:
+                eids = self.esets[tok.upper()][1]
+            else:
+                raise self.error(ln, f"*SURFACE names {tok!r}, which is no element id and no *ELSET of the deck")
+            for e in eids:
+                if e not in elements:
+                    raise self.error(ln, f"*SURFACE holds element {e}, which no *ELEMENT defines")
+                ctype, nodes = elements[e]
+                faces = FACES[ctype]
+                f = int(m.group(1))
+                if not 1 <= f <= len(faces):
+                    raise self.error(ln, f"*SURFACE face S{f}: element {e} ({ctype}) has faces S1 to S{len(faces)}")
+                corners = set(faces[f - 1])
+                mids = [j for j, (a, b) in enumerate(EDGES.get(ctype, []), start=CORNERS[ctype] + 1)
+                        if a in corners and b in corners]
+                ids += [nodes[j - 1] for j in sorted(corners) + mids]
+        return ids, None
+
+    def resolve_ties(self, index, used: np.ndarray, ids: np.ndarray, sets: dict) -> tuple[list, dict]:
+        from .deck_ties import DeckTie, finish_ties
+
+        elements = {eid: (SOLID_TYPES[t][0], nodes) for t, eid, nodes, _ in self.elements}
+        out = []
+        for c in self.couplings:
+            nodes, weights = self.coupling_nodes(c, elements)
+            g = np.asarray(nodes, dtype=np.int64)
+            if not g.size:
+                raise self.error(c["line"], f"*{c['kw']} ties no nodes")
+            for key in ("ref", "rot"):
+                if c.get(key) is not None and index(np.array([c[key]]))[0] < 0:
+                    raise self.error(c["line"], f"*{c['kw']}: its {key.upper()} NODE {c[key]} is no *NODE of the deck")
+            pos = index(g)
+            if (pos < 0).any():
+                raise self.error(c["line"], f"*{c['kw']} ties node {int(g[pos < 0][0])}, which no *NODE defines")
+            uniq, first = np.unique(pos, return_index=True)
+            if weights is not None and uniq.size != pos.size:
+                raise self.error(c["line"], f"*{c['kw']}: its surface lists a node twice (one weight per node)")
+            w = None if weights is None else np.asarray(weights, dtype=float)[first]
+            ref = index(np.array([c["ref"]]))[0]
+            out.append(DeckTie(c["name"], c["kind"], c["ref"], np.asarray(self.node_xyz[ref], dtype=float), uniq, w,
+                               f"*{c['kw']}" + (f" {c['name']}" if c["kw"] == "COUPLING" else ""), c["line"]))
+        return out, finish_ties(out, sets, used, ids, self.file, what="node")
 
     def set_name(self, table: dict, p: dict, key: str, line: int, kw: str) -> str:
         name = self.name(p, key, line, kw)
@@ -421,6 +625,8 @@ class _Reader:
 
     # -- arrays -----------------------------------------------------------------------------------
     def finish(self) -> AbaqusDeck:
+        if self.pending is not None:
+            raise self.error(self.pending["line"], "*COUPLING needs *KINEMATIC or *DISTRIBUTING on the next keyword line")
         if not self.node_ids:
             raise InputError("has no *NODE data (a deck needs nodes and solid elements)", file=self.file)
         if not self.elements:
@@ -470,9 +676,15 @@ class _Reader:
                 ctype, row = where[eid]
                 parts.setdefault(names.index(ctype), []).append(row)
             element_sets[name] = [(b, np.asarray(r, dtype=np.int64)) for b, r in parts.items()]
-        return AbaqusDeck(file=self.file, points=np.asarray(self.node_xyz, dtype=float), node_ids=ids,
+        deck = AbaqusDeck(file=self.file, points=np.asarray(self.node_xyz, dtype=float), node_ids=ids,
                           blocks=out_blocks, element_types=etypes, node_sets=node_sets, element_sets=element_sets,
                           materials=self.materials, sections=self.sections, ignored=self.ignored)
+        if self.couplings:
+            used = np.zeros(len(ids), dtype=bool)
+            for _, conn in out_blocks:
+                used[conn.ravel()] = True
+            deck.ties, _ = self.resolve_ties(index, used, ids, deck.point_sets())
+        return deck
 
 
 def read_deck(path: str | Path) -> AbaqusDeck:
@@ -499,20 +711,32 @@ def build_deck_model(spec, path: Path):
     from .mesh3d import build_solid_model
     from .mesh_import import material_of
 
+    from .deck_ties import apply_weights, describe_ties, node_specs
+
     deck = read_deck(path)
     spec.material, source = material_of(spec, deck.material)
+    spec.nodes, on_tie = node_specs(list(spec.nodes), deck.ties, spec.file)
     model = build_solid_model(spec, deck.to_meshio(), path, integration_default=deck_integration(deck))
+    apply_weights(model, on_tie, spec.file)
     model.meta.update(material_source=source, deck_element_types=dict(deck.element_types),
-                      deck_ignored_keywords=dict(deck.ignored))
+                      deck_ignored_keywords=dict(deck.ignored), deck_ties=describe_ties(deck.ties, deck.node_ids, "node"))
     return model
 
 
 def describe_deck(path: Path) -> DeckSummary:
     """What the deck holds (points, element types, node sets, its material) for ``flexsid import``."""
+    from .deck_ties import TiedDeckSummary
+
     deck = read_deck(path)
     material, why = deck.material()
-    sets = {name: int(len(ids)) for name, ids in deck.point_sets().items()}
-    return DeckSummary(len(deck.points), dict(deck.element_types), sets, why if material is not None else None)
+    tie_names = {t.name for t in deck.ties}
+    used = np.zeros(len(deck.points), dtype=bool)
+    for _, conn in deck.blocks:
+        used[conn.ravel()] = True
+    # points of a set that no element uses (a master node) are dropped from the mesh: not counted
+    sets = {name: int(used[ids].sum()) for name, ids in deck.point_sets().items() if name not in tie_names}
+    return TiedDeckSummary(len(deck.points), dict(deck.element_types), sets, why if material is not None else None,
+                           ties=list(deck.ties), mesh_points=int(used.sum()))
 
 
 register_deck_reader(DeckReader("Abaqus/CalculiX", (".inp",), is_solid_deck, build_deck_model, describe_deck))

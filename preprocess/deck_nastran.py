@@ -5,7 +5,9 @@ constraints and grid sets. The reader returns a :class:`NastranDeck`; :func:`bui
 makes a solid model of a deck of solids (CTETRA, CHEXA, CPENTA with PSOLID) through
 :func:`preprocess.mesh3d.build_solid_model`, or a frame3d model of a deck of bars (CBAR, CBEAM
 with PBAR, PBEAM, PBARL) through :meth:`preprocess.frame3d.Frame3DFamily.from_members` (one
-member of one element per bar). docs/decks.md ("Nastran bulk data") states what is read,
+member of one element per bar). RBE2 and RBE3 cards of a solid deck are ties of named nodes on
+their masters (:mod:`preprocess.deck_ties`); a frame deck's named nodes are grids (``set =
+"GRID_<id>"`` or a set of one grid). docs/decks.md ("Nastran bulk data") states what is read,
 skipped and refused.
 
 Formats: small field (8-character fields), large field (``NAME*``, 16-character fields, ``*``
@@ -53,8 +55,8 @@ SKIPPED = {"PARAM", "EIGRL", "EIGR", "EIGC", "EIGB", "FREQ", "FREQ1", "FREQ2", "
 # cards that change the mechanics and that flexsid does not model: refused with this reason
 REFUSED = {c: "shell elements are not modelled" for c in ("CQUAD4", "CQUAD8", "CQUADR", "CTRIA3", "CTRIA6",
                                                           "CTRIAR", "CSHEAR", "PSHELL", "PCOMP", "PCOMPG")}
-REFUSED.update({c: "rigid elements and multipoint constraints are not modelled (use flexsid's named-node ties)"
-                for c in ("RBE1", "RBE2", "RBE3", "RBAR", "RROD", "MPC", "MPCADD")})
+REFUSED.update({c: "these rigid elements and multipoint constraints are not modelled (RBE2 and RBE3 are read; "
+                "or use flexsid's named-node ties)" for c in ("RBE1", "RBAR", "RROD", "MPC", "MPCADD")})
 REFUSED.update({c: "concentrated masses are not modelled" for c in ("CONM1", "CONM2", "CMASS1", "CMASS2")})
 REFUSED.update({c: "springs, dampers and bushings are not modelled"
                 for c in ("CELAS1", "CELAS2", "CBUSH", "PBUSH", "CDAMP1", "CDAMP2", "CVISC", "PELAS")})
@@ -120,6 +122,7 @@ class NastranDeck:
     cards: dict[str, int] = field(default_factory=dict)
     skipped: dict[str, int] = field(default_factory=dict)
     spc_components: dict[str, str] = field(default_factory=dict)
+    ties: list = field(default_factory=list)  # preprocess.deck_ties.DeckTie of the RBE2 / RBE3 cards
 
     def error(self, line: int, msg: str) -> InputError:
         return InputError(f"line {line}: {msg}", file=self.file)
@@ -234,6 +237,7 @@ class _Reader:
         self.materials: dict[int, DeckMaterial] = {}
         self.sets: dict[str, list] = {}  # name -> [grid ids, line]
         self.spc_comp: dict[str, set] = {}
+        self.rigid: list[tuple] = []  # (card, eid, kind, master grid, dependent grids, weights or None, line)
         self.counts: dict[str, int] = {}
         self.skipped: dict[str, int] = {}
 
@@ -275,9 +279,10 @@ class _Reader:
             raise self.error(c, f"field {i + 1} (components) must be digits 1 to 6 without repeats, got {t!r}")
         return "".join(sorted(t))
 
-    def id_list(self, c: Card, start: int, what: str) -> list[int]:
-        """Integers from field ``start`` on, with 'a THRU b' ranges."""
-        toks = [t for t in c.fields[start - 1:] if t]
+    def id_list(self, c: Card, start: int, what: str, toks: list[str] | None = None) -> list[int]:
+        """Integers from field ``start`` on (or of the tokens ``toks``), with 'a THRU b' ranges."""
+        if toks is None:
+            toks = [t for t in c.fields[start - 1:] if t]
         out: list[int] = []
         k = 0
         while k < len(toks):
@@ -313,7 +318,7 @@ class _Reader:
                 raise self.error(c, f"{REFUSED[c.name]} by flexsid (docs/decks.md)")
             else:
                 raise self.error(c, "is not a card flexsid's Nastran reader knows; it reads GRID, CTETRA, CHEXA, "
-                                    "CPENTA, PSOLID, CBAR, CBEAM, PBAR, PBEAM, PBARL, MAT1, SPC, SPC1, SET1 "
+                                    "CPENTA, PSOLID, CBAR, CBEAM, PBAR, PBEAM, PBARL, MAT1, SPC, SPC1, SET1, RBE2, RBE3 "
                                     "(docs/decks.md)")
         return self.finish()
 
@@ -502,6 +507,91 @@ class _Reader:
             raise self.error(c, "SKIN sets are not read")
         self.add_set(c, f"SET1_{sid}", self.id_list(c, 2, "grid"))
 
+    def card_rbe2(self, c: Card) -> None:
+        """RBE2 EID GN CM GM1 ... (THRU ranges; a trailing ALPHA / TREF is a thermal field: ignored)."""
+        eid = self.element_id(c)
+        gn = self.integer(c, 2, "GN")
+        cm = self.components(c, 3)
+        if not set("123") <= set(cm):
+            raise self.error(c, f"element {eid}: CM = {cm}: a solid grid's translations 123 must all be dependent "
+                                "(partial rigid elements are not modelled)")
+        toks = [t for t in c.fields[3:] if t]
+        while toks and not re.fullmatch(r"[+-]?\d+|THRU", toks[-1], re.I):  # ALPHA, TREF (reals)
+            toks.pop()
+        grids = self.id_list(c, 4, "grid", toks)
+        if len(set(grids)) != len(grids) or gn in grids:
+            raise self.error(c, f"element {eid} lists a dependent grid twice or its GN {gn} among them")
+        self.rigid.append((c.name, eid, "rigid", gn, grids, None, c.line))
+
+    def card_rbe3(self, c: Card) -> None:
+        """RBE3 EID blank REFGRID REFC WT1 C1 G1,1 ... WT2 C2 G2,1 ... (ALPHA and after ignored, UM refused)."""
+        eid = self.element_id(c)
+        ref = self.integer(c, 3, "REFGRID")
+        if self.components(c, 4) != "123456":
+            raise self.error(c, f"element {eid}: REFC = {c.get(4)}: the reference grid's components must be 123456 "
+                                "(flexsid's averaging node has all six)")
+        toks = [t for t in c.fields[4:] if t]
+        grids: list[int] = []
+        weights: list[float] = []
+        k = 0
+        while k < len(toks):
+            t = toks[k].upper()
+            if t in ("ALPHA", "TREF"):
+                break
+            if t == "UM":
+                raise self.error(c, f"element {eid}: UM (other dependent DOFs) is not modelled")
+            if re.fullmatch(r"[+-]?\d+", t) or k + 1 >= len(toks):
+                raise self.error(c, f"element {eid}: a weight WTi (a real) and components Ci must start each group "
+                                    f"of grids, got {toks[k]!r}")
+            w = self._weight(c, toks[k], eid)
+            ci = toks[k + 1]
+            if ci != "123":
+                raise self.error(c, f"element {eid}: C = {ci}: the components of a solid grid are 123 (a solid grid "
+                                    "has no rotations)")
+            k += 2
+            n0 = len(grids)
+            while k < len(toks) and re.fullmatch(r"[+-]?\d+", toks[k]):
+                grids.append(self._int_token(c, toks[k], "grid"))
+                k += 1
+            if len(grids) == n0:
+                raise self.error(c, f"element {eid}: weight {toks[k - 2]} has no grids")
+            weights += [w] * (len(grids) - n0)
+        if not grids:
+            raise self.error(c, f"element {eid} lists no grids")
+        if len(set(grids)) != len(grids) or ref in grids:
+            raise self.error(c, f"element {eid} lists a grid twice or its REFGRID {ref} among them")
+        self.rigid.append((c.name, eid, "averaging", ref, grids, weights, c.line))
+
+    def _weight(self, c: Card, t: str, eid: int) -> float:
+        u = t.upper().replace("D", "E")
+        m = _IMPLICIT.match(u)
+        try:
+            w = float(f"{m.group(1)}E{m.group(2)}" if m else u)
+        except ValueError:
+            raise self.error(c, f"element {eid}: weight {t!r} is not a number") from None
+        if not (math.isfinite(w) and w > 0):
+            raise self.error(c, f"element {eid}: weight {t!r} must be positive and finite")
+        return w
+
+    def ties(self, index, used: np.ndarray, ids: np.ndarray, sets: dict) -> tuple[list, dict]:
+        """The DeckTies of the RBE2 / RBE3 cards and their point sets."""
+        from .deck_ties import DeckTie, finish_ties
+
+        out = []
+        for card, eid, kind, gn, grids, weights, line in self.rigid:
+            if gn not in self.grids:
+                raise InputError(f"line {line}: {card} {eid}: its master grid {gn} is no GRID", file=self.file)
+            g = np.asarray(grids, dtype=np.int64)
+            p = index(g)
+            if (p < 0).any():
+                raise InputError(f"line {line}: {card} {eid} refers to grid {int(g[p < 0][0])}, which no GRID "
+                                 "defines", file=self.file)
+            order = np.argsort(p)
+            w = None if weights is None else np.asarray(weights, dtype=float)[order]
+            out.append(DeckTie(f"{card}_{eid}", kind, gn, np.asarray(self.grids[gn][0], dtype=float), p[order], w,
+                               f"{card} {eid}", line))
+        return out, finish_ties(out, sets, used, ids, self.file)
+
     # -- arrays -----------------------------------------------------------------------------------
     def finish(self) -> NastranDeck:
         if not self.grids:
@@ -567,9 +657,20 @@ class _Reader:
                                  file=self.file)
             point_sets[name] = np.unique(p)
         comps = {k: "+".join(sorted(v)) for k, v in self.spc_comp.items()}
+        ties = []
+        if self.rigid:
+            if bars is not None:
+                r = self.rigid[0]
+                raise InputError(f"line {r[6]}: {r[0]} {r[1]} in a deck of bars: rigid elements of frames are not "
+                                 "modelled (RBE2 and RBE3 tie solid grids)", file=self.file)
+            used = np.zeros(len(ids), dtype=bool)
+            for _, conn in blocks:
+                used[conn.ravel()] = True
+            ties, tie_sets = self.ties(index, used, ids, point_sets)
+            point_sets.update(tie_sets)
         return NastranDeck(file=self.file, points=xyz, grid_ids=ids, blocks=blocks, solid_pids=pids, bars=bars,
                            point_sets=point_sets, materials=self.materials, properties=self.properties,
-                           cards=self.counts, skipped=self.skipped, spc_components=comps)
+                           cards=self.counts, skipped=self.skipped, spc_components=comps, ties=ties)
 
     def _check_grids(self, conn, g, rows, what) -> None:
         if (conn < 0).any():
@@ -628,15 +729,49 @@ def build_deck_model(spec, path: Path):
 
     deck = read_deck(path)
     if deck.bars is None:
+        from .deck_ties import apply_weights, describe_ties, node_specs
         from .mesh3d import build_solid_model
 
         spec.material, source = material_of(spec, lambda: deck.material(np.concatenate(deck.solid_pids), True))
+        spec.nodes, on_tie = node_specs(list(spec.nodes), deck.ties, spec.file)
         model = build_solid_model(spec, deck.to_meshio(), path)
+        apply_weights(model, on_tie, spec.file)
+        model.meta["deck_ties"] = describe_ties(deck.ties, deck.grid_ids)
     else:
         model, source = _frame_model(spec, deck, path)
     model.meta.update(material_source=source, deck_cards=dict(deck.cards), deck_skipped_cards=dict(deck.skipped),
                       deck_spc_components=dict(deck.spc_components))
     return model
+
+
+GRID_SET = re.compile(r"GRID_(\d+)", re.IGNORECASE)  # a frame deck's node by grid id: { set = "GRID_6" }
+
+
+def frame_grid(deck: NastranDeck, ns, spec_file, path: Path) -> int:
+    """The point index of a frame deck's named node ``ns``: ``set = "GRID_<id>"`` (any grid an element
+    uses) or a set of one grid."""
+    fld = f"nodes.{ns.label}"
+    m = GRID_SET.fullmatch(ns.set) if ns.set is not None and ns.set not in deck.point_sets else None
+    if m is not None:
+        gid = int(m.group(1))
+        k = np.flatnonzero(deck.grid_ids == gid)
+        if not k.size or not np.isin(k[0], deck.bars["ends"]):
+            raise InputError(f"names grid {gid}, which {'no GRID defines' if not k.size else 'no bar uses'}",
+                             file=spec_file, field=f"{fld}.set")
+        return int(k[0])
+    if ns.set is None:
+        raise InputError("a node of a bar deck is { set = \"GRID_<id>\" } (a grid) or { set = \"NAME\" }, a set of "
+                         "one grid", file=spec_file, field=fld)
+    if ns.set not in deck.point_sets:
+        have = ", ".join(sorted(deck.point_sets)) or "none"
+        raise InputError(f"names set {ns.set!r}, which {path.name} does not have (a grid: \"GRID_<id>\"); its sets: "
+                         f"{have}", file=spec_file, field=f"{fld}.set")
+    sel = deck.point_sets[ns.set]
+    if sel.size != 1:
+        gids = ", ".join(f"GRID_{g}" for g in deck.grid_ids[sel[:3]])
+        raise InputError(f"set {ns.set!r} holds {sel.size} grids; a node of a bar deck is one grid: name each "
+                         f"({gids}, ...)", file=spec_file, field=f"{fld}.set")
+    return int(sel[0])
 
 
 def _frame_model(spec, deck: NastranDeck, path: Path):
@@ -652,27 +787,20 @@ def _frame_model(spec, deck: NastranDeck, path: Path):
     mt.allow("file")
     mt.finish()
     spec.discretisation.finish()
-    # named nodes: a set of one grid, or the grid at xyz; they become mesh nodes 0 .. k-1
+    # named nodes: a grid (GRID_<id>) or a set of one grid; they become mesh nodes 0 .. k-1
     named = []
     for ns in spec.nodes:
         fld = f"nodes.{ns.label}"
         for key in ("interface", "box", "plane", "xyz"):
             if getattr(ns, key) is not None:
-                raise InputError("is for solid meshes; a node of a bar deck is { set = \"SET1_1\" } (a set of one "
-                                 "grid: that grid)", file=spec.file, field=f"{fld}.{key}")
-        if ns.set is not None:
-            if ns.set not in deck.point_sets:
-                have = ", ".join(sorted(deck.point_sets)) or "none"
-                raise InputError(f"names set {ns.set!r}, which {path.name} does not have; its sets: {have}",
-                                 file=spec.file, field=f"{fld}.set")
-            sel = deck.point_sets[ns.set]
-            if sel.size != 1:
-                raise InputError(f"set {ns.set!r} holds {sel.size} grids; a node of a bar deck is one grid",
-                                 file=spec.file, field=f"{fld}.set")
-            named.append(int(sel[0]))
-        else:
-            raise InputError("a node of a bar deck is { set = \"NAME\" }, a set of one grid", file=spec.file,
-                             field=fld)
+                raise InputError("is for solid meshes; a node of a bar deck is { set = \"GRID_6\" } (a grid, with its "
+                                 "six DOFs) or a set of one grid", file=spec.file, field=f"{fld}.{key}")
+        k = frame_grid(deck, ns, spec.file, path)
+        if k in named:
+            other = spec.nodes[named.index(k)].label
+            raise InputError(f"names grid {int(deck.grid_ids[k])}, which node {other!r} names already", file=spec.file,
+                             field=f"{fld}.set")
+        named.append(k)
     used = np.unique(b["ends"])
     rest = np.setdiff1d(used, named)
     order = np.concatenate([np.asarray(named, dtype=np.int64), rest])
@@ -711,18 +839,42 @@ def material_of_frame(spec, deck: NastranDeck):
 
 
 def describe_deck(path: Path) -> DeckSummary:
-    """What a solid deck holds (points, element cards, point sets, its MAT1) for ``flexsid import``; a
-    bar deck is refused in one line (its named nodes are single grids, not tied sets)."""
+    """What a deck holds (points, element cards, point sets, its MAT1, its RBE2 / RBE3 ties) for
+    ``flexsid import``; for a bar deck the grids of its SPC / SPC1 / SET1 sets as named grids
+    (``grid_nodes``)."""
+    from .deck_ties import TiedDeckSummary
+
     deck = read_deck(path)
-    if deck.bars is not None:
-        raise InputError("is a CBAR/CBEAM deck: flexsid import writes model files for solid decks; name the "
-                         "frame's nodes by one-grid SET1 sets in a model file by hand (docs/decks.md)", file=str(path))
+    frame = deck.bars is not None
     try:
-        _, why = deck.material(np.concatenate(deck.solid_pids), True)
+        _, why = deck.material(deck.bars["pid"] if frame else np.concatenate(deck.solid_pids), not frame)
     except InputError:
         why = None
-    elements = {card: n for card, n in deck.cards.items() if card in ("CTETRA", "CHEXA", "CPENTA")}
-    return DeckSummary(len(deck.points), elements, {k: int(len(v)) for k, v in deck.point_sets.items()}, why)
+    cards = BAR_CARDS if frame else ("CTETRA", "CHEXA", "CPENTA")
+    elements = {card: n for card, n in deck.cards.items() if card in cards}
+    tie_names = {t.name for t in deck.ties}
+    sets = {k: int(len(v)) for k, v in deck.point_sets.items() if k not in tie_names}
+    if not frame:
+        used = np.zeros(len(deck.points), dtype=bool)
+        for _, conn in deck.blocks:
+            used[conn.ravel()] = True
+        sets = {k: int(used[deck.point_sets[k]].sum()) for k in sets}
+        return TiedDeckSummary(len(deck.points), elements, sets, why, ties=list(deck.ties), mesh_points=int(used.sum()))
+    used = set(np.unique(deck.bars["ends"]).tolist())
+    grid_nodes, named = [], set()
+    for name in sorted(deck.point_sets):
+        members = [int(k) for k in deck.point_sets[name] if int(k) in used]
+        comp = deck.spc_components.get(name)
+        what = f"{name}" + (f", components {comp}" if comp else "")
+        for k in members:
+            gid = int(deck.grid_ids[k])
+            label = f"{name}_{gid}".lower() if len(deck.point_sets[name]) > 1 else name.lower()
+            if k in named:
+                grid_nodes.append((label, f"GRID_{gid}", f"grid {gid} of {what}: named above", True))
+                continue
+            named.add(k)
+            grid_nodes.append((label, f"GRID_{gid}", f"grid {gid} of {what}", False))
+    return TiedDeckSummary(len(deck.points), elements, sets, why, grid_nodes=grid_nodes)
 
 
 register_deck_reader(DeckReader("Nastran", (".bdf", ".dat", ".nas"), is_bulk_deck, build_deck_model, describe_deck))

@@ -244,7 +244,7 @@ ERRORS = [
     ("MAT1    3       2.1+11          .3      7850.", "MAT1    3       2.1+11          .3", "has no RHO"),
     ("MAT1    3       2.1+11          .3      7850.", "MAT1    3       2.1+11", "fewer than two of E, G, NU"),
     ("ENDDATA", "CQUAD4  9       7       1       2       3       4\nENDDATA", "line 10: CQUAD4: shell elements"),
-    ("ENDDATA", "RBE2    9       1       123456  2\nENDDATA", "RBE2: rigid elements"),
+    ("ENDDATA", "RBAR    9       1       2\nENDDATA", "RBAR: these rigid elements"),
     ("ENDDATA", "CONM2   9       1               1.\nENDDATA", "CONM2: concentrated masses"),
     ("ENDDATA", "FOOBAR  9\nENDDATA", "FOOBAR: is not a card"),
     ("BEGIN BULK", "BEGIN BULK\nINCLUDE 'other.bdf'", "line 3: INCLUDE"),

@@ -108,9 +108,11 @@ def test_import_of_a_nastran_solid_deck_names_its_sets(tmp_path, capsys):
     assert set(model.named_nodes) == {"set1_2", "spc_1"}
 
 
-def test_import_refuses_a_bar_deck_in_one_line(tmp_path, capsys):
+def test_import_of_a_bar_deck_names_its_set_grids(tmp_path, capsys):
+    """A CBEAM deck: the grids of its SPC1 / SET1 sets become named nodes directly (set = "GRID_<id>",
+    no tie); more in tests/test_deck_rigid_ties.py."""
     deck = Path(__file__).resolve().parent / "data" / "nastran" / "frame_pbeam.bdf"
-    assert main(["import", str(deck), "-o", str(tmp_path / "f.toml")]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "CBAR/CBEAM deck" in err[0]
-    assert not (tmp_path / "f.toml").exists()
+    assert main(["import", str(deck), "-o", str(tmp_path / "f.toml")]) == 0
+    doc = tomllib.loads((tmp_path / "f.toml").read_text())
+    assert doc["nodes"] and all(v["set"].startswith("GRID_") and "interface" not in v for v in doc["nodes"].values())
+    assert load_model(str(tmp_path / "f.toml")).family == "frame3d"
