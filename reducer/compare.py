@@ -60,6 +60,8 @@ class SetResult:
     # per reduced mode: "eigen" (in the span of the set's eigenmodes) or "static" (from its static modes)
     mode_types: list[str] = field(default_factory=list)
     eigen_share: np.ndarray | None = None  # M-norm share of each reduced mode in the eigenmodes' span
+    # spatial models only (reducer.compare3d): mac_kind, fe_capture, ritz_bound, mac_matrix
+    spatial: dict | None = None
 
     def _mask(self, kind: str) -> np.ndarray:
         types = self.mode_types or ["eigen"] * self.frequencies_hz.size  # not attributed: all compared
@@ -97,6 +99,7 @@ class Comparison:
     reference: dict = field(default_factory=dict)  # FE results per support
     equilibrium: dict | None = None  # the load case's out-of-balance (see :func:`equilibrium`)
     timing_s: float = 0.0
+    stations: dict | None = None  # frame3d: member, s [m], xyz [m] of every station of ``x``
 
     def mac_between(self, a: str, b: str) -> np.ndarray:
         A = next(s for s in self.sets if s.name == a).modes
@@ -137,7 +140,7 @@ def stations(model: FEModel, n: int = 201) -> np.ndarray:
 def _distributed(model: FEModel, lc: LoadCase):
     """Line-load densities qx(x), qy(x) [N/m] of a load case on a 1D model (line loads + weight)."""
     rhoA = model.material.density * model.section.area
-    gx, gy = lc.gravity if lc.gravity is not None else (0.0, 0.0)
+    gx, gy = lc.gravity[:2] if lc.gravity is not None else (0.0, 0.0)
 
     def q(direction, g):
         def f(x):
@@ -309,6 +312,10 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     cache : SolverCache, optional
         Factorisations and eigen solves shared with other work on ``model``.
     """
+    if model.dim == 3:
+        from .compare3d import compare_spatial
+
+        return compare_spatial(model, modesets, loadcase, nstations=nstations, cache=cache)
     t0 = time.perf_counter()
     cache = cache or SolverCache(model)
     check_count(nstations, "stations", field="--stations")
@@ -317,8 +324,6 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
     sets = [m if isinstance(m, ModeSet) else load_modeset(m) for m in modesets]
     for ms in sets:
         check_against_model(ms, model)
-    fe_modes = mode_cache(model, cache)._modes  # shared with the basis builder: one eigen solve per support
-    results: list[SetResult] = []
     ref = _Reference(model, loadcase, cache) if loadcase is not None else None
     xs = stations(model, nstations) if loadcase is not None else None
     eq = None
@@ -326,20 +331,42 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         eq = equilibrium(model, ref)
         if not eq["balanced"]:
             log.warning(equilibrium_message(loadcase, eq))
+    bar = progress(total=len(sets) * (2 if ref is not None else 1), desc="compare: mode sets", unit="step")
+    results = []
+    for res, basis, sup in ritz_results(model, sets, cache, bar):
+        if ref is not None:
+            bar.set_postfix_str(f"{res.name}: load case", refresh=False)
+            res.static = _static(model, ref, sup, basis.shapes, xs)
+            bar.update()
+        results.append(res)
+    bar.close()
+    comp = Comparison(model, loadcase, results, xs, equilibrium=eq, timing_s=time.perf_counter() - t0)
+    if ref is not None:
+        comp.reference = {k: _reference_summary(model, ref, v, xs) for k, v in ref._by_support.items()}
+    comp.timing_s = time.perf_counter() - t0
+    return comp
+
+
+def ritz_results(model: FEModel, sets: list[ModeSet], cache: SolverCache, bar=None, fe_out: dict | None = None):
+    """The frequency part of a comparison: per set (SetResult, Basis, Support) with its Ritz modes
+    matched by the MAC to the FE modes of its frame's support; ``fe_out`` (if given) receives the
+    FE modes per support (``Support.describe()``). ``bar`` counts one step per set."""
+    fe_modes = mode_cache(model, cache)._modes  # shared with the basis builder: one eigen solve per support
     # 1) every basis and its Ritz modes (eigen solves shared through the cache, each solved once
     #    for the largest count any set asks of it)
     _prewarm(model, sets, cache)
     built = []
-    bar = progress(total=len(sets) * (2 if ref is not None else 1), desc="compare: mode sets", unit="step")
     for ms in sets:
-        bar.set_postfix_str(f"{ms.name}: basis", refresh=False)
+        if bar is not None:
+            bar.set_postfix_str(f"{ms.name}: basis", refresh=False)
         basis = build_basis(model, ms, cache)
         sup = frame_support(model, ms.frame, ms.root, ms.tip)
         system = cache.system(sup)
         lam, Y = _ritz_modes(model, basis.shapes, system.rigid)
         types, share = _eigen_attribution(model, ms, basis, cache, system.rigid, Y)
         built.append((ms, basis, sup, system, lam, Y, types, share))
-        bar.update()
+        if bar is not None:
+            bar.update()
     # 2) FE modes per support, once, for what the most demanding sets of that support need
     needs: dict[str, dict] = {}
     for ms, basis, sup, system, lam, Y, _, _ in built:
@@ -351,7 +378,10 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         n["total"] = max(n["total"], lam.size)
         n["f_top"] = max(n["f_top"], 1.5 * np.sqrt(max(lam.max(), 0.0)) / (2 * np.pi))
     fe = {key: _fe_modes(model, n, fe_modes) for key, n in needs.items()}
-    # 3) matching and the static load case
+    if fe_out is not None:
+        fe_out.update(fe)
+    # 3) matching
+    out = []
     for ms, basis, sup, system, lam, Y, types, share in built:
         fm = fe[sup.describe()]
         mac = mac_matrix(model, Y, fm.shapes)
@@ -367,17 +397,8 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
             frequencies_hz=f_red, fe_frequencies_hz=fe_f, fe_mode_index=match, mac=mac_d, modes=Y,
             mode_types=types, eigen_share=share,
         )
-        if ref is not None:
-            bar.set_postfix_str(f"{ms.name}: load case", refresh=False)
-            res.static = _static(model, ref, sup, basis.shapes, xs)
-            bar.update()
-        results.append(res)
-    bar.close()
-    comp = Comparison(model, loadcase, results, xs, equilibrium=eq, timing_s=time.perf_counter() - t0)
-    if ref is not None:
-        comp.reference = {k: _reference_summary(model, ref, v, xs) for k, v in ref._by_support.items()}
-    comp.timing_s = time.perf_counter() - t0
-    return comp
+        out.append((res, basis, sup))
+    return out
 
 
 def equilibrium(model: FEModel, ref: _Reference, rtol: float = EQUILIBRIUM_RTOL) -> dict:

@@ -118,3 +118,145 @@ def csv_text(comp) -> str:
 def write_csv(comp, path) -> None:
     """The table of :func:`csv_table` as a CSV file, atomically."""
     _write(path, *csv_table(comp), float_format=".10g")
+
+
+# -- spatial models (reducer.compare3d) --------------------------------------------------------
+ERR_FLOOR = 1e-16  # |f/f_FE - 1| drawn at least this (an exact Ritz mode reads round-off or 0)
+
+
+def figure_frequencies_spatial(comp, title: str | None = None):
+    """One row per set: |f/f_FE - 1| of each Ritz mode (log scale, by mode number; eigenmodes
+    filled, static modes open), and the MAC matrix of its Ritz modes (rows) with the FE modes of
+    its frame's support (columns). A fixed layout (no constrained layout: it is slow to draw)."""
+    plt = _pyplot()
+    from matplotlib import ticker
+
+    n = len(comp.sets)
+    height = 2.6 * n + 0.8
+    fig, axes = plt.subplots(n, 2, figsize=(11.5, height), squeeze=False, gridspec_kw={"width_ratios": (1, 1.25)})
+    fig.subplots_adjust(left=0.07, right=0.97, bottom=0.55 / height, top=1 - 0.6 / height, wspace=0.2,
+                        hspace=0.9 / 2.6)
+    for i, s in enumerate(comp.sets):
+        ax, am = axes[i]
+        ok = s.fe_mode_index >= 0
+        err = np.maximum(np.abs(s.frequencies_hz[ok] / s.fe_frequencies_hz[ok] - 1.0), ERR_FLOOR)
+        eig = np.array([t == "eigen" for t in (s.mode_types or ["eigen"] * s.frequencies_hz.size)])[ok]
+        k = np.flatnonzero(ok) + 1
+        ax.semilogy(k[eig], err[eig], "o", color="C0", ms=5, label="eigenmodes (vs their FE partner)")
+        ax.semilogy(k[~eig], err[~eig], "o", mfc="none", color="C3", ms=5, label="static modes (vs the MAC partner)")
+        # plain tick labels (1e-12): mathtext labels of a log axis take most of the drawing time
+        ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:.0e}"))
+        ax.yaxis.set_minor_locator(ticker.NullLocator())
+        ax.set_xlabel("Ritz mode (by frequency)", fontsize=8)
+        ax.set_ylabel("|f / f_FE - 1|", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.set_title(f"{s.name}: {s.nq} shapes, {s.frame} frame, support {s.support}", loc="left", fontsize=8,
+                     weight="bold")
+        ax.legend(fontsize=7, frameon=False, loc="best")
+        mac = np.asarray(s.spatial["mac_matrix"])
+        im = am.imshow(mac, vmin=0.0, vmax=1.0, cmap="viridis", aspect="auto", interpolation="nearest",
+                       extent=(0.5, mac.shape[1] + 0.5, mac.shape[0] + 0.5, 0.5))
+        am.set_xlabel("FE mode of the support (1-based)", fontsize=8)
+        am.set_ylabel("Ritz mode", fontsize=8)
+        am.tick_params(labelsize=7)
+        cb = fig.colorbar(im, ax=am, shrink=0.9)
+        cb.set_label("MAC", fontsize=8)
+        cb.ax.tick_params(labelsize=7)
+    fig.suptitle(title or f"{comp.model.name}: frequencies and MAC of the mode sets against the FE modes", fontsize=9)
+    return fig
+
+
+def figure_section_forces_3d(comp, title: str | None = None):
+    """frame3d with a load case: N, Qy, Qz [N], T, My, Mz [N m] along the members (the stations'
+    coordinate: members end to end [m]) of every set (solid) against the FE solution recovered as
+    the sets are, from the element end forces K_e u_e (dashed: what the errors compare with), and
+    the FE solution's exact section forces with the distributed loads in the elements (dotted),
+    both of the first set's support."""
+    from .stress import FRAME3D_FORCES
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6), squeeze=False, sharex=True)
+    fig.subplots_adjust(left=0.07, right=0.85, bottom=0.09, top=0.92, wspace=0.3, hspace=0.12)
+    units = {"N": "N", "Qy": "N", "Qz": "N", "T": "N m", "My": "N m", "Mz": "N m"}
+    x = np.asarray(comp.x)
+    exact = comp.reference[comp.sets[0].support]["section_forces_exact"]
+    for j, key in enumerate(FRAME3D_FORCES):
+        ax = axes[j // 3][j % 3]
+        ax.plot(x, comp.sets[0].static[f"fe_{key}"], "--", color="0.35", lw=1.2, label="FE reference")
+        ax.plot(x, exact[key], ":", color="k", lw=1.0, label="FE with the element loads")
+        for i, s in enumerate(comp.sets):
+            ax.plot(x, s.static[key], "-", color=f"C{(i + 3) % 10}", lw=1.1, label=s.name)
+        ax.set_ylabel(f"{key} [{units[key]}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        if j >= 3:
+            ax.set_xlabel("s [m] (members end to end)", fontsize=8)
+    axes[0][2].legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=7, frameon=False)
+    fig.suptitle(title or f"{comp.model.name}: {comp.loadcase.name}, section forces (member local axes)", fontsize=9)
+    return fig
+
+
+def _save(fig, path) -> None:
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    _pyplot().close(fig)
+
+
+def plot_spatial(comp, path) -> list[tuple[str, str]]:
+    """Write the spatial figures: ``path`` the frequencies and MAC; a frame3d with a load case
+    also ``<stem>_section_forces.png`` beside it. Returns (path, what) of every file written."""
+    from pathlib import Path
+
+    _save(figure_frequencies_spatial(comp), path)
+    out = [(str(path), "frequency errors and MAC (PNG)")]
+    if comp.loadcase is not None and comp.model.family == "frame3d":
+        p = Path(path)
+        extra = p.with_name(p.stem + "_section_forces.png")
+        _save(figure_section_forces_3d(comp), extra)
+        out.append((str(extra), "section forces (PNG)"))
+    return out
+
+
+def csv_tables_spatial(comp) -> dict[str, tuple[list, list]]:
+    """{table: (header, rows)}: frame3d "section_forces" (x, member, s, FE and every set's six
+    section forces); every model "nodes" (per named node and DOF the FE and every set's value
+    [m, rad]); solids with stress points "stress_points" (per point and component [Pa])."""
+    from .stress import FRAME3D_FORCES, VOIGT
+
+    out = {}
+    units = {"N": "N", "Qy": "N", "Qz": "N", "T": "Nm", "My": "Nm", "Mz": "Nm"}
+    if comp.model.family == "frame3d":
+        first = comp.sets[0].static
+        cols = ["x_m", "member", "s_m"] + [f"fe_{k}_{units[k]}" for k in FRAME3D_FORCES]
+        data = [comp.x, comp.stations["member"], comp.stations["s"]] + [first[f"fe_{k}"] for k in FRAME3D_FORCES]
+        for s in comp.sets:
+            cols += [f"{s.name}_{k}_{units[k]}" for k in FRAME3D_FORCES]
+            data += [s.static[k] for k in FRAME3D_FORCES]
+        out["section_forces"] = (cols, np.column_stack(data).tolist())
+    first = comp.sets[0].static["nodes"]
+    rows = []
+    for label, vals in first.items():
+        for k in [k for k in vals if not k.startswith("fe_")]:
+            rows.append([label, k, vals[f"fe_{k}"]] + [s.static["nodes"][label][k] for s in comp.sets])
+    out["nodes"] = (["node", "dof", "fe"] + [s.name for s in comp.sets], rows)
+    sp = comp.sets[0].static.get("stress_points")
+    if sp:
+        rows = [[label, c, float(v["fe_sigma_pa"][j])] + [float(s.static["stress_points"][label]["sigma_pa"][j])
+                                                            for s in comp.sets]
+                for label, v in sp.items() for j, c in enumerate(VOIGT)]
+        out["stress_points"] = (["point", "component", "fe_Pa"] + [f"{s.name}_Pa" for s in comp.sets], rows)
+    return out
+
+
+def write_csv_spatial(comp, path) -> list[tuple[str, str]]:
+    """The tables of :func:`csv_tables_spatial`: the first (section forces of a frame3d, else the
+    nodes) to ``path``, the others beside it as ``<stem>_<table>.csv``; returns (path, what)."""
+    from pathlib import Path
+
+    tables = csv_tables_spatial(comp)
+    p = Path(path)
+    out = []
+    for i, (name, (cols, rows)) in enumerate(tables.items()):
+        target = p if i == 0 else p.with_name(f"{p.stem}_{name}.csv")
+        _write(target, cols, rows, float_format=".10g")
+        out.append((str(target), f"{name.replace('_', ' ')} (CSV)"))
+    return out

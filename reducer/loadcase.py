@@ -1,6 +1,8 @@
 """Static load-case files (TOML) for mode-set comparisons: loads on one body in its body frame.
 
 Details: docs/loadcases.md, section "The module `reducer/loadcase.py`".
+Spatial models also take ``fz`` [N] in a node force, ``mx``, ``my`` [N m] in a node torque (``mz``
+then defaults to 0) and ``g = [gx, gy, gz]``; a planar model refuses nonzero ones.
 """
 
 from __future__ import annotations
@@ -19,8 +21,8 @@ from preprocess import loads
 # the tables of a load-case file and their keys (declared before reading, for "did you mean" hints)
 KEYS = {
     "loadcase": ("name", "description"),
-    "node_force": ("node", "fx", "fy"),
-    "node_torque": ("node", "mz"),
+    "node_force": ("node", "fx", "fy", "fz"),
+    "node_torque": ("node", "mz", "mx", "my"),
     "line_load": ("direction", "q0", "q1", "x0", "x1"),
     "gravity": ("g",),
     "prestress": ("normal_force", "balance_lateral"),
@@ -36,10 +38,12 @@ class LoadCase:
     node_forces: list[tuple[str, float, float]] = field(default_factory=list)  # (node, fx, fy)
     node_torques: list[tuple[str, float]] = field(default_factory=list)  # (node, mz)
     line_loads: list[dict] = field(default_factory=list)
-    gravity: tuple[float, float] | None = None
+    gravity: tuple[float, ...] | None = None  # [gx, gy] or (spatial models) [gx, gy, gz] m/s^2
     prestress: str | tuple[float, float] | None = None  # "self" or (N0, N1)
     balance_lateral: list[str] = field(default_factory=list)
     description: str = ""
+    # out-of-plane components, spatial models only: (node, fz [N], mx [N m], my [N m], field)
+    spatial: list[tuple[str, float, float, float, str]] = field(default_factory=list)
 
     def rotated(self, phi: float) -> LoadCase:
         """The same physical loads resolved in a frame rotated by ``phi`` [rad] about z (forces,
@@ -47,7 +51,7 @@ class LoadCase:
         c, s = np.cos(phi), np.sin(phi)
         rot = lambda fx, fy: (c * fx + s * fy, -s * fx + c * fy)
         out = dataclasses.replace(self, node_forces=[(n, *rot(fx, fy)) for n, fx, fy in self.node_forces],
-                                  line_loads=[], gravity=None if self.gravity is None else rot(*self.gravity))
+                                  line_loads=[], gravity=None if self.gravity is None else rot(*self.gravity[:2]))
         for ll in self.line_loads:
             ex, ey = (1.0, 0.0) if ll["direction"] == "x" else (0.0, 1.0)
             for d, comp in zip(("x", "y"), rot(ex, ey)):
@@ -67,7 +71,20 @@ class LoadCase:
         for ll in self.line_loads:
             f += loads.line_load(model, ll["direction"], ll["q0"], ll["q1"], ll["x0"], ll["x1"])
         if self.gravity is not None:
-            f += loads.gravity(model, self.gravity)
+            g = tuple(self.gravity) + (0.0,) * (model.dim - len(self.gravity))
+            if model.dim != 3 and len(g) > 2 and g[2] != 0.0:
+                raise InputError(f"has gz = {g[2]:g} m/s^2: a planar model takes [gx, gy]", file=self.file,
+                                 field="gravity.g")
+            f += loads.gravity(model, g if model.dim == 3 else g[:2])
+        for node, fz, mx, my, where in self.spatial:
+            model.node(node, file=self.file, field=f"{where}.node")
+            if model.dim != 3:
+                if fz or mx or my:
+                    raise InputError("fz, mx and my act on spatial (3D) models; this model is planar",
+                                     file=self.file, field=where)
+                continue
+            f += loads.node_force(model, node, "z", fz) + loads.node_torque(model, node, mx, "x") \
+                + loads.node_torque(model, node, my, "y")
         return f
 
     def node_load(self, label: str) -> tuple[float, float, float]:
@@ -96,11 +113,17 @@ def read_loadcase(path: str | Path) -> LoadCase:
         t = Table(item, file, f"node_force[{i}]")
         t.allow(*KEYS["node_force"])
         lc.node_forces.append((_label(t), t.number("fx", 0.0), t.number("fy", 0.0)))
+        if "fz" in t:
+            lc.spatial.append((lc.node_forces[-1][0], t.number("fz"), 0.0, 0.0, f"node_force[{i}]"))
         t.finish()
     for i, item in enumerate(_array(top, "node_torque")):
         t = Table(item, file, f"node_torque[{i}]")
         t.allow(*KEYS["node_torque"])
-        lc.node_torques.append((_label(t), t.number("mz")))
+        spatial = "mx" in t or "my" in t  # a spatial torque: mz defaults to 0
+        lc.node_torques.append((_label(t), t.number("mz", 0.0) if spatial else t.number("mz")))
+        if spatial:
+            lc.spatial.append((lc.node_torques[-1][0], 0.0, t.number("mx", 0.0), t.number("my", 0.0),
+                               f"node_torque[{i}]"))
         t.finish()
     for i, item in enumerate(_array(top, "line_load")):
         t = Table(item, file, f"line_load[{i}]")
@@ -112,7 +135,10 @@ def read_loadcase(path: str | Path) -> LoadCase:
     gt = top.table("gravity", required=False)
     if gt is not None:
         gt.allow(*KEYS["gravity"])
-        lc.gravity = tuple(gt.vector("g", 2))
+        g = gt.vector("g")
+        if len(g) not in (2, 3):
+            raise gt.error("g", f"must be [gx, gy] or [gx, gy, gz] m/s^2, got {show(g)}")
+        lc.gravity = tuple(g)
         gt.finish()
     pt = top.table("prestress", required=False)
     if pt is not None:

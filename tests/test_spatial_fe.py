@@ -325,13 +325,12 @@ def test_modes_cli_on_a_solid_writes_json_png_vtu_and_sidecar(tmp_path, capsys):
     assert png.stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("argv", [["compare", "space_frame", "--modesets", "C1,C2"]])
-def test_planar_only_commands_refuse_a_spatial_model_in_one_line(tmp_path, argv, capsys, monkeypatch):
+def test_compare_takes_a_spatial_model(tmp_path, capsys, monkeypatch):
+    # compare once refused spatial models; tests/test_compare_spatial.py checks its numbers
     monkeypatch.chdir(tmp_path)
-    assert main(argv) == 1
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and "is a spatial (3D) frame3d model" in lines[0] and "flexsid modes" in lines[0]
-    assert not (tmp_path / "x.sid.h5").exists()
+    assert main(["compare", "space_frame", "--modesets", "C1,C2"]) == 0
+    out = capsys.readouterr().out
+    assert "space_frame: frame3d" in out and "Ritz bound holds" in out
 
 
 @pytest.mark.parametrize("size", [0.01, 100.0])

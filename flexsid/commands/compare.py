@@ -11,6 +11,12 @@ axes; a warning when it is not self-equilibrated) and the internal forces at the
 N m] against the boundary values implied by the loads. Written only when asked: ``-o/--output``
 (alias ``--json``) every number as JSON, ``--csv`` the internal forces along the beam, ``--plot``
 their figure.
+
+Spatial models (frame3d, solids, imported decks; :mod:`reducer.compare3d`): the same frequency
+table, then the FE modes each set captures and the Ritz bound; with ``--load`` the named nodes'
+displacements, frame3d's six section forces along the members, a solid's stresses at its stress
+points, each against the FE solution. ``--plot`` (no load case needed) draws the frequency errors
+and MAC matrices; ``--csv`` writes frame3d's section forces or a solid's node and stress-point table.
 """
 
 from __future__ import annotations
@@ -36,7 +42,8 @@ def add_arguments(p):
                    help="Write every number to this JSON file (--json is the same option).")
     p.add_argument("--plot", metavar="PNG",
                    help="Draw the internal forces of every set against the FE solution into this PNG file "
-                        "(needs --load).")
+                        "(needs --load); spatial models: the frequency errors and MAC matrices (and, for a "
+                        "space frame with --load, its section forces beside it).")
     p.add_argument("--csv", metavar="OUT.csv",
                    help="Write the internal forces along the beam to this CSV file: x, the FE solution's and "
                         "every set's F_n [N] and L_b [N m] (needs --load).")
@@ -179,16 +186,21 @@ def run(args) -> int:
     names = [s.strip() for s in args.modesets.split(",") if s.strip()]
     if not names:
         raise UsageError("--modesets needs at least one mode set")
-    if (args.plot or args.csv) and not args.load:
-        raise UsageError("--plot and --csv show internal forces: give a static load case with --load")
+    no_load = (args.plot or args.csv) and not args.load
+    need_load = "--plot and --csv show internal forces: give a static load case with --load"
+    if no_load and args.csv:
+        raise UsageError(need_load)
     nstations = stations_arg(args.stations)
     model = load_model(args.model)
-    model.require_planar("the comparison of mode sets")
+    if no_load and model.dim != 3:  # a spatial model's figure shows its frequencies: no load case needed
+        raise UsageError(need_load)
     lc = read_loadcase(args.load) if args.load else None
     comp = compare(model, names, lc, nstations=nstations)
 
     print(f"{model.name}: {model.family}, {model.ndof} DOFs; {len(comp.sets)} mode sets in {comp.timing_s:.2f} s")
     print("\n".join(frequency_lines(comp)))
+    if model.dim == 3:
+        return _run_spatial(args, comp)
     if lc is not None:
         print()
         print("\n".join(load_case_lines(comp)))
@@ -205,4 +217,104 @@ def run(args) -> int:
 
         write_csv(comp, args.csv)
         wrote(args.csv, "internal forces (CSV)")
+    return 0
+
+
+
+def capture_lines(comp) -> list[str]:
+    """Spatial models: the FE modes each set captures and the Ritz bound (reducer.compare3d)."""
+    from reducer.compare3d import CAPTURE_SHARE
+
+    lines = [f"FE modes captured (M-norm share in the set's span >= {CAPTURE_SHARE:g}, 1-based, of the FE modes "
+             "computed) and the Ritz bound (k-th lowest Ritz frequency >= k-th lowest FE frequency):"]
+    w = max([6] + [len(s.name) for s in comp.sets])
+    for s in comp.sets:
+        cap, rb = s.spatial["fe_capture"], s.spatial["ritz_bound"]
+        got = [k + 1 for k in cap["captured"]]
+        text = _ranges(got) if got else "none"
+        bound = ("-" if rb["min_rel"] is None else
+                 f"{'holds' if rb['holds'] else 'VIOLATED'} (min f_k/f_FE,k - 1 = {rb['min_rel']:.2e})")
+        lines.append(f"{s.name:>{w}}  {len(got)} of {len(cap['share'])}: {text};  Ritz bound {bound}")
+    return lines
+
+
+def _ranges(idx: list[int]) -> str:
+    """1, 2, 3, 5 -> '1-3, 5'."""
+    out, start = [], idx[0]
+    for a, b in zip(idx, idx[1:] + [None]):
+        if b != a + 1:
+            out.append(f"{start}" if start == a else f"{start}-{a}")
+            start = b
+    return ", ".join(out)
+
+
+def spatial_load_case_lines(comp) -> list[str]:
+    """Spatial models: the load case's resultant, then per set its errors against the FE solution."""
+    from preprocess.supports import end_nodes
+    from reducer.stress import FRAME3D_FORCES
+
+    lc, eq = comp.loadcase, comp.equilibrium
+    f, m = eq["force_n"], eq["moment_nm"]
+    state = (f"balanced to {eq['rtol']:g} of the loads" if eq["balanced"]
+             else "NOT self-equilibrated: the frame's supports take the remainder")
+    lines = [f"load case: {lc.name}",
+             f"resultant of the loads (fx, fy, fz) = ({f[0]:.4g}, {f[1]:.4g}, {f[2]:.4g}) N, (mx, my, mz) = "
+             f"({m[0]:.4g}, {m[1]:.4g}, {m[2]:.4g}) N m about node {eq['about_node']!r}, model axes: {state}"]
+    w = max([6] + [len(s.name) for s in comp.sets])
+    far = end_nodes(comp.model)[1]  # the named node farthest from the first (a blade's tip)
+    if comp.model.family == "frame3d":
+        units = {"N": "N", "Qy": "N", "Qz": "N", "T": "N m", "My": "N m", "Mz": "N m"}
+        head = " ".join(f"{k + ' [' + units[k] + ']':>11}" for k in FRAME3D_FORCES)
+        lines.append("section forces along the members, member local axes: max |set - FE| (FE: max |FE|)")
+        lines.append(f"{'set':<{w}}  {head}   |du| at {far!r} [m] (rel)")
+        fe = comp.sets[0].static
+        lines.append(f"{'FE':<{w}}  " + " ".join(f"{np.max(np.abs(fe['fe_' + k])):11.4g}" for k in FRAME3D_FORCES))
+        for s in comp.sets:
+            st = s.static
+            e, n = st["errors_vs_fe"], st["errors_vs_fe"]["nodes"].get(far, {})
+            lines.append(f"{s.name:<{w}}  " + " ".join(f"{e[k]['max']:11.4g}" for k in FRAME3D_FORCES)
+                         + f"   {n.get('translation_m', np.nan):.3g} ({n.get('translation_rel', np.nan):.2e})")
+        return lines
+    lines.append(f"{'set':<{w}}  |du| at {far!r} [m] (rel)   max |sigma - FE| at the stress points [Pa] (/ FE max "
+                 "von Mises)")
+    for s in comp.sets:
+        st = s.static
+        n = st["errors_vs_fe"]["nodes"].get(far, {})
+        sig = st["errors_vs_fe"].get("sigma")
+        stext = "- (no [stress_points])" if sig is None else f"{sig['max_pa']:.4g} ({sig['max_rel']:.2e})"
+        lines.append(f"{s.name:<{w}}  {n.get('translation_m', np.nan):.3g} ({n.get('translation_rel', np.nan):.2e})"
+                     f"   {stext}")
+    return lines
+
+
+def spatial_record(comp) -> dict:
+    """The JSON record of a spatial comparison: the planar keys, each set's ``fe_capture``,
+    ``ritz_bound``, ``mac_kind`` and ``mac_matrix``, and frame3d's ``stations``."""
+    out = record(comp)
+    for d, s in zip(out["sets"], comp.sets):
+        d.update(_tolist(s.spatial))
+    if comp.stations is not None:
+        out["stations"] = _tolist(comp.stations)
+    return out
+
+
+def _run_spatial(args, comp) -> int:
+    """The rest of ``run`` for a spatial model: capture, load case, JSON, figures, CSV."""
+    print("\n".join(capture_lines(comp)))
+    if comp.loadcase is not None:
+        print()
+        print("\n".join(spatial_load_case_lines(comp)))
+    if args.output:
+        write_json(args.output, spatial_record(comp))
+        wrote(args.output, "comparison (JSON)")
+    if args.plot:
+        from reducer.compare_plots import plot_spatial
+
+        for path, what in plot_spatial(comp, args.plot):
+            wrote(path, what)
+    if args.csv:
+        from reducer.compare_plots import write_csv_spatial
+
+        for path, what in write_csv_spatial(comp, args.csv):
+            wrote(path, what)
     return 0
