@@ -11,6 +11,12 @@ blocks / the body taylor blocks / ``end modal`` / ``end part``. In the text:
 - Oe columns are (xx, yy, zz, xy, yz, xz): the SID's order (zx and xz are the same product);
 - structure 0 and 4 blocks have no m0 entries, structure 2 only the lower triangle.
 
+The reader also takes the text other tools write (docs/sid-formats.md): PY_SID / FEMBS files as they
+are, and welib's ``str(SID)`` text (``welib.yams.sid``), which has no header line. A file without the
+header line is read in welib's layout: ``m1(row, col, mode)`` (the mode index last), node and mode
+counts taken from the blocks; in every file J may be 3 x 3 (structure 2 lists its lower triangle),
+and zero blocks (structure 0) may list zero m0 entries.
+
 The text keeps the standard's objects only: no checksum, mesh, full-field shapes, side groups
 (stiffening, section forces, mode kinds, frequencies) or conventions beyond the frame type
 (docs/sid-formats.md). The reader treats a file as data from elsewhere: every problem is one
@@ -132,6 +138,9 @@ _KEYVAL = re.compile(r"^([A-Za-z_][\w ]*?)\s*=\s*(.*)$")
 _IELASTQ = re.compile(r"^ielastq\s*\(\s*(\d+)\s*\)\s*=\s?(.*)$")
 _HEADER = re.compile(r"^\s*(\d{1,9})\s+(\d{1,9})\s*:No\. nodes, No\. modes:(.*)$")
 _INT = re.compile(r"^[+-]?\d{1,12}$")
+M1_ROW_MODE_COL = "row, mode, col"  # SIMPACK / PY_SID / FEMBS / flexsid text
+M1_ROW_COL_MODE = "row, col, mode"  # welib's str(SID) text (no header line)
+FRAME_WORDS = {"Tangentensystem": "tangent"}  # PY_SID's German header words -> flexsid's frame_type
 
 
 class _Text:
@@ -190,9 +199,10 @@ def _indices(tx: _Text, text: str, count: int, where: str) -> list[int]:
     return [tx.integer(a, where, 1) for a in parts]
 
 
-def _read_taylor(tx: _Text, name: str, where: str | None = None) -> Taylor:
+def _read_taylor(tx: _Text, name: str, where: str | None = None, m1_order: str = M1_ROW_MODE_COL) -> Taylor:
     """The object ``name`` (its header line read), up to its ``end`` line; ``where`` names it in
-    messages (``frame/<label>/phi``; default ``name``)."""
+    messages (``frame/<label>/phi``; default ``name``); ``m1_order`` is the order of the three m1
+    indices in the text."""
     ints: dict[str, int] = {}
     m0, m1 = {}, {}
     obj = name
@@ -206,6 +216,8 @@ def _read_taylor(tx: _Text, name: str, where: str | None = None) -> Taylor:
             kind = m.group(1)
             where = f"{name}.{kind}({m.group(2).strip()})"
             idx = tuple(_indices(tx, m.group(2), 2 if kind == "m0" else 3, where))
+            if kind == "m1" and m1_order == M1_ROW_COL_MODE:
+                idx = (idx[0], idx[2], idx[1])  # stored as (row, mode, col)
             entries = m0 if kind == "m0" else m1
             if idx in entries:
                 tx.fail("is given twice", where)
@@ -229,9 +241,10 @@ def _read_taylor(tx: _Text, name: str, where: str | None = None) -> Taylor:
     check_memory(size, f"the object {name} declared {nrow} x {ncol} x {nq}", file=tx.file, field=name)
     if st == STRUCTURE_SYMMETRIC and nrow != ncol:
         tx.fail(f"structure 2 (symmetric) needs a square matrix, got {nrow} x {ncol}", name)
-    if st in (STRUCTURE_ZERO, STRUCTURE_UNIT) and m0:
-        tx.fail(f"structure {st} ({'zero' if st == STRUCTURE_ZERO else 'unit'}) has no m0 entries, got {len(m0)}",
-                name)
+    if st == STRUCTURE_ZERO and any(v != 0.0 for v in m0.values()):
+        tx.fail(f"structure 0 (zero) has no nonzero m0 entries, got {sum(v != 0.0 for v in m0.values())}", name)
+    if st == STRUCTURE_UNIT and m0:
+        tx.fail(f"structure 4 (unit) has no m0 entries, got {len(m0)}", name)
     if ints["order"] == 0 and m1:
         tx.fail(f"order 0 has no m1 entries, got {len(m1)}", name)
     M0 = np.eye(nrow, ncol) if st == STRUCTURE_UNIT else np.zeros((nrow, ncol))
@@ -254,8 +267,13 @@ def _read_taylor(tx: _Text, name: str, where: str | None = None) -> Taylor:
 
 
 def _j_from_6(t: Taylor) -> Taylor:
+    """J from its 6 x 1 rows (xx, yy, zz, xy, xz, yz), or as it is when given 3 x 3 (welib's text)."""
+    if (t.nrow, t.ncol) == (3, 3):
+        if not np.array_equal(t.M0, t.M0.T) or (t.M1 is not None and not np.array_equal(t.M1, t.M1.transpose(1, 0, 2))):
+            raise ValueError("3 x 3 must be symmetric (M0 and every M1[:, :, k])")
+        return Taylor(t.order, 3, 3, t.nq, t.nqn, structure_of(t.M0, symmetric=True), t.M0, t.M1)
     if (t.nrow, t.ncol) != (6, 1):
-        raise ValueError(f"must be 6 x 1 (rows xx, yy, zz, xy, xz, yz) in SID_FEM text, got {t.nrow} x {t.ncol}")
+        raise ValueError(f"must be 6 x 1 (rows xx, yy, zz, xy, xz, yz) or 3 x 3 in SID_FEM text, got {t.nrow} x {t.ncol}")
     J0 = np.zeros((3, 3))
     J1 = None if t.M1 is None else np.zeros((3, 3, t.nq))
     for r, (a, b) in enumerate(J6):
@@ -265,7 +283,8 @@ def _j_from_6(t: Taylor) -> Taylor:
     return Taylor(t.order, 3, 3, t.nq, t.nqn, structure_of(J0, symmetric=True), J0, J1)
 
 
-def _refmod(tx: _Text, nmodes: int) -> Refmod:
+def _refmod(tx: _Text, nmodes: int | None) -> Refmod:
+    """refmod; ``nmodes`` from the header line (None: no header, nelastq counts)."""
     mass = nq = None
     names: dict[int, str] = {}
     while True:
@@ -288,12 +307,16 @@ def _refmod(tx: _Text, nmodes: int) -> Refmod:
             tx.fail(f"unexpected line {_shown(s)}: expected mass, nelastq, ielastq (i) or 'end refmod'", "refmod")
     if mass is None or nq is None:
         tx.fail("needs mass and nelastq", "refmod")
-    if nq != nmodes:
+    if nmodes is None:
+        check_count(nq, "modes", file=tx.file, field="refmod.nelastq")
+        if names and max(names) > nq:
+            tx.fail(f"name {max(names)} is given, but nelastq = {nq}", "refmod.ielastq")
+    elif nq != nmodes:
         tx.fail(f"nelastq = {nq} but the header says {nmodes} modes", "refmod.nelastq")
     return Refmod(mass, nq, [names.get(i, f"mode {i}") for i in range(1, nq + 1)])
 
 
-def _node(tx: _Text, label: str) -> SIDNode:
+def _node(tx: _Text, label: str, m1_order: str) -> SIDNode:
     if not label or "/" in label or label in (".", "..") or "\0" in label:
         tx.fail(f"{_shown(label)} is not a node label (empty, '/', '.', NUL)", "frame.new node")
     rframe, objs = "body ref", {}
@@ -307,7 +330,7 @@ def _node(tx: _Text, label: str) -> SIDNode:
         elif s in NODE_OBJECTS:
             if s in objs:
                 tx.fail(f"{s} is given twice", f"frame/{label}")
-            objs[s] = _read_taylor(tx, s, f"frame/{label}/{s}")
+            objs[s] = _read_taylor(tx, s, f"frame/{label}/{s}", m1_order)
         else:
             tx.fail(f"unexpected line {_shown(s)}: expected rframe, one of {', '.join(NODE_OBJECTS)} or 'end node'",
                     f"frame/{label}")
@@ -317,7 +340,8 @@ def _node(tx: _Text, label: str) -> SIDNode:
     return SIDNode(label, rframe, **objs)
 
 
-def _frames(tx: _Text, nnodes: int) -> dict[str, SIDNode]:
+def _frames(tx: _Text, nnodes: int | None, m1_order: str) -> dict[str, SIDNode]:
+    """The frame block; ``nnodes`` from the header line (None: no header, the blocks count)."""
     s = tx.next()
     if s not in ("frame", "new frame"):
         tx.fail(f"expected 'frame', got {_shown(s)}")
@@ -332,10 +356,12 @@ def _frames(tx: _Text, nnodes: int) -> dict[str, SIDNode]:
         label = kv.group(2).strip()
         if label in frames:
             tx.fail(f"node {_shown(label)} is given twice", "frame")
-        if len(frames) >= nnodes:
+        if nnodes is not None and len(frames) >= nnodes:
             tx.fail(f"holds more nodes than the {nnodes} of the header", "frame")
-        frames[label] = _node(tx, label)
-    if len(frames) != nnodes:
+        if nnodes is None:
+            check_count(len(frames) + 1, "nodes", file=tx.file, field="frame")
+        frames[label] = _node(tx, label, m1_order)
+    if nnodes is not None and len(frames) != nnodes:
         tx.fail(f"the header says {nnodes} nodes, the frame has {len(frames)}")
     return frames
 
@@ -349,16 +375,20 @@ def from_sid_fem(text: str, file: str = "<text>") -> SID:
     tx = _Text(text, file)
     head = tx.next()
     m = _HEADER.match(head)
-    if not m:
-        tx.fail("the first line must read '<nodes> <modes> :No. nodes, No. modes: ...'")
-    nnodes, nmodes, comment = int(m.group(1)), int(m.group(2)), m.group(3)
-    check_count(nnodes, "nodes", file=file, field="SID_FEM header")
-    check_count(nmodes, "modes", file=file, field="SID_FEM header")
-    tx.expect("part")
+    if m:
+        nnodes, nmodes, comment, m1_order = int(m.group(1)), int(m.group(2)), m.group(3), M1_ROW_MODE_COL
+        check_count(nnodes, "nodes", file=file, field="SID_FEM header")
+        check_count(nmodes, "modes", file=file, field="SID_FEM header")
+        tx.expect("part")
+    elif head.split() == ["part"]:  # welib's str(SID): no header line, m1(row, col, mode)
+        nnodes = nmodes = None
+        comment, m1_order = "", M1_ROW_COL_MODE
+    else:
+        tx.fail("the first line must read '<nodes> <modes> :No. nodes, No. modes: ...' (or 'part', welib's text)")
     tx.expect("new modal")
     tx.expect("refmod")
     refmod = _refmod(tx, nmodes)
-    frames = _frames(tx, nnodes)
+    frames = _frames(tx, nnodes, m1_order)
     body = {}
     while True:
         s = tx.next()
@@ -368,7 +398,7 @@ def from_sid_fem(text: str, file: str = "<text>") -> SID:
             tx.fail(f"unexpected line {_shown(s)}: expected one of {', '.join(BODY_OBJECTS)} or 'end modal'")
         if s in body:
             tx.fail(f"{s} is given twice")
-        body[s] = _read_taylor(tx, s)
+        body[s] = _read_taylor(tx, s, m1_order=m1_order)
     missing = [n for n in BODY_OBJECTS if n not in body]
     if missing:
         tx.fail(f"missing objects: {', '.join(missing)}")
@@ -377,11 +407,14 @@ def from_sid_fem(text: str, file: str = "<text>") -> SID:
     except ValueError as exc:
         tx.fail(str(exc), "J")
     fm = re.search(r"Frame: (\w+)\.", comment)
-    conventions = {**CONVENTIONS, "frame_type": fm.group(1) if fm else "unknown",
+    frame = fm.group(1) if fm else next((v for k, v in FRAME_WORDS.items() if re.search(rf"\b{k}\b", comment)),
+                                        "unknown")
+    conventions = {**CONVENTIONS, "frame_type": frame,
                    "mode_normalisation": "unknown (read from SID_FEM text)",
                    "damping": "as De (read from SID_FEM text)"}
     sid = SID(refmod, frames, **body, conventions=conventions,
-              provenance={HEADER_KEY: comment, "source": "SID_FEM text", "source_file": str(file)})
+              provenance={**({HEADER_KEY: comment} if m else {}), "source": "SID_FEM text",
+                          "source_file": str(file), "sid_fem_m1_order": m1_order})
     try:
         sid.check()
     except SIDSchemaError as exc:
