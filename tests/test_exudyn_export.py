@@ -87,7 +87,7 @@ def test_file_is_plain_npz(tangent):
 def test_invariants_from_sid_equal_exudyns_interface(tangent):
     """Every ObjectFFRFreducedOrder invariant from the SID alone (A, Gr, Ct0, J0, mdCM0, Me, Ke) equals
     Exudyn's own ObjectFFRFreducedOrderInterface computed from the full M, K and mode basis of the same
-    model, relative 1e-10 of each matrix's largest entry (measured <= 1e-15, Ke 9e-13: Exudyn rounds
+    model, relative 1e-10 of each matrix's largest entry (measured <= 3e-15, Ke 9e-13: Exudyn rounds
     entries below 1e-13 of the largest to zero)."""
     pytest.importorskip("exudyn")
     from exudyn.FEM import ObjectFFRFreducedOrderInterface
