@@ -5,9 +5,13 @@ Model file::
 
     [model]    family = "matrices"
     [matrices] stiffness = "K.mtx", mass = "M.mtx", format = "matrix-market" | "abaqus" | "calculix"
-               (default by suffix and banner), dofs = "dofs.csv" (Matrix Market: node, dof per row;
-               CalculiX: job.dof), nodes = "nodes.csv" (id, x, y, z [m]) or a deck ``.inp`` (*NODE,
-               *NSET), held = [[node, dof], ...] (DOFs to remove: the supports the code did not apply)
+               | "ansys-full" | "nastran-op4" | "nastran-dmig" (default by suffix and banner),
+               stiffness_name = "KAA", mass_name = "MAA" (OP4, DMIG: the matrix names),
+               dofs = "dofs.csv" (Matrix Market, OP4: node, dof per row; CalculiX: job.dof),
+               nodes = "nodes.csv" (id, x, y, z [m]) or a deck ``.inp`` / ``.cdb`` / ``.bdf`` (nodes,
+               sets), held = [[node, dof], ...] (DOFs to remove: the supports the code did not apply),
+               deck = "part.inp" | ".bdf" | ".cdb" (the mesh the matrices came from: flexsid's model
+               of it gives the geometric stiffness; the g-set DOF order of an OP4 file)
     [nodes]    tip = { node = 42 } (a node with 6 DOFs), or
                tip = { nodes = [1, 2, 3], interface = "rigid" | "averaging", xyz = [x, y, z] }, or
                tip = { set = "TIP", interface = ... } (a node set of the deck given as nodes)
@@ -18,7 +22,10 @@ rotations (e_a x c on translation DOFs, delta on rotation DOFs, where the node h
 shape integrals the reducer needs (:mod:`reducer.fields3d`) follow the rule "component a of a
 translation DOF of axis a": exact for solid-element matrices (M couples equal components only);
 rotation DOFs enter M, Me, Ct, Cr, J directly but not the component masses (docs/matrices.md).
-The matrices carry no geometric stiffness: ``meta["geometric_stiffness"] = False``.
+The matrices carry no geometric stiffness: ``meta["geometric_stiffness"] = False``, unless
+``deck`` names the mesh they came from (:class:`DeckStiffening`: same node ids and coordinates,
+the deck's K equal to the matrices' K to :data:`DECK_K_RTOL`); then K_G(u) is the deck model's,
+mapped onto the matrix rows.
 """
 
 from __future__ import annotations
@@ -38,8 +45,15 @@ from .interface3d import INTERFACES_3D, Tie3D, check_tie_3d, tie_rows_3d
 from .nodal_masses import nodal_component_masses
 from .matrix_formats import (FORMATS, MatrixSet, format_of, read_abaqus, read_ansys_full_set, read_calculix, read_dof_csv,
                              read_matrix_market, read_nodes)
+from .matrix_nastran import DEFAULT_NAMES, dmig_pair, gset_dof_map, read_op4
 
-MATRICES_KEYS = ("stiffness", "mass", "format", "dofs", "nodes", "held")
+MATRICES_KEYS = ("stiffness", "mass", "format", "dofs", "nodes", "held", "deck", "stiffness_name", "mass_name")
+NASTRAN_FORMATS = ("nastran-op4", "nastran-dmig")
+# max |K_deck - K| / max |K| where the deck's model and the matrices share a DOF: CalculiX prints 14
+# significant digits, an OP4 in single precision 7; 1e-6 admits both and refuses another material or rule
+DECK_K_RTOL = 1e-6
+# |xyz_nodes - xyz_deck| / (bounding-box diagonal of the deck): coordinates printed with >= 8 digits
+DECK_XYZ_RTOL = 1e-6
 NODE_KEYS = ("node", "nodes", "set", "interface", "xyz")
 # DOF number 1..6 (ux, uy, uz, rx, ry, rz) -> flexsid DOF kind
 KIND_OF_DOF = np.array([-1, DOF_UX, DOF_UY, DOF_UZ, DOF_RX, DOF_RY, DOF_RZ])
@@ -107,6 +121,45 @@ def _held(t: Table, ms: MatrixSet, file: str) -> tuple[MatrixSet, int]:
     return MatrixSet(sel(ms.K), sel(ms.M), ms.node[keep], ms.dof[keep], ms.notes), len(set(drop))
 
 
+def _nastran_names(t: Table, fmt: str) -> tuple[str, str]:
+    if fmt not in NASTRAN_FORMATS:
+        for key in ("stiffness_name", "mass_name"):
+            if key in t:
+                raise t.error(key, f"is read for the {' and '.join(NASTRAN_FORMATS)} formats, not {fmt}")
+        return "", ""
+    dk, dm = DEFAULT_NAMES[fmt]
+    return t.string("stiffness_name", dk).upper(), t.string("mass_name", dm).upper()
+
+
+def _read_nastran(t: Table, fmt: str, kp: Path, mp: Path, dp: Path | None, deck: Path | None) -> MatrixSet:
+    """The MatrixSet of an OP4 file (DOF map from ``dofs`` or the g-set order of the Nastran ``deck``)
+    or of DMIG entries (their own DOF map)."""
+    kn, mn = _nastran_names(t, fmt)
+    if fmt == "nastran-dmig":
+        if dp is not None:
+            raise t.error("dofs", "is not read for the nastran-dmig format (every DMIG term names its grid and "
+                                  "component)")
+        K, M, node, dof = dmig_pair(kp, mp, kn, mn)
+        return MatrixSet(K, M, node, dof, [f"DMIG {kn}, {mn}: the DOF map is their (grid, component) pairs"])
+    K, M = read_op4(kp, kn, "matrices.stiffness"), read_op4(mp, mn, "matrices.mass")
+    if K.shape != M.shape:
+        raise InputError(f"matrix {mn} is {M.shape[0]} x {M.shape[1]}, {kn} of {kp.name} {K.shape[0]} x "
+                         f"{K.shape[1]}", file=str(mp), field="matrices.mass")
+    if dp is not None:
+        node, dof = read_dof_csv(dp)
+        if node.size != K.shape[0]:
+            raise InputError(f"maps {node.size} rows, but {kn} of {kp.name} is {K.shape[0]} x {K.shape[1]}",
+                             file=str(dp), field="matrices.dofs")
+        return MatrixSet(K, M, node, dof, [f"OP4 {kn}, {mn} with a CSV DOF map"])
+    if deck is None or deck.suffix.lower() not in (".bdf", ".dat", ".nas"):
+        raise t.error("dofs", "is required for an OP4 file (it has no DOF map): give dofs = \"dofs.csv\" (node, dof "
+                              "per row) or deck = \"model.bdf\" (the g-set order of its GRIDs)")
+    from .deck_nastran import read_deck
+
+    node, dof, rule = gset_dof_map(read_deck(deck), deck, K.shape[0])
+    return MatrixSet(K, M, node, dof, [f"OP4 {kn}, {mn}; DOF map: {rule} of {deck.name}"])
+
+
 def read_matrix_set(spec) -> tuple[MatrixSet, dict]:
     """The matrices, DOF map, node coordinates of the ``[matrices]`` table (checked), and meta."""
     file = str(spec.file)
@@ -119,11 +172,17 @@ def read_matrix_set(spec) -> tuple[MatrixSet, dict]:
     if not kp.is_file():
         raise InputError(f"names {kp}, which is not a readable file", file=file, field="matrices.stiffness")
     fmt = t.string("format", None, choices=FORMATS) or format_of(kp)
-    mp = _path(spec, t, "mass", required=fmt != "ansys-full") or kp  # a .full file holds both
+    # a .full file holds both; an OP4 or punch file may hold both
+    mp = _path(spec, t, "mass", required=fmt not in ("ansys-full",) + NASTRAN_FORMATS) or kp
     if not mp.is_file():
         raise InputError(f"names {mp}, which is not a readable file", file=file, field="matrices.mass")
     dp = _path(spec, t, "dofs", required=fmt in ("matrix-market", "calculix"))
-    np_ = _path(spec, t, "nodes")
+    deck = _path(spec, t, "deck", required=False)
+    if deck is not None and not deck.is_file():
+        raise InputError(f"names {deck}, which is not a readable file", file=file, field="matrices.deck")
+    np_ = _path(spec, t, "nodes", required=deck is None)
+    if fmt not in NASTRAN_FORMATS:
+        _nastran_names(t, fmt)  # refuses the names
     if fmt == "matrix-market":
         K, M = read_matrix_market(kp, "matrices.stiffness"), read_matrix_market(mp, "matrices.mass")
         node, dof = read_dof_csv(dp)
@@ -131,24 +190,108 @@ def read_matrix_set(spec) -> tuple[MatrixSet, dict]:
             raise InputError(f"maps {node.size} rows, but {kp.name} is {K.shape[0]} x {K.shape[1]}", file=str(dp),
                              field="matrices.dofs")
         ms = MatrixSet(K, M, node, dof, ["Matrix Market with a CSV DOF map"])
+    elif fmt in NASTRAN_FORMATS:
+        ms = _read_nastran(t, fmt, kp, mp, dp, deck)
     elif fmt == "abaqus":
         if dp is not None:
             raise t.error("dofs", "is not read for the abaqus format (the .mtx entries name node and dof)")
         ms = read_abaqus(kp, mp)
     elif fmt == "ansys-full":
         if dp is not None or mp != kp:
-            raise t.error("dofs" if dp is not None else "mass", "is not read for the ansys-full format (the .full "
-                          "file holds K, M and the DOF map)")
+            raise t.error("dofs" if dp is not None else "mass", "is not read for the ansys-full format (the "
+                          ".full file holds K, M and the DOF map)")
         ms = read_ansys_full_set(kp)
     else:
         ms = read_calculix(kp, mp, dp)
     _check_matrices(ms, str(kp), str(mp))
     ms, nheld = _held(t, ms, file)
-    ids, xyz, sets = read_nodes(np_)
+    ids, xyz, sets = read_nodes(np_ if np_ is not None else deck, "matrices.nodes" if np_ is not None else "matrices.deck")
     t.finish()
     meta = {"matrix_format": fmt, "stiffness_file": str(kp), "mass_file": str(mp), "held_dofs": nheld,
-            "node_sets": sets, "node_ids": ids, "node_xyz": xyz, "notes": ms.notes}
+            "node_sets": sets, "node_ids": ids, "node_xyz": xyz, "notes": ms.notes,
+            "nodes_file": str(np_ if np_ is not None else deck), "deck": deck}
     return ms, meta
+
+
+class DeckStiffening:
+    """The geometric stiffness of assembled matrices from flexsid's own model of the deck they came
+    from: ``P`` (n_deck, n_rows) maps the matrix rows onto the deck model's DOFs (same node id, same
+    DOF number); K_G(u) = P^T K_G,deck(P u) P. The deck's DOFs without a matrix row are held (u = 0)."""
+
+    def __init__(self, spec, deck: Path, ms: MatrixSet, ids, xyz, file: str):
+        from types import SimpleNamespace
+
+        from .decks import deck_reader_for
+        from .matrix_formats import read_nodes as nodes_of
+
+        reader = deck_reader_for(deck)
+        if reader is None:
+            raise InputError(f"names {deck.name}, which is not a solid deck flexsid reads (Abaqus/CalculiX .inp, "
+                             "Nastran .bdf/.dat/.nas, Ansys .cdb)", file=file, field="matrices.deck")
+        dspec = SimpleNamespace(mesh=Table({"file": str(deck)}, file, "matrices.deck"),
+                                discretisation=Table({}, file, "discretisation"), material=spec.material, nodes=[],
+                                name=f"{spec.name}_deck", file=file, raw={})
+        dspec.mesh.string("file")
+        self.model = reader.build(dspec, deck)
+        self.deck = deck
+        d_ids, d_xyz, _ = nodes_of(deck, "matrices.deck")
+        pid = self._point_ids(d_ids, d_xyz)
+        # the matrices' nodes: in the deck, at the same place
+        where = {int(v): k for k, v in enumerate(d_ids)}
+        miss = [int(v) for v in np.unique(ms.node) if int(v) not in where]
+        if miss:
+            raise InputError(f"names a deck without node {miss[0]}, which the matrices' DOF map names ({len(miss)} such nodes)",
+                             file=str(deck), field="matrices.deck")
+        tol = DECK_XYZ_RTOL * float(np.linalg.norm(np.ptp(d_xyz, axis=0)))
+        at = {int(v): k for k, v in enumerate(ids)}
+        un = np.unique(ms.node)
+        dev = np.linalg.norm(xyz[[at[int(v)] for v in un]] - d_xyz[[where[int(v)] for v in un]], axis=1)
+        if dev.max() > tol:
+            k = int(np.argmax(dev))
+            raise InputError(f"names a deck that places node {int(un[k])} {dev[k]:.3g} m from the matrices' node file (tolerance "
+                             f"{tol:.3g} m = {DECK_XYZ_RTOL:g} of the deck's size)", file=str(deck), field="matrices.deck")
+        # matrix row -> deck model DOF
+        kpt = {int(v): k for k, v in enumerate(pid)}
+        pd = self.model.point_dofs
+        cols = np.array([pd[kpt[int(n)], d - 1] if int(n) in kpt and d - 1 < pd.shape[1] else -1
+                         for n, d in zip(ms.node, ms.dof)], dtype=np.int64)
+        if np.any(cols < 0):
+            i = int(np.flatnonzero(cols < 0)[0])
+            raise InputError(f"names a deck whose model has no DOF {int(ms.dof[i])} at node {int(ms.node[i])}, which matrix row {i} "
+                             f"carries ({int(np.sum(cols < 0))} such rows; solid elements carry ux, uy, uz only)",
+                             file=str(deck), field="matrices.deck")
+        n = ms.node.size
+        self.P = sp.csr_matrix((np.ones(n), (cols, np.arange(n))), shape=(self.model.ndof, n))
+        Kd = (self.P.T @ self.model.K @ self.P).tocsr()
+        scale = abs(ms.K).max()
+        self.k_deviation = float(abs(Kd - ms.K).max() / scale)
+        if not self.k_deviation <= DECK_K_RTOL:
+            raise InputError(f"names a deck whose model's K differs from the matrices' K by {self.k_deviation:.3g} of max |K| "
+                             f"(tolerance {DECK_K_RTOL:g}): not the mesh, material or integration rule the matrices "
+                             "came from", file=str(deck), field="matrices.deck")
+
+    def _point_ids(self, d_ids, d_xyz) -> np.ndarray:
+        """The deck node id of each point of the deck's model (the model keeps the points its cells
+        use, at the deck's coordinates)."""
+        pts = np.asarray(self.model.mesh_points, dtype=float)
+        grid = getattr(self.model.fe, "grid_ids", None)
+        if grid is not None:
+            return np.asarray(grid, dtype=np.int64)
+        index: dict[tuple, int] = {}
+        for k, p in enumerate(map(tuple, np.asarray(d_xyz, dtype=float))):
+            index[p] = -2 if p in index else k
+        out = np.array([index.get(tuple(p), -1) for p in pts], dtype=np.int64)
+        if np.any(out < 0):
+            k = int(np.flatnonzero(out < 0)[0])
+            why = "two deck nodes lie" if out[k] == -2 else "no deck node lies"
+            raise InputError(f"names a deck whose model has point {k} at {pts[k].tolist()}, where {why}", file=str(self.deck),
+                             field="matrices.deck")
+        return np.asarray(d_ids, dtype=np.int64)[out]
+
+    def matrix(self, u_rows: np.ndarray) -> sp.csr_matrix:
+        """K_G (n_rows, n_rows) [N/m] of the displacement u_rows (n_rows,) of the matrix rows."""
+        KG = self.model.geometric_stiffness(u=self.P @ np.asarray(u_rows, dtype=float))
+        return (self.P.T @ KG @ self.P).tocsr()
 
 
 def _tied_node(label, nt: Table, ids_of: dict, sets: dict, pts_ids, pts_xyz, file):
@@ -209,6 +352,7 @@ class MatricesFamily(ElementFamily):
     def __init__(self, point_ids, points, point_dofs, ndof, ties, source):
         self.point_ids, self.points, self.point_dofs = point_ids, points, point_dofs
         self.ndof, self._ties, self.source = ndof, ties, source
+        self.deck: DeckStiffening | None = None  # the deck's model, where [matrices] deck names one
 
     @classmethod
     def build(cls, spec) -> FEModel:
@@ -263,12 +407,17 @@ class MatricesFamily(ElementFamily):
         for nn in named.values():
             dof_xy[nn.dofs] = nn.position
         fe = cls(pid, pxyz, pd, ndof, ties, file)
+        if meta["deck"] is not None:
+            fe.deck = DeckStiffening(spec, meta["deck"], ms, meta["node_ids"], meta["node_xyz"], file)
         material = spec.material or Material(youngs_modulus=1.0, density=1.0)  # not used: K and M are given
         pts, cells, point_dofs = fe.geometry()
         meta_out = {"source_family": "matrices", "matrix_format": meta["matrix_format"],
                     "stiffness_file": meta["stiffness_file"], "mass_file": meta["mass_file"],
                     "held_dofs": meta["held_dofs"], "matrix_notes": meta["notes"], "points": int(pid.size),
-                    "geometric_stiffness": False,
+                    "geometric_stiffness": fe.deck is not None,
+                    **({"geometric_stiffness_source": f"deck {fe.deck.deck}: flexsid's model of it (K equal to "
+                        f"{fe.deck.k_deviation:.2g} of max |K|)", "deck_k_deviation": fe.deck.k_deviation}
+                       if fe.deck is not None else {}),
                     "material_source": "none: K and M are given (the [material] is not used)"}
         return FEModel(name=spec.name, source=file, family=cls.name, K=K, M=M, dof_kind=dof_kind, dof_xy=dof_xy,
                        named_nodes=named, material=material, section=None,
@@ -298,7 +447,16 @@ class MatricesFamily(ElementFamily):
         raise NotImplementedError("mass_cross is a planar SID term")
 
     def geometric_stiffness(self, u=None, normal_force=None):
-        raise InputError(f"has no geometric stiffness: {NO_KG}", file=self.source)
+        """K_G (ndof, ndof) [N/m] of the displacement u (ndof,): the deck's (:class:`DeckStiffening`);
+        without a deck an InputError (assembled matrices carry none)."""
+        if self.deck is None:
+            raise InputError(f"has no geometric stiffness: {NO_KG}; [matrices] deck = the mesh they came from "
+                             "gives it", file=self.source)
+        if normal_force is not None or u is None:
+            raise InputError("a matrices model's geometric stiffness comes from a displacement u", file=self.source)
+        n0 = self.deck.P.shape[1]
+        KG = self.deck.matrix(np.asarray(u, dtype=float).reshape(-1)[:n0])
+        return sp.block_diag([KG, sp.csr_matrix((self.ndof - n0, self.ndof - n0))]).tocsr() if self.ndof > n0 else KG
 
     # -- shape integrals ("component a of DOF i"; module doc) ---------------------------------
     def _linear_fields(self, model: FEModel, B: np.ndarray, a0, origin) -> np.ndarray:
@@ -342,4 +500,4 @@ class MatricesFamily(ElementFamily):
                              file=self.source) from None
 
 
-__all__ = ["MatricesFamily", "read_matrix_set", "NO_KG"]
+__all__ = ["MatricesFamily", "DeckStiffening", "read_matrix_set", "NO_KG", "DECK_K_RTOL", "DECK_XYZ_RTOL"]

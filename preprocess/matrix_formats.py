@@ -13,6 +13,8 @@ rx, ry, rz, the Abaqus / CalculiX / Nastran numbering). docs/matrices.md states 
 - CalculiX 2.20 ``*FREQUENCY, SOLVER=MATRIXSTORAGE`` (or ``*STATIC, SOLVER=MATRIXSTORAGE``):
   ``job.sti`` and ``job.mas`` hold ``row column value`` (1-based, the upper triangle) and ``job.dof``
   one ``node.direction`` per row. ccx removes the DOFs held by ``*BOUNDARY`` before it writes them.
+- Nastran OUTPUT4 (``.op4``) and DMIG entries (``.pch``, or a bulk-data deck holding DMIG):
+  :mod:`preprocess.matrix_nastran`.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ import scipy.sparse as sp
 from flexsid.errors import InputError
 
 DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")  # DOF numbers 1..6
-FORMATS = ("matrix-market", "abaqus", "calculix", "ansys-full")
+FORMATS = ("matrix-market", "abaqus", "calculix", "ansys-full", "nastran-op4", "nastran-dmig")
+NASTRAN_DECK_SUFFIXES = (".bdf", ".dat", ".nas")
 
 
 @dataclass
@@ -89,12 +92,20 @@ def read_dof_csv(path: Path, field: str = "matrices.dofs") -> tuple[np.ndarray, 
 
 def read_nodes(path: Path, field: str = "matrices.nodes") -> tuple[np.ndarray, np.ndarray, dict]:
     """(node ids (n,), xyz (n, 3) [m], node sets {name: ids}) of a CSV file (id, x, y, z; header
-    optional; no sets), of an Abaqus / CalculiX deck (``.inp``: its *NODE and *NSET) or of an Ansys
-    archive (``.cdb``: its nodes and components)."""
+    optional; no sets), of an Abaqus / CalculiX deck (``.inp``: its *NODE and *NSET), of an Ansys
+    archive (``.cdb``: its nodes and components) or of a Nastran bulk-data deck (``.bdf``, ``.dat``,
+    ``.nas``: its GRIDs, SPC/SPC1 and SET1 sets)."""
     suffix = path.suffix.lower()
-    if suffix in (".cdb", ".inp"):  # an Ansys archive (its components) or an Abaqus / CalculiX deck (*NSET)
+    if suffix in (".cdb", ".inp") + NASTRAN_DECK_SUFFIXES:  # a deck: its nodes and node sets
         if not path.is_file():
             raise InputError(f"names {path}, which is not a readable file", field=field)
+        if suffix in NASTRAN_DECK_SUFFIXES:
+            from .deck_nastran import read_deck as read_bulk
+
+            deck = read_bulk(path)
+            ids = np.asarray(deck.grid_ids, dtype=np.int64)
+            return ids, np.asarray(deck.points, dtype=float), {k: ids[np.asarray(v, dtype=np.int64)]
+                                                              for k, v in deck.point_sets.items()}
         if suffix == ".cdb":
             from .deck_ansys import read_archive
 
@@ -258,12 +269,20 @@ def read_ansys_full_set(path: Path) -> MatrixSet:
 
 def format_of(path: Path) -> str:
     """The format of a stiffness file by its suffix and first line: Matrix Market (banner), CalculiX
-    (.sti), Ansys (.full), Abaqus (other .mtx)."""
+    (.sti), Ansys (.full), Nastran OP4 (.op4), Nastran DMIG (.pch, or a .bdf / .dat / .nas with a
+    DMIG card), Abaqus (other .mtx)."""
     suffix = path.suffix.lower()
     if suffix == ".sti":
         return "calculix"
     if suffix == ".full":
         return "ansys-full"
+    if suffix == ".op4":
+        return "nastran-op4"
+    if suffix == ".pch" or suffix in NASTRAN_DECK_SUFFIXES:
+        from .matrix_nastran import has_dmig
+
+        if suffix == ".pch" or has_dmig(path):
+            return "nastran-dmig"
     try:
         with open(path, errors="replace") as f:
             head = f.readline()
@@ -292,5 +311,5 @@ def write_abaqus(path: Path, A: sp.spmatrix, node: np.ndarray, dof: np.ndarray, 
     Path(path).write_text("\n".join(lines) + "\n")
 
 
-__all__ = ["MatrixSet", "FORMATS", "DOF_NAMES", "read_dof_csv", "read_nodes", "read_matrix_market", "read_abaqus", "read_ansys_full_set",
+__all__ = ["MatrixSet", "FORMATS", "NASTRAN_DECK_SUFFIXES", "DOF_NAMES", "read_dof_csv", "read_nodes", "read_matrix_market", "read_abaqus", "read_ansys_full_set",
            "read_calculix", "format_of", "write_matrix_market", "write_abaqus"]
