@@ -365,7 +365,8 @@ EXPORT_QUANTITIES = {
 
 
 _FORMATS: dict[str, SIDFormat] = {}
-BUILTIN_FORMATS = {"hdf5": "flexsid.sid_hdf5", "sid_fem": "flexsid.sid_fem", "vtu": "flexsid.sid_vtu"}  # name: module
+BUILTIN_FORMATS = {"hdf5": "flexsid.sid_hdf5", "sid_fem": "flexsid.sid_fem", "vtu": "flexsid.sid_vtu",
+                   "exudyn": "flexsid.sid_exudyn", "mbdyn": "flexsid.sid_mbdyn"}  # name: module
 
 
 def register_format(name: str, suffixes, reader=None, writer=None, *, checked_reader=None,
