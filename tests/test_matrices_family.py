@@ -76,6 +76,11 @@ def sids(tmp_path_factory):
 @pytest.mark.parametrize("case,name", IMPORTS)
 def test_sid_of_imported_matrices_equals_the_native_sid(sids, case, name):
     a, b = sids[case], sids[name]
+    # eigenmodes carry no sign of their own (a symmetric bar ties the largest translation of some
+    # modes between DOFs of opposite sign): line b's columns up with a's from the nodes' phi and psi
+    pa = np.concatenate([np.vstack([n.phi.M0, n.psi.M0]) for n in a.frames.values()])
+    pb = np.concatenate([np.vstack([b.frames[k].phi.M0, b.frames[k].psi.M0]) for k in a.frames])
+    sgn = np.where(np.einsum("ik,ik->k", pa, pb) < 0, -1.0, 1.0)
     # same basis (eigenmodes + static modes at the same rigid tie), mass-normalised: the mass-type
     # objects are the same numbers to the round-off of the solves; 1e-8 of each object's scale
     assert abs(a.mass - b.mass) <= 1e-10 * a.mass
@@ -84,12 +89,16 @@ def test_sid_of_imported_matrices_equals_the_native_sid(sids, case, name):
     scale = {"mdCM": m * L, "J": m * L**2, "Ct": m**0.5, "Cr": m**0.5 * L, "Oe": m**0.5 * L}
     for key in ("mdCM", "J", "Ct", "Cr", "Me", "Ke", "Oe"):
         A, B = getattr(a, key).M0, getattr(b, key).M0
+        if key in ("Ct", "Cr", "Oe"):
+            B = sgn[:, None] * B
+        elif key in ("Me", "Ke"):
+            B = sgn[:, None] * B * sgn[None, :]
         assert np.allclose(B, A, rtol=0, atol=1e-8 * max(abs(A).max(), scale.get(key, 0.0))), key
     assert np.allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-8, atol=0)
     # the mass parts of the first-order terms (Cr1, Oe1 from the component masses) agree too
     for key in ("Cr", "Oe"):
         mass_a = a.__dict__[key].M1 - a.groups[GROUP_STIFFENING][key]
-        mass_b = b.__dict__[key].M1 - b.groups[GROUP_STIFFENING][key]
+        mass_b = (b.__dict__[key].M1 - b.groups[GROUP_STIFFENING][key]) * sgn[:, None, None] * sgn[None, None, :]
         assert np.allclose(mass_b, mass_a, rtol=0, atol=1e-8 * max(abs(mass_a).max(), 1.0)), key
 
 
