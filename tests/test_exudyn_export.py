@@ -111,17 +111,23 @@ def test_invariants_from_sid_equal_exudyns_interface(tangent):
 
 
 def test_exudyn_eigenmodes_equal_sid_frequencies(tmp_path):
-    """Exudyn's FEMinterface.ComputeEigenmodes (its sparse shift-invert ARPACK solve) of the exported
-    full M and K gives the SID's free-free frequencies to 1e-8 (measured 5e-10): the mode set is
+    """Exudyn's FEMinterface.ComputeEigenmodes (its dense path) of the exported full M and K gives
+    the SID's free-free frequencies to 1e-8 (measured 2e-10): the mode set is
     pure free eigenmodes, and the averaging ties leave the mesh's matrices those of the model."""
     pytest.importorskip("exudyn")
     from flexsid.sid_exudyn import load_arrays, write_exudyn_model
 
     model, sid = _reduce("free_eigen")
     fem = _fem(load_arrays(write_exudyn_model(sid, model, tmp_path / "free.npz")))
-    fem.ComputeEigenmodes(sid.nq, excludeRigidBodyModes=6, useSparseSolver=True)
-    f_exu = np.sqrt(np.asarray(fem.eigenValues)) / (2 * np.pi)
+    fem.ComputeEigenmodes(sid.nq, excludeRigidBodyModes=6, useSparseSolver=False)
+    # the dense path keeps every eigenvalue (rigid ones first) and trims only the mode basis
+    f_exu = np.sqrt(np.asarray(fem.eigenValues)[6:6 + sid.nq]) / (2 * np.pi)
     assert f_exu == pytest.approx(sid.frequencies_hz, rel=1e-8)
+    # Exudyn's sparse path (ARPACK, its own tolerance) is looser: 5e-10 with numpy 1.26, 4e-8 with
+    # numpy 2.4 on this bar, where scipy's dense eigh of the same matrices agrees with the SID to 3e-10
+    fem.ComputeEigenmodes(sid.nq, excludeRigidBodyModes=6, useSparseSolver=True)
+    f_sparse = np.sqrt(np.asarray(fem.eigenValues)) / (2 * np.pi)
+    assert f_sparse == pytest.approx(sid.frequencies_hz, rel=1e-6)
 
 
 def test_export_check_from_model_and_sid(tangent, tmp_path, capsys):

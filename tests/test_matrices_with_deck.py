@@ -192,7 +192,7 @@ def test_ansys_full_with_its_archive(tmp_path):
     mat = pr.read_binary(str(ex / "file.rst")).materials[1]
     f = tmp_path / "full.toml"
     f.write_text(f'[model]\nfamily = "matrices"\n[matrices]\nstiffness = "{(ex / "file.full").as_posix()}"\n'
-                 f'deck = "{(ex / "HexBeam.cdb").as_posix()}"\n[material]\nyoungs_modulus = {mat["EX"]!r}\n'
-                 f'poisson_ratio = {mat["NUXY"]!r}\ndensity = {mat["DENS"]!r}\n')
+                 f'deck = "{(ex / "HexBeam.cdb").as_posix()}"\n[material]\nyoungs_modulus = {float(mat["EX"])!r}\n'
+                 f'poisson_ratio = {float(mat["NUXY"])!r}\ndensity = {float(mat["DENS"])!r}\n')
     m = load_model(f)
     assert m.meta["geometric_stiffness"] is True and m.meta["deck_k_deviation"] < 1e-11
