@@ -53,3 +53,9 @@ def test_a_changed_quantity_fails_its_row(beam_sid):
     assert rows["mass"].ok is True
     assert rows["inertia_second_order"].ok is None
     assert "FAILED" in table(list(rows.values()))
+
+
+def test_check_of_a_format_without_reader_is_refused_before_writing(beam_sid, tmp_path, capsys):
+    out = tmp_path / "b.vtu"
+    assert main(["export", str(beam_sid), "--format", "vtu", "-o", str(out), "--check"]) == 2
+    assert "no reader" in capsys.readouterr().err and not out.exists()

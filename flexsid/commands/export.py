@@ -87,6 +87,11 @@ def run(args) -> int:
     from flexsid.sid import format_for
 
     fmt = format_for(args.output, args.format, "writer")
+    if args.check and fmt.reader is None:  # refused before anything is written
+        raise UsageError(f"--check: the format {fmt.name} has no reader in flexsid; a {fmt.name} file cannot be "
+                         "read back")
+    if args.tolerance is not None and not (args.tolerance > 0 and args.tolerance < 1):
+        raise UsageError(f"--tolerance: expected a relative tolerance in (0, 1), got {args.tolerance}")
     model = None
     if is_model_input(args.file):
         model, sid = _reduce(args)
@@ -113,12 +118,7 @@ def run(args) -> int:
 def _check(sid, fmt, args) -> int:
     from flexsid.export_check import DEFAULT_TOLERANCE, compare, table
 
-    if fmt.reader is None:
-        raise UsageError(f"--check: the format {fmt.name} has no reader in flexsid; a {fmt.name} file cannot be "
-                         "read back")
     tol = DEFAULT_TOLERANCE if args.tolerance is None else float(args.tolerance)
-    if not (tol > 0):
-        raise UsageError(f"--tolerance: expected a positive number, got {args.tolerance}")
     back = fmt.reader(args.output)
     rows = compare(sid, back, fmt, tol)
     print(f"check: {args.output} read back as {fmt.name} and compared with the SID (relative to each quantity's "
