@@ -295,6 +295,18 @@ class _Reference:
                                               prestress=self.prestress)
 
 
+
+def checked_modesets(model: FEModel, modesets: list, nstations: int) -> list[ModeSet]:
+    """The mode sets (ModeSet objects, files or shipped names) loaded and checked against ``model``,
+    after a check of the station count (planar and spatial comparisons alike)."""
+    check_count(nstations, "stations", field="--stations")
+    if not nstations >= 1:
+        raise InputError(f"must be a positive integer, got {nstations}", field="--stations")
+    sets = [m if isinstance(m, ModeSet) else load_modeset(m) for m in modesets]
+    for ms in sets:
+        check_against_model(ms, model)
+    return sets
+
 def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, nstations: int = 201,
             cache: SolverCache | None = None) -> Comparison:
     """Compare mode sets on ``model``; see the module docstring.
@@ -318,12 +330,7 @@ def compare(model: FEModel, modesets: list, loadcase: LoadCase | None = None, ns
         return compare_spatial(model, modesets, loadcase, nstations=nstations, cache=cache)
     t0 = time.perf_counter()
     cache = cache or SolverCache(model)
-    check_count(nstations, "stations", field="--stations")
-    if not nstations >= 1:
-        raise InputError(f"must be a positive integer, got {nstations}", field="--stations")
-    sets = [m if isinstance(m, ModeSet) else load_modeset(m) for m in modesets]
-    for ms in sets:
-        check_against_model(ms, model)
+    sets = checked_modesets(model, modesets, nstations)
     ref = _Reference(model, loadcase, cache) if loadcase is not None else None
     xs = stations(model, nstations) if loadcase is not None else None
     eq = None

@@ -32,15 +32,13 @@ import scipy.linalg as sla
 
 from flexsid.console import progress
 from flexsid.errors import InputError
-from flexsid.limits import check_count
 from flexsid.sid import skew
 from preprocess.fe_model import FEModel
 from preprocess.supports import end_nodes
 
-from .compare import Comparison, SetResult, _errors, mac_matrix, ritz_results
+from .compare import Comparison, SetResult, _errors, checked_modesets, mac_matrix, ritz_results
 from .frames import SolverCache
 from .loadcase import LoadCase
-from .modeset import ModeSet, check_against_model, load_modeset
 from .stress import FRAME3D_FORCES, VOIGT
 
 CLUSTER_RTOL = 1e-6  # FE frequencies this close (relative) form one eigenspace for the MAC
@@ -246,12 +244,7 @@ def compare_spatial(model: FEModel, modesets: list, loadcase: LoadCase | None = 
     :func:`reducer.compare.compare` (``nstations``: stations along the members of a frame3d)."""
     t0 = time.perf_counter()
     cache = cache or SolverCache(model)
-    check_count(nstations, "stations", field="--stations")
-    if not nstations >= 1:
-        raise InputError(f"must be a positive integer, got {nstations}", field="--stations")
-    sets = [m if isinstance(m, ModeSet) else load_modeset(m) for m in modesets]
-    for ms in sets:
-        check_against_model(ms, model)
+    sets = checked_modesets(model, modesets, nstations)
     ref = _Reference3D(model, loadcase, cache) if loadcase is not None else None
     xs = model.fe.force_stations(nstations) if ref is not None and model.family == "frame3d" else None
     eq = None
