@@ -225,37 +225,26 @@ def test_held_dofs_are_removed(tmp_path):
     assert m.ndof == 165 and m.meta["held_dofs"] == 3
 
 
-SYSTEM = """[system]
-gravity = [0.0, 0.0, -9.81]
-[[bodies]]
-name = "bar"
-type = "flexible"
-sid = "{sid}"
-[ground]
-markers = {{ O = {{ position = [0.0, 0.0, 0.0] }} }}
-[[joints]]
-name = "clamp"
-type = "fixed"
-markers = ["ground.O", "bar.tip"]
-[[analyses]]
-name = "hang"
-type = "static"
-"""
-
-
-@pytest.mark.parametrize("name, warns", [("hex20_mm", True), ("hex20", False)])
-def test_run_warns_when_a_body_without_geometric_stiffness_carries_loads(sids, tmp_path, caplog, name, warns):
+def no_stiffness_warnings(sid, tmp_path, caplog) -> list[str]:
+    """The 'no geometric stiffness' warnings of a static run of ``sid`` clamped at its tip under
+    gravity (tests/data/matrices/hanging_clamped.toml, copied beside the SID)."""
     import logging
+    import shutil
 
     from flexsid.sid import write
     from mbs.runner import run_analyses
     from mbs.system_file import load_system_file
 
-    write(sids[name], tmp_path / "bar.sid.h5")
-    (tmp_path / "sys.toml").write_text(SYSTEM.format(sid=(tmp_path / "bar.sid.h5").as_posix()))
+    write(sid, tmp_path / "bar.sid.h5")
+    shutil.copy(DATA / "hanging_clamped.toml", tmp_path / "sys.toml")
     with caplog.at_level(logging.WARNING, logger="mbs"):
         run_analyses(load_system_file(tmp_path / "sys.toml"), progress=False)
-    hits = [r.getMessage() for r in caplog.records if "no geometric stiffness" in r.getMessage()]
+    return [r.getMessage() for r in caplog.records if "no geometric stiffness" in r.getMessage()]
+
+
+@pytest.mark.parametrize("name, warns", [("hex20_mm", True), ("hex20", False)])
+def test_run_warns_when_a_body_without_geometric_stiffness_carries_loads(sids, tmp_path, caplog, name, warns):
+    hits = no_stiffness_warnings(sids[name], tmp_path, caplog)
     assert len(hits) == (1 if warns else 0), hits
     if warns:
         assert "body 'bar' carries loads" in hits[0]

@@ -10,7 +10,6 @@ same mode set (its first-order terms from its own K_G).
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import numpy as np
@@ -96,35 +95,13 @@ def test_without_the_deck_none_as_today(sids):
     assert not np.any(b.groups[GROUP_STIFFENING]["Oe"]) and not np.any(b.frames["tip"].phi.M1)
 
 
-SYSTEM = """[system]
-gravity = [0.0, 0.0, -9.81]
-[[bodies]]
-name = "bar"
-type = "flexible"
-sid = "{sid}"
-[ground]
-markers = {{ O = {{ position = [0.0, 0.0, 0.0] }} }}
-[[joints]]
-name = "clamp"
-type = "fixed"
-markers = ["ground.O", "bar.tip"]
-[[analyses]]
-name = "hang"
-type = "static"
-"""
 
 
 @pytest.mark.parametrize("name, warns", [("without", True), ("with_deck", False)])
 def test_run_warns_only_without_the_deck(sids, tmp_path, caplog, name, warns):
-    from flexsid.sid import write
-    from mbs.runner import run_analyses
-    from mbs.system_file import load_system_file
+    from test_matrices_family import no_stiffness_warnings
 
-    write(sids[name], tmp_path / "bar.sid.h5")
-    (tmp_path / "sys.toml").write_text(SYSTEM.format(sid=(tmp_path / "bar.sid.h5").as_posix()))
-    with caplog.at_level(logging.WARNING, logger="mbs"):
-        run_analyses(load_system_file(tmp_path / "sys.toml"), progress=False)
-    hits = [r.getMessage() for r in caplog.records if "no geometric stiffness" in r.getMessage()]
+    hits = no_stiffness_warnings(sids[name], tmp_path, caplog)
     assert len(hits) == (1 if warns else 0), hits
 
 
