@@ -13,6 +13,8 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+import importlib.util
+
 import numpy as np
 import pytest
 import scipy.linalg as sl
@@ -24,7 +26,9 @@ from preprocess.matrix_nastran import dmig_pair, read_dmig
 from preprocess.model_file import load_model
 from reducer.reduce import reduce
 
-pytest.importorskip("pyNastran")
+# OP4 needs pyNastran (the extra nastran, not in all: it pins numpy < 2); DMIG is flexsid's own parser
+HAVE_PYNASTRAN = importlib.util.find_spec("pyNastran") is not None
+needs_pynastran = pytest.mark.skipif(not HAVE_PYNASTRAN, reason="pyNastran (pip install 'flexsid[nastran]') not installed")
 
 DATA = Path(__file__).parent / "data" / "matrices" / "nastran"
 MODESET = """name = "nastran_test"
@@ -40,6 +44,8 @@ node = "tip"
 direction = "*"
 """
 IMPORTS = ("op4_deck", "op4_csv", "dmig", "dmig_deck")
+READABLE = tuple(n for n in IMPORTS if HAVE_PYNASTRAN or not n.startswith("op4"))
+PARAMS = [pytest.param(n, marks=needs_pynastran) if n.startswith("op4") else n for n in IMPORTS]
 
 
 def _elastic_hz(model, n=8):
@@ -58,7 +64,7 @@ def sids(tmp_path_factory, native):
     ms = tmp_path_factory.mktemp("ms") / "nastran_test.toml"
     ms.write_text(MODESET)
     out = {"native": reduce(native, ms)}
-    for name in IMPORTS:
+    for name in READABLE:
         out[name] = reduce(load_model(DATA / f"{name}.toml"), ms)
     return out
 
@@ -109,6 +115,7 @@ def _read_binary_op4(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
+@needs_pynastran
 def test_op4_files_read_in_pynastran_and_agree_with_the_dmig_punch():
     from pyNastran.op4.op4 import read_op4
 
@@ -125,6 +132,7 @@ def test_op4_files_read_in_pynastran_and_agree_with_the_dmig_punch():
     assert np.array_equal(node, np.loadtxt(DATA / "bar_dofs.csv", delimiter=",", skiprows=1, dtype=int)[:, 0])
 
 
+@needs_pynastran
 @pytest.mark.parametrize("file", ["bar.pch", "bar_small.pch"])
 def test_dmig_parser_agrees_with_pynastran(file):
     from pyNastran.bdf.bdf import read_bdf
@@ -153,7 +161,7 @@ def test_formats_are_told_by_suffix_and_content(tmp_path):
 
 # -- the models: frequencies, DOF maps, SID objects -----------------------------------------
 
-@pytest.mark.parametrize("name", IMPORTS)
+@pytest.mark.parametrize("name", PARAMS)
 def test_imported_frequencies_equal_the_deck_model(native, name):
     m = load_model(DATA / f"{name}.toml")
     assert m.family == "matrices" and m.ndof == native.ndof
@@ -163,6 +171,7 @@ def test_imported_frequencies_equal_the_deck_model(native, name):
     assert np.allclose(f1[6:14], f0[6:14], rtol=1e-9, atol=0)
 
 
+@needs_pynastran
 def test_op4_gset_order_from_the_deck_removes_what_the_size_says(native):
     free, clamped = load_model(DATA / "op4_deck.toml"), load_model(DATA / "op4_clamped.toml")
     assert "AUTOSPC" in free.meta["matrix_notes"][0] and "SPC/SPC1" not in free.meta["matrix_notes"][0]
@@ -180,7 +189,7 @@ def test_op4_gset_order_from_the_deck_removes_what_the_size_says(native):
     assert clamped.meta["deck_k_deviation"] == 0.0
 
 
-@pytest.mark.parametrize("name", IMPORTS)
+@pytest.mark.parametrize("name", PARAMS)
 def test_sid_mass_objects_equal_the_deck_sid(sids, name):
     a, b = sids["native"], sids[name]
     s = _signs(a, b)
@@ -193,7 +202,7 @@ def test_sid_mass_objects_equal_the_deck_sid(sids, name):
     assert np.allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-8, atol=0)
 
 
-@pytest.mark.parametrize("name", IMPORTS)
+@pytest.mark.parametrize("name", PARAMS)
 def test_first_order_terms_come_with_the_deck_only(sids, name):
     a, b = sids["native"], sids[name]
     s = _signs(a, b)
@@ -222,15 +231,16 @@ def _model(tmp_path, body: str) -> Path:
 
 
 @pytest.mark.parametrize("body, pattern", [
-    (f'stiffness = "{DATA}/bar_free.op4"\nnodes = "{DATA}/bar.bdf"\n', "is required for an OP4 file"),
-    (f'stiffness = "{DATA}/bar_free.op4"\nstiffness_name = "KGG"\ndeck = "{DATA}/bar.bdf"\n',
-     "holds no matrix 'KGG'; its matrices: KAA, MAA"),
+    pytest.param(f'stiffness = "{DATA}/bar_free.op4"\nnodes = "{DATA}/bar.bdf"\n', "is required for an OP4 file",
+                 marks=needs_pynastran),
+    pytest.param(f'stiffness = "{DATA}/bar_free.op4"\nstiffness_name = "KGG"\ndeck = "{DATA}/bar.bdf"\n',
+                 "holds no matrix 'KGG'; its matrices: KAA, MAA", marks=needs_pynastran),
     (f'stiffness = "{DATA}/bar.pch"\nmass_name = "MXX"\nnodes = "{DATA}/bar.bdf"\n',
      "holds no DMIG matrix 'MXX'; its DMIG matrices: KAAX, MAAX"),
     (f'stiffness = "{DATA}/bar.pch"\ndofs = "{DATA}/bar_dofs.csv"\nnodes = "{DATA}/bar.bdf"\n',
      "is not read for the nastran-dmig format"),
-    (f'stiffness = "{DATA}/bar_clamped.op4"\ndofs = "{DATA}/bar_dofs.csv"\nnodes = "{DATA}/bar.bdf"\n',
-     "maps 60 rows, but KAA of bar_clamped.op4 is 48 x 48"),
+    pytest.param(f'stiffness = "{DATA}/bar_clamped.op4"\ndofs = "{DATA}/bar_dofs.csv"\nnodes = "{DATA}/bar.bdf"\n',
+                 "maps 60 rows, but KAA of bar_clamped.op4 is 48 x 48", marks=needs_pynastran),
     (f'stiffness = "{DATA}/../hex20_K.mtx"\nmass = "{DATA}/../hex20_M.mtx"\ndofs = "{DATA}/../hex20_dofs.csv"\n'
      f'nodes = "{DATA}/../hex20_nodes.csv"\nstiffness_name = "K"\n', "is read for the nastran-op4 and nastran-dmig"),
 ])
@@ -240,6 +250,7 @@ def test_bad_nastran_input_is_one_line(tmp_path, body, pattern):
     assert "\n" not in str(e.value)
 
 
+@needs_pynastran
 def test_gset_size_that_fits_no_rule_lists_the_sizes(tmp_path):
     from pyNastran.op2.result_objects.matrix import Matrix
     from pyNastran.op4.op4 import write_op4
@@ -263,4 +274,11 @@ def test_bad_dmig_is_one_line(tmp_path, edit, pattern):
     pch.write_text(edit((DATA / "bar.pch").read_text()))
     with pytest.raises(InputError, match=pattern) as e:
         load_model(_model(tmp_path, f'stiffness = "{pch}"\nnodes = "{DATA}/bar.bdf"\n'))
+    assert "\n" not in str(e.value)
+
+
+@pytest.mark.skipif(HAVE_PYNASTRAN, reason="only without pyNastran")
+def test_op4_without_pynastran_is_one_line(tmp_path):
+    with pytest.raises(InputError, match=r"is an OP4 file, which needs pyNastran: pip install 'flexsid\[nastran\]'") as e:
+        load_model(_model(tmp_path, f'stiffness = "{DATA}/bar_free.op4"\ndeck = "{DATA}/bar.bdf"\n'))
     assert "\n" not in str(e.value)
