@@ -38,6 +38,7 @@ PLANE2D_ELEMENTS = ("quad9", "quad8", "tri6")
 # local point order flipping a clockwise cell to counterclockwise (meshio / VTK order)
 _FLIP = {"quad": [0, 3, 2, 1, 7, 6, 5, 4, 8], "tri": [0, 2, 1, 5, 4, 3]}
 AFFINE_INTORDER = 4
+CUT_CHUNK_CELLS = 2048  # cells whose element forces one chunk of nodal cuts holds at once
 
 
 def plane_stress_moduli(E: float, nu: float) -> tuple[float, float]:
@@ -138,6 +139,7 @@ class PlaneSpace:
         self._basis = None
         self._grads = None
         self._pattern = None
+        self._plan = None
         self._ix = None
 
     # -- quadrature data ----------------------------------------------------------------------
@@ -198,17 +200,48 @@ class PlaneSpace:
                 "m": (V * dx) @ V.transpose(0, 2, 1)}
 
     # -- sparse assembly -----------------------------------------------------------------------
+    def _scatter(self):
+        """The assembly plan of the scalar pattern, made once: (order, start, size, indptr, indices)
+        such that CSR entry g is the sum of the element entries ``order[start[g]:start[g] + size[g]]``
+        (flattened (nel, nb, nb)) in that sequence. The sequence is the one scipy's COO to CSR
+        conversion adds the duplicates in (entries bucketed by row in input order, then its sort of
+        each row's columns, then summed left to right), found by converting the entries' numbers."""
+        if self._plan is None:
+            ed = self.element_dofs
+            nel, nb = ed.shape[1], ed.shape[0]
+            rows = np.broadcast_to(ed.T[:, :, None], (nel, nb, nb)).ravel()
+            cols = np.broadcast_to(ed.T[:, None, :], (nel, nb, nb)).ravel()
+            bucket = np.argsort(rows, kind="stable")
+            counts = np.bincount(rows, minlength=self.N)
+            indptr = np.concatenate([[0], np.cumsum(counts)])
+            A = sp.csr_matrix((bucket.astype(float), cols[bucket], indptr), shape=(self.N, self.N))
+            A.has_sorted_indices = False
+            A.sort_indices()  # the sort the conversion makes before it sums duplicates
+            order = A.data.astype(np.int64)
+            c, r = A.indices, np.repeat(np.arange(self.N), counts)
+            first = np.ones(order.size, dtype=bool)
+            first[1:] = (c[1:] != c[:-1]) | (r[1:] != r[:-1])
+            start = np.flatnonzero(first)
+            size = np.diff(np.append(start, order.size))
+            out_ptr = np.concatenate([[0], np.cumsum(np.bincount(r[start], minlength=self.N))])
+            idx = c[start]
+            self._plan = (order, start, size, out_ptr.astype(idx.dtype), idx)
+        return self._plan
+
     def scalar_csr(self, local: np.ndarray) -> sp.csr_matrix:
-        """Sum element matrices (nel, nb, nb) into an (N, N) CSR matrix of the scalar pattern."""
-        ed = self.element_dofs
-        nel, nb = ed.shape[1], ed.shape[0]
-        rows = np.broadcast_to(ed.T[:, :, None], (nel, nb, nb)).ravel()
-        cols = np.broadcast_to(ed.T[:, None, :], (nel, nb, nb)).ravel()
-        A = sp.csr_matrix((np.asarray(local).ravel(), (rows, cols)), shape=(self.N, self.N))
+        """Sum element matrices (nel, nb, nb) into an (N, N) CSR matrix of the scalar pattern
+        (:meth:`_scatter`: the numbers scipy's COO conversion gives, bit for bit, without its sort)."""
+        order, start, size, indptr, indices = self._scatter()
+        v = np.asarray(local, dtype=float).ravel()
+        data = v[order[start]]
+        for r in range(1, int(size.max(initial=1))):  # duplicates, left to right
+            sel = np.flatnonzero(size > r)
+            data[sel] += v[order[start[sel] + r]]
+        A = sp.csr_matrix((data, indices.copy(), indptr.copy()), shape=(self.N, self.N))
+        A.has_sorted_indices = True
+        A.has_canonical_format = True
         if self._pattern is None:
             self._pattern = (A.indptr, A.indices)
-        elif not (np.array_equal(A.indptr, self._pattern[0]) and np.array_equal(A.indices, self._pattern[1])):
-            raise RuntimeError("scalar blocks do not share a sparsity pattern")
         return A
 
     def interleave(self, uu, uv, vu, vv) -> sp.csr_matrix:
@@ -298,9 +331,9 @@ class PlaneSpace:
         fy = np.einsum("ejq,eqk->jek", Gx, sxy) + np.einsum("ejq,eqk->jek", Gy, syy)
         return fx, fy
 
-    def geometric_matrix(self, sxx, sxy, syy, thickness: float) -> sp.csr_matrix:
-        """K_G = t int sigma0_ij du_k/dx_i dv_k/dx_j dA (2N, 2N) for the initial stress at the
-        quadrature points (each (nel, nq) [Pa] or scalar)."""
+    def geometric_scalar(self, sxx, sxy, syy, thickness: float) -> sp.csr_matrix:
+        """The scalar block S (N, N) = t int sigma0_ij dphi/dx_i dphi/dx_j dA of K_G for the initial
+        stress at the quadrature points (each (nel, nq) [Pa] or scalar)."""
         b = self.basis
         Gx, Gy = self.grads()
         shp = b.dx.shape
@@ -310,7 +343,13 @@ class PlaneSpace:
         S = (Gx * (w * sxx)[:, None, :]) @ GxT + (Gy * (w * syy)[:, None, :]) @ GyT
         Sxy = (Gx * (w * sxy)[:, None, :]) @ GyT
         S += Sxy + Sxy.transpose(0, 2, 1)
-        Ss = self.scalar_csr(S)
+        return self.scalar_csr(S)
+
+    def geometric_matrix(self, sxx, sxy, syy, thickness: float) -> sp.csr_matrix:
+        """K_G = t int sigma0_ij du_k/dx_i dv_k/dx_j dA (2N, 2N) for the initial stress at the
+        quadrature points (each (nel, nq) [Pa] or scalar): :meth:`geometric_scalar` in the uu and
+        vv blocks."""
+        Ss = self.geometric_scalar(sxx, sxy, syy, thickness)
         return self.interleave(Ss, None, None, Ss)
 
     def body_load(self, direction: int, f) -> np.ndarray:
@@ -386,6 +425,43 @@ class PlaneSpace:
         y = self.mesh.p[1, f]
         ell = np.abs(y[1] - y[0])
         return float(ell @ (0.5 * (y[0] + y[1])) / ell.sum())
+
+    def cut_centroid_ys(self, xs: np.ndarray) -> np.ndarray:
+        """:meth:`cut_centroid_y` of every station xs (ns,) [m]: the facet look-ups at once, the
+        same arithmetic per station."""
+        ix = self._xindex()
+        xs = np.atleast_1d(np.asarray(xs, dtype=float))
+        a = np.searchsorted(ix["vfacets_x"], xs - ix["tol"], "left")
+        b = np.searchsorted(ix["vfacets_x"], xs + ix["tol"], "right")
+        out = np.empty(xs.size)
+        py, facets, vf = self.mesh.p[1], self.mesh.facets, ix["vfacets"]
+        for i in range(xs.size):  # stations (a dot product of a few facets each)
+            if a[i] == b[i]:
+                out[i] = self.cut_centroid_y(xs[i])
+                continue
+            y = py[facets[:, vf[a[i]:b[i]]]]
+            ell = np.abs(y[1] - y[0])
+            out[i] = float(ell @ (0.5 * (y[0] + y[1])) / ell.sum())
+        return out
+
+    def cut_cells(self, xs: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The cells whose internal forces make the nodal cut at each station xs (ns,) [m]:
+        (cells (ns, ne) padded with 0, count (ns,), sign (ns,)): the cells that start at x
+        ("right", sign -1) or end there ("left", sign +1), the other side where there are none
+        (the mesh ends), in the order of :meth:`cells_touching`."""
+        ix = self._xindex()
+        xs = np.atleast_1d(np.asarray(xs, dtype=float))
+        lo, hi = xs - ix["tol"], xs + ix["tol"]
+        ra, rb = np.searchsorted(ix["xmin_s"], lo, "left"), np.searchsorted(ix["xmin_s"], hi, "right")
+        la, lb = np.searchsorted(ix["xmax_s"], lo, "left"), np.searchsorted(ix["xmax_s"], hi, "right")
+        nr, nl = rb - ra, lb - la
+        right = nr > 0 if side == "right" else nl == 0
+        start, cnt = np.where(right, ra, la), np.where(right, nr, nl)
+        ne = int(cnt.max(initial=0))
+        pos = np.minimum(start[:, None] + np.arange(ne)[None, :], ix["omin"].size - 1)
+        cells = np.where(right[:, None], ix["omin"][pos], ix["omax"][pos])
+        cells = np.where(np.arange(ne)[None, :] < cnt[:, None], cells, 0)
+        return cells, cnt, np.where(right, -1.0, 1.0)
 
     def cut_points(self, xs: np.ndarray, side: str = "right", ngauss: int = 4):
         """Gauss points on the cuts x = xs[k] through the mesh.
@@ -669,30 +745,78 @@ class PlaneFamily(ElementFamily):
         return t * (S @ sxx), t * (S @ sxy), -t * (Sy @ sxx)
 
     def _cut_nodal(self, U, xq, side):
+        """(N, Q, M) (stations, k) of the free-body cuts at ``xq`` (element boundaries) on ``side``
+        (:meth:`_cut_nodal_sides`)."""
+        return self._cut_nodal_sides(U, xq, (side,))[side]
+
+    def _cut_nodal_sides(self, U, xq, sides) -> dict:
+        """{side: (N, Q, M) (stations, k)} of the free-body cuts at ``xq`` (element boundaries) for
+        each of ``sides``, vectorised over the stations: the internal forces of the cells on the
+        cut's side (the other one at the mesh ends) at their nodes on the cut, summed in the order
+        of a cell-by-cell loop (local node, then cell), so that the numbers equal those of one
+        station at a time bit for bit. The element forces of a chunk of stations are made once for
+        all sides."""
         space = self.space
         k = U.shape[1]
-        out = np.zeros((3, xq.size, k))
+        xq = np.asarray(xq, dtype=float)
+        out = {side: np.zeros((3, xq.size, k)) for side in sides}
         ok = space.is_cut_line(xq)
         if not ok.all():
             x0 = xq[np.flatnonzero(~ok)[0]]
             raise InputError(f"x = {x0:g} m is not an element boundary (a line of mesh nodes that no "
                              "element straddles), which method 'nodal' needs", field="section_forces.x")
-        for i, x0 in enumerate(xq):  # stations
-            cut = space.dofs_near_x(x0)
-            right, left = space.cells_touching(x0)
-            if side == "right":
-                use, sign = (right, -1.0) if right.size else (left, 1.0)
-            else:
-                use, sign = (left, 1.0) if left.size else (right, -1.0)
-            fx, fy = space.element_forces(U, use, self.lam, self.mu, self.t)  # (nb, ne, k)
-            ed = space.element_dofs[:, use]
-            on = np.isin(ed, cut)[:, :, None]
-            dxs = (space.doflocs[0, ed] - x0)[:, :, None]
-            dys = (space.doflocs[1, ed] - space.cut_centroid_y(x0))[:, :, None]
-            out[0, i] = sign * (on * fx).sum(axis=(0, 1))
-            out[1, i] = sign * (on * fy).sum(axis=(0, 1))
-            out[2, i] = sign * (on * (dxs * fy - dys * fx)).sum(axis=(0, 1))
-        return out[0], out[1], out[2]
+        if xq.size == 0:
+            return {side: tuple(v) for side, v in out.items()}
+        plans = {side: space.cut_cells(xq, side) for side in sides}  # cells (ns, ne), count, sign
+        cy = space.cut_centroid_ys(xq)
+        tol = space._xindex()["tol"]
+        ed_all, xd, yd = space.element_dofs, space.doflocs[0], space.doflocs[1]
+        nb = ed_all.shape[0]
+        width = sum(p[0].shape[1] for p in plans.values())
+        per = max(1, CUT_CHUNK_CELLS // max(width, 1))
+        for s0 in range(0, xq.size, per):  # chunks of stations: the element forces of their cells at once
+            sl = slice(s0, min(s0 + per, xq.size))
+            valid = {side: np.arange(E.shape[1])[None, :] < cnt[sl][:, None] for side, (E, cnt, _) in plans.items()}
+            cells = np.unique(np.concatenate([plans[side][0][sl][valid[side]] for side in sides]))
+            fx, fy = space.element_forces(U, cells, self.lam, self.mu, self.t)  # (nb, ncells, k)
+            x0 = xq[sl][:, None]
+            lo, hi = x0 - tol, x0 + tol
+            for side in sides:
+                E, _, sign = plans[side]
+                Ec, vc = E[sl], valid[side]
+                where = np.minimum(np.searchsorted(cells, Ec), cells.size - 1)
+                acc = [None, None, None]
+                for j in range(nb):  # local node, then cell: the order of the loop's sum over (nb, ne)
+                    dj = ed_all[j][Ec]  # (ns, ne) scalar DOFs
+                    on = ((xd[dj] >= lo) & (xd[dj] <= hi) & vc)[:, :, None]
+                    dxs = (xd[dj] - x0)[:, :, None]
+                    dys = (yd[dj] - cy[sl][:, None])[:, :, None]
+                    fxj, fyj = fx[j][where], fy[j][where]  # (ns, ne, k)
+                    terms = (on * fxj, on * fyj, on * (dxs * fyj - dys * fxj))
+                    for i in range(Ec.shape[1]):
+                        for c in range(3):
+                            t = terms[c][:, i]
+                            acc[c] = t.copy() if acc[c] is None else acc[c] + t
+                for c in range(3):
+                    out[side][c, sl] = sign[sl][:, None] * acc[c]
+        return {side: tuple(v) for side, v in out.items()}
+
+    def section_forces_sides(self, u, xq) -> dict:
+        """{"left": ..., "right": ...}: :meth:`section_forces` (recovery "auto") on both sides of
+        the stations xq [m] at once, the nodal cuts sharing their element forces."""
+        xq = np.atleast_1d(np.asarray(xq, dtype=float))
+        U = np.asarray(u, dtype=float)
+        U = U.reshape(U.shape[0], -1)[: 2 * self.N]
+        on_line = self.space.is_cut_line(xq)
+        res = {side: np.zeros((3, xq.size, U.shape[1])) for side in ("left", "right")}
+        if on_line.any():
+            cuts = self._cut_nodal_sides(U, xq[on_line], ("left", "right"))
+            for side in res:
+                res[side][:, on_line] = cuts[side]
+        if (~on_line).any():
+            for side in res:
+                res[side][:, ~on_line] = self._cut_stress(U, xq[~on_line], side)
+        return {side: {"x": xq, "N": r[0], "Q": r[1], "M": r[2]} for side, r in res.items()}
 
     def section_forces(self, u, xq=None, side="right", recovery=None):
         """Section forces at stations xq [m] (default: the named nodes' x) for u (ndof,) or
@@ -782,6 +906,24 @@ class PlaneFamily(ElementFamily):
         else:
             raise ValueError("give u or normal_force")
         return _pad(self.space.geometric_matrix(sxx, sxy, syy, self.t), self.nm)
+
+    def geometric_projections(self, U, Se) -> list:
+        """[Se^T K_G(u_j) Se (nq, nq)] for the columns u_j of U (ndof, m), without assembling the
+        padded (ndof, ndof) K_G: its uu and vv blocks are the one scalar matrix S (N, N), so
+        K_G Se = (S Se_x, S Se_y, 0 at the master DOFs), each row the same sum as the CSR product
+        with K_G (the numbers of :meth:`geometric_stiffness` projected, bit for bit)."""
+        Se = np.asarray(Se, dtype=float)
+        N = self.N
+        Sx, Sy = np.ascontiguousarray(Se[0:2 * N:2]), np.ascontiguousarray(Se[1:2 * N:2])
+        Y = np.zeros((Se.shape[0], Se.shape[1]))
+        out = []
+        for j in range(U.shape[1]):  # loads
+            sxx, sxy, syy = self._stress(U[:, j])
+            S = self.space.geometric_scalar(sxx, sxy, syy, self.t)
+            Y[0:2 * N:2] = S @ Sx
+            Y[1:2 * N:2] = S @ Sy
+            out.append(Se.T @ Y)
+        return out
 
     def line_load(self, direction, q):
         """Consistent load vector (ndof,) of a line load q(x) [N/m] along x (0) or y (1), spread

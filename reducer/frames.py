@@ -215,13 +215,12 @@ def stiffening_projections(model: FEModel, solver: StaticSolver, Se: np.ndarray,
         nq = Se.shape[1]
         return [np.zeros((nq, nq)) for _ in loads], np.zeros_like(F)
     U = solver.solve(F)
-    out = []
-    for j in range(U.shape[1]):
-        u = U[:, j]
-        if not np.any(u):
-            out.append(np.zeros((Se.shape[1], Se.shape[1])))
-            continue
-        KG = model.geometric_stiffness(u=u)
-        G = Se.T @ (KG @ Se)
-        out.append(0.5 * (G + G.T))
+    nq = Se.shape[1]
+    live = [j for j in range(U.shape[1]) if np.any(U[:, j])]
+    fast = getattr(model.fe, "geometric_projections", None) if model.fe is not None else None
+    if fast is not None:  # the family projects K_G without assembling it (plane2d)
+        Gs = dict(zip(live, fast(U[:, live], Se)))
+    else:
+        Gs = {j: Se.T @ (model.geometric_stiffness(u=U[:, j]) @ Se) for j in live}
+    out = [0.5 * (Gs[j] + Gs[j].T) if j in Gs else np.zeros((nq, nq)) for j in range(U.shape[1])]
     return out, U

@@ -124,8 +124,10 @@ def element_end_forces(model: FEModel, Se: np.ndarray) -> dict[str, np.ndarray]:
     if model.section is not None:  # section stiffnesses per station [N, N m^2], for F_n = EA (w1' + w2'^2/2)
         out["EA"] = np.full(x.size, model.material.youngs_modulus * model.section.area)
         out["EI"] = np.full(x.size, model.material.youngs_modulus * model.section.izz)
+    both = getattr(model.fe, "section_forces_sides", None)  # both sides at once (plane2d: shared element forces)
+    sides = both(Se, x) if both is not None else {s: model.section_forces(Se, xq=x, side=s) for s in ("left", "right")}
     for side in ("left", "right"):
-        sf = model.section_forces(Se, xq=x, side=side)
+        sf = sides[side]
         for k in ("N", "Q", "M"):
             out[f"{k}_{side}"] = np.asarray(sf[k]).reshape(x.size, -1)
     return out
