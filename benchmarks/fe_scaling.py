@@ -25,11 +25,21 @@ preprocess.solid3d (K: 4-point rule; M: exact, the 14-point rule), the face x = 
 condensation; per size: assembly of K and of M, the same reference (one factorisation + 80
 single-vector solves), 6 static load cases (tip forces x, y, z, gravity x, y, z), eigsh up to
 3e5 DOFs, the 30 modes with block_shift_invert, and the peak memory of every phase. Default sizes
-1e5,3e5,1e6; the JSON line says ``"model": "tet10"``.
+1e5,3e5,1e6; the JSON line says ``"model": "tet10"``. ``--model hex20`` (or ``--solid hex20``):
+the same bar of 5 n x n x n hexahedron20 bricks (K and M at 3 x 3 x 3 Gauss points). Before a
+solid size starts, its memory is estimated (the stiffness factor, preprocess.factor_memory, plus
+K, M and the eigen basis) and a size that would not fit the memory available (FLEXSID_MAX_MEMORY
+where set, else MemAvailable) is refused in one JSON line ``"refused"``.
 
-Usage: python benchmarks/fe_scaling.py [--model strip|tet10] [--sizes 1e4,1e5,1e6] [--k 30]
-       [--eigsh auto|yes|no] [--backend auto|superlu|cholmod] [--block-size P] [--max-basis M]
-       [--assembly auto|plane2d|builtin]
+``--peer exudyn``: per size a second process runs Exudyn's FEMinterface.ComputeEigenmodes (its
+sparse path: scipy eigsh, shift-invert about 0 with scipy's default SuperLU options) on the same
+condensed K and M; the flexsid line gains ``freqs_hz``, ``exudyn_modes_s``, ``exudyn_peak_rss_mb``,
+``exudyn_modes_peak_mb``, the ratios ``exudyn_over_flexsid_time`` (vs ``modes_s``),
+``exudyn_over_flexsid_rss``, ``exudyn_over_flexsid_modes_peak`` and ``exudyn_max_rel_freq_diff``.
+
+Usage: python benchmarks/fe_scaling.py [--model strip|tet10|hex20] [--solid tet10|hex20]
+       [--peer exudyn] [--sizes 1e4,1e5,1e6] [--k 30] [--eigsh auto|yes|no]
+       [--backend auto|superlu|cholmod] [--block-size P] [--max-basis M] [--assembly auto|plane2d|builtin]
 """
 
 from __future__ import annotations
@@ -165,26 +175,20 @@ def build_matrices(nx, ny, assembly):
 # -- 3D: tetra10 bars (--model tet10) ------------------------------------------------------------
 
 L3, B3, E3, NU3, RHO3 = 1.0, 0.2, 2.1e11, 0.3, 7850.0
+SOLIDS = {"tet10": "tetra10", "hex20": "hexahedron20"}  # --model -> meshio cell type
+# Exudyn's factor (scipy eigsh's default splu: COLAMD, partial pivoting) / flexsid's (MMD on A^T + A):
+# measured tet10 2.15 (1e4 DOFs), 1.35 (3e4); hex20 0.82, 0.76
+PEER_FILL_RATIO = {"tet10": 1.5, "hex20": 1.0}  # the envelope from 3e4 DOFs up
 # the 6 Kuhn tetrahedra of a brick (corner bits i + 2 j + 4 k), each positively oriented, and the
 # tetra10 edge nodes in meshio order: (0,1), (1,2), (2,0), (0,3), (1,3), (2,3)
 _KUHN = ((0, 1, 3, 7), (0, 3, 2, 7), (0, 2, 6, 7), (0, 6, 4, 7), (0, 4, 5, 7), (0, 5, 1, 7))
 _TET_EDGES = ((0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3))
 
 
-def tet10_mesh_for(target: float) -> tuple[int, int]:
-    """(n, free DOFs) of the 5n x n x n brick bar whose free DOF count is nearest target."""
-    best = None
-    for n in range(1, 200):
-        nfree = 3 * (10 * n) * (2 * n + 1) ** 2  # grid points x > 0 of the (10n+1)(2n+1)^2 grid
-        if best is None or abs(nfree - target) < abs(best[1] - target):
-            best = (n, nfree)
-    return best
-
-
-def bar_tet10(n: int):
-    """Points (np, 3) of the (10n+1, 2n+1, 2n+1) grid and (30 n^3, 10) tetra10 cells: the Kuhn
-    tets' edge midpoints are grid points (odd indices), so no edge search is needed."""
-    nx, ny = 5 * n, n
+def bar_tet10(n: int, aspect: int = 5):
+    """Points (np, 3) of the (2 aspect n + 1, 2n+1, 2n+1) grid and (6 aspect n^3, 10) tetra10 cells:
+    the Kuhn tets' edge midpoints are grid points (odd indices), so no edge search is needed."""
+    nx, ny = aspect * n, n
     sx, sy = 2 * nx + 1, 2 * ny + 1
     g = [np.linspace(0, L3, sx), np.linspace(0, B3, sy), np.linspace(0, B3, sy)]
     pts = np.stack(np.meshgrid(*g, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -200,12 +204,59 @@ def bar_tet10(n: int):
     return pts, np.concatenate(cells).astype(np.int64)
 
 
-def build_tet10(n: int):
-    """(K, M, doflocs (3, ndof), times) of the tet10 bar with preprocess.solid3d."""
+# -- 3D: hexahedron20 bars (--model hex20) ------------------------------------------------------
+
+# VTK hexahedron corners (bits i, j, k) and its 12 edges: 8-11 the bottom ring, 12-15 the top ring,
+# 16-19 the verticals (docs/solids.md)
+_HEX = ((0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1))
+_HEX_EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7))
+
+
+def hex20_free_dofs(nx: int, ny: int) -> int:
+    """Free DOFs of the nx x ny x ny hexahedron20 bar clamped at x = 0: corner and edge nodes of
+    the brick grid off the face x = 0."""
+    c = ny + 1
+    nodes_x0 = c * c + 2 * ny * c  # corners and the y-, z-edge midpoints of the face x = 0
+    nodes = (nx + 1) * c * c + nx * c * c + 2 * (nx + 1) * ny * c
+    return 3 * (nodes - nodes_x0)
+
+
+def solid_mesh_for(model: str, target: float, aspect: int = 5) -> tuple[int, int]:
+    """(n, free DOFs) of the (aspect n) x n x n brick bar of ``model`` ("tet10": 6 tetra10 per
+    brick; "hex20") whose free DOF count is nearest target."""
+    best = None
+    for n in range(1, 400):
+        nx = aspect * n
+        nfree = 3 * (2 * nx) * (2 * n + 1) ** 2 if model == "tet10" else hex20_free_dofs(nx, n)
+        if best is None or abs(nfree - target) < abs(best[1] - target):
+            best = (n, nfree)
+    return best
+
+
+def bar_hex20(n: int, aspect: int = 5):
+    """Points (np, 3) and (aspect n^3, 20) hexahedron20 cells (VTK node order) of the bar
+    L3 x B3 x B3 of (aspect n) x n x n bricks; corners and edge midpoints of the brick grid only."""
+    nx, ny = aspect * n, n
+    sx, sy = 2 * nx + 1, 2 * ny + 1
+    i, j, k = (a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(ny), np.arange(ny), indexing="ij"))
+    base = 2 * np.stack([i, j, k], axis=1)
+    cij = base[:, None, :] + 2 * np.array(_HEX)[None]  # (nb, 8, 3) fine-grid corner indices
+    mids = [(cij[:, a] + cij[:, b]) // 2 for a, b in _HEX_EDGES]
+    allij = np.concatenate([cij, np.stack(mids, axis=1)], axis=1)
+    fine = (allij[..., 0] * sy + allij[..., 1]) * sy + allij[..., 2]
+    used, inv = np.unique(fine, return_inverse=True)  # drop the face and cell centres of the grid
+    ii, rest = np.divmod(used, sy * sy)
+    jj, kk = np.divmod(rest, sy)
+    pts = np.column_stack([ii * (L3 / (sx - 1)), jj * (B3 / (sy - 1)), kk * (B3 / (sy - 1))])
+    return pts, inv.reshape(fine.shape).astype(np.int64)
+
+
+def build_solid(model: str, n: int, aspect: int = 5):
+    """(K, M, doflocs (3, ndof), cells, K time, M time) of the ``model`` bar with preprocess.solid3d."""
     from preprocess.solid3d import CELL_TYPES, Block, SolidMesh
 
-    pts, conn = bar_tet10(n)
-    mesh = SolidMesh(pts, [Block(CELL_TYPES["tetra10"], conn)])
+    pts, conn = bar_hex20(n, aspect) if model == "hex20" else bar_tet10(n, aspect)
+    mesh = SolidMesh(pts, [Block(CELL_TYPES["hexahedron20" if model == "hex20" else "tetra10"], conn)])
     t0 = time.perf_counter()
     K = mesh.stiffness(E3, NU3)
     t1 = time.perf_counter()
@@ -293,13 +344,14 @@ def run_size(target, args) -> dict:
     from preprocess.linalg import Factorization
 
     peaks: dict = {}
-    if args.model == "tet10":
-        n, _ = tet10_mesh_for(target)
-        out = {"model": "tet10", "target": target, "n": n, "bricks": [5 * n, n, n], "element": "tetra10",
+    solid = args.model in SOLIDS
+    if solid:
+        n, _ = solid_mesh_for(args.model, target)
+        out = {"model": args.model, "target": target, "n": n, "bricks": [5 * n, n, n], "element": SOLIDS[args.model],
                "k": args.k}
-        log(f"size {target:g}: tet10 bar of 5*{n} x {n} x {n} bricks")
+        log(f"size {target:g}: {args.model} bar of 5*{n} x {n} x {n} bricks")
         with Phase(peaks, "assembly") as ph:
-            Kf, Mf, doflocs, nel, t_k, t_m = build_tet10(n)
+            Kf, Mf, doflocs, nel, t_k, t_m = build_solid(args.model, n)
         out.update(assembly="solid3d", cells=nel, assembly_s=round(t_k + t_m, 3), assembly_K_s=round(t_k, 3),
                    assembly_M_s=round(t_m, 3), ndof_total=int(Kf.shape[0]), nnz_K=int(Kf.nnz), nnz_M=int(Mf.nnz))
     else:
@@ -318,7 +370,7 @@ def run_size(target, args) -> dict:
             K, M = Kf[s, s].tocsr(), Mf[s, s].tocsr()
         else:
             K, M = Kf[free][:, free].tocsr(), Mf[free][:, free].tocsr()
-        F = load_cases_3d(doflocs, free, Mf) if args.model == "tet10" else load_cases(doflocs, free, Mf)
+        F = load_cases_3d(doflocs, free, Mf) if solid else load_cases(doflocs, free, Mf)
         del Kf
     out.update(condense_s=round(ph.dt, 3), dofs=int(K.shape[0]))
     n = K.shape[0]
@@ -341,7 +393,7 @@ def run_size(target, args) -> dict:
                solves80_s=round(t_80, 3), ref_s=round(t_factor + t_80, 3),
                static6_s=round(t_factor + ph.dt, 3), static6_solve_s=round(ph.dt, 3),
                static_rel_residual=static_res,
-               tip_deflection_m_per_N=float(np.max(np.abs(U[:, 2 if args.model == "tet10" else 1]))))
+               tip_deflection_m_per_N=float(np.max(np.abs(U[:, 2 if solid else 1]))))
     del U
 
     lam_ref = None
@@ -383,17 +435,97 @@ def run_size(target, args) -> dict:
                residual_floor_max=float(floor.max()), m_orthonormality=orth)
     if lam_ref is not None:
         out["max_rel_diff_vs_eigsh"] = float(np.max(np.abs(lam / lam_ref - 1)))
+    if args.peer:
+        out["freqs_hz"] = [float(f) for f in np.sqrt(lam) / (2 * np.pi)]
     out["phase_peak_mb"] = peaks
     out["vmhwm_mb"] = round(_status_kb("VmHWM") / 1024, 1)
     return out
 
 
+def condensed_solid(model: str, target: float):
+    """(K, M, n, assembly s) of the clamped ``model`` bar: the matrices run_size solves."""
+    n, _ = solid_mesh_for(model, target)
+    Kf, Mf, doflocs, _, t_k, t_m = build_solid(model, n)
+    free = np.flatnonzero(~np.isclose(doflocs[0], 0.0))
+    s = slice(int(free[0]), int(free[0]) + free.size)  # the clamped face x = 0 holds the first points
+    assert np.array_equal(free, np.arange(s.start, s.stop))
+    return Kf[s, s].tocsr(), Mf[s, s].tocsr(), n, t_k + t_m
+
+
+def run_peer_exudyn(target, args) -> dict:
+    """Exudyn's FEMinterface.ComputeEigenmodes (its sparse path: scipy eigsh, shift-invert about 0,
+    scipy's default SuperLU) on the same K, M as run_size; time and peak memory of that call."""
+    try:
+        import exudyn
+        from exudyn.FEM import FEMinterface
+    except ImportError:
+        raise SystemExit("--peer exudyn needs exudyn (pip install exudyn)") from None
+    peaks: dict = {}
+    out = {"peer": "exudyn", "exudyn_version": exudyn.__version__, "model": args.model, "target": target,
+           "k": args.k}
+    if args.model in SOLIDS:
+        with Phase(peaks, "assembly"):
+            K, M, n, t_asm = condensed_solid(args.model, target)
+        out["n"] = n
+    else:
+        nx, ny, _ = mesh_for(target)
+        with Phase(peaks, "assembly"):
+            Kf, Mf, doflocs, _, t_asm = build_matrices(nx, ny, args.assembly)
+            free = np.flatnonzero(~np.isclose(doflocs[0], 0.0))
+            K, M = Kf[free][:, free].tocsr(), Mf[free][:, free].tocsr()
+        out.update(nx=nx, ny=ny)
+    out.update(dofs=int(K.shape[0]), nnz_K=int(K.nnz), assembly_s=round(t_asm, 3))
+    fem = FEMinterface()
+    fem.stiffnessMatrix, fem.massMatrix = K, M
+    with Phase(peaks, "modes") as ph:
+        fem.ComputeEigenmodes(args.k, excludeRigidBodyModes=0, useSparseSolver=True)
+    lam = np.sort(np.asarray(fem.eigenValues, dtype=float))
+    out.update(modes_s=round(ph.dt, 3), freqs_hz=[float(f) for f in np.sqrt(lam) / (2 * np.pi)],
+               phase_peak_mb=peaks, vmhwm_mb=round(_status_kb("VmHWM") / 1024, 1))
+    return out
+
+
+def solid_estimate(model: str, target: float, k: int) -> tuple[int, float]:
+    """(free DOFs, bytes): the peak memory of a solid size, the stiffness factor
+    (preprocess.factor_memory.factor_bytes) plus K and M (as CSR, twice: the full and the condensed
+    matrices) and the eigensolver's block Krylov basis."""
+    from preprocess.block_eigen import default_block_size, default_max_basis
+    from preprocess.factor_memory import factor_bytes
+
+    n, ndof = solid_mesh_for(model, target)
+    nnz_row = {"tet10": 85, "hex20": 180}[model]  # K entries per row of a large bar (measured 77-81, 140-150)
+    p = default_block_size(k)
+    vecs = ndof * (default_max_basis(k, p) + 2 * p + 80) * 8.0
+    return ndof, factor_bytes(ndof, SOLIDS[model], (L3, B3, B3)) + 2 * 2 * nnz_row * ndof * 12.0 + vecs
+
+
+def refusal(model: str, target: float, k: int, peer: str | None) -> str | None:
+    """One line when the estimate of a solid size exceeds the memory available (FLEXSID_MAX_MEMORY
+    if set, else MemAvailable), else None. Exudyn's eigsh factorises with scipy's default
+    SuperLU options (COLAMD, partial pivoting): PEER_FILL_RATIO x flexsid's factor."""
+    from flexsid.limits import ENV_MEMORY, _human, memory_budget
+    from preprocess.factor_memory import available_memory
+
+    ndof, est = solid_estimate(model, target, k)
+    if peer == "exudyn":
+        est = max(est, PEER_FILL_RATIO[model] * est)
+    avail = memory_budget() if os.environ.get(ENV_MEMORY) else available_memory()
+    if est <= avail:
+        return None
+    src = ENV_MEMORY if os.environ.get(ENV_MEMORY) else "MemAvailable"
+    return (f"{model} bar of {ndof} DOFs refused: would need about {_human(est)} (sparse factor, "
+            f"preprocess.factor_memory.factor_bytes, + K, M and the eigen basis), {_human(avail)} available ({src})")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--model", default="strip", choices=("strip", "tet10"),
-                    help="strip: the 2D quad9 strip; tet10: the 3D tetra10 bar")
+    ap.add_argument("--model", default="strip", choices=("strip",) + tuple(SOLIDS),
+                    help="strip: the 2D quad9 strip; tet10, hex20: the 3D tetra10 / hexahedron20 bar")
+    ap.add_argument("--solid", choices=tuple(SOLIDS), default=None, help="the same as --model tet10|hex20")
+    ap.add_argument("--peer", choices=("exudyn",), default=None,
+                    help="also time Exudyn's FEMinterface.ComputeEigenmodes on the same K, M (its own process)")
     ap.add_argument("--sizes", default=None, help="comma-separated target DOF counts (default: strip "
-                    "1e4,1e5,1e6; tet10 1e5,3e5,1e6)")
+                    "1e4,1e5,1e6; tet10, hex20 1e5,3e5,1e6)")
     ap.add_argument("--k", type=int, default=30)
     ap.add_argument("--tol", type=float, default=1e-10)
     ap.add_argument("--block-size", type=int, default=None)
@@ -403,16 +535,24 @@ def main():
                     help="run scipy eigsh for comparison (auto: up to 3e5 DOFs)")
     ap.add_argument("--assembly", default="auto", choices=("auto", "plane2d", "builtin"))
     ap.add_argument("--child", type=float, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--peer-child", type=float, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.solid:
+        args.model = args.solid
 
     if args.child is not None:
         print(json.dumps(run_size(args.child, args)), flush=True)
         return
+    if args.peer_child is not None:
+        print(json.dumps(run_peer_exudyn(args.peer_child, args)), flush=True)
+        return
 
     if args.sizes is None:
-        args.sizes = "1e5,3e5,1e6" if args.model == "tet10" else "1e4,1e5,1e6"
+        args.sizes = "1e5,3e5,1e6" if args.model in SOLIDS else "1e4,1e5,1e6"
     passthrough = ["--k", str(args.k), "--tol", repr(args.tol), "--backend", args.backend, "--eigsh", args.eigsh,
                    "--assembly", args.assembly, "--model", args.model]
+    if args.peer:
+        passthrough += ["--peer", args.peer]
     if args.block_size:
         passthrough += ["--block-size", str(args.block_size)]
     if args.max_basis:
@@ -420,20 +560,56 @@ def main():
     status = 0
     for s in args.sizes.split(","):
         target = float(s)
-        proc = subprocess.Popen([sys.executable, __file__, "--child", repr(target)] + passthrough,
-                                stdout=subprocess.PIPE, text=True)
-        text = proc.stdout.read()
-        _, rc, ru = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(rc)
-        lines = [ln for ln in text.splitlines() if ln.startswith("{")]
-        if proc.returncode != 0 or not lines:
-            print(json.dumps({"target": target, "error": f"child exit {proc.returncode}"}), flush=True)
+        if args.model in SOLIDS:
+            why = refusal(args.model, target, args.k, args.peer)
+            if why:
+                print(json.dumps({"model": args.model, "target": target, "refused": why}), flush=True)
+                log(why)
+                status = 1
+                continue
+        row = run_child(["--child", repr(target)] + passthrough)
+        if row is None or "error" in row:
+            print(json.dumps({"target": target, "error": (row or {}).get("error", "no output")}), flush=True)
             status = 1
             continue
-        row = json.loads(lines[-1])
-        row["peak_rss_mb"] = round(ru.ru_maxrss / 1024, 1)  # Linux: KiB
+        if args.peer == "exudyn":
+            peer = run_child(["--peer-child", repr(target)] + passthrough)
+            row.update(peer_summary(row, peer))
         print(json.dumps(row), flush=True)
     sys.exit(status)
+
+
+def run_child(extra: list[str]) -> dict | None:
+    """Run this script with ``extra`` arguments in its own process; its JSON line with its
+    ``peak_rss_mb`` (ru_maxrss of os.wait4), or {"error": ...}."""
+    proc = subprocess.Popen([sys.executable, __file__] + extra, stdout=subprocess.PIPE, text=True)
+    text = proc.stdout.read()
+    _, rc, ru = os.wait4(proc.pid, 0)
+    code = os.waitstatus_to_exitcode(rc)
+    lines = [ln for ln in text.splitlines() if ln.startswith("{")]
+    if code != 0 or not lines:
+        return {"error": f"child exit {code}"}
+    row = json.loads(lines[-1])
+    row["peak_rss_mb"] = round(ru.ru_maxrss / 1024, 1)  # Linux: KiB
+    return row
+
+
+def peer_summary(row: dict, peer: dict) -> dict:
+    """The peer's keys for the flexsid row: exudyn_modes_s, exudyn_peak_rss_mb, exudyn_modes_peak_mb,
+    the time and memory ratios and the largest relative frequency difference."""
+    if "error" in peer:
+        return {"exudyn_error": peer["error"]}
+    out = {"exudyn_version": peer["exudyn_version"], "exudyn_modes_s": peer["modes_s"],
+           "exudyn_peak_rss_mb": peer["peak_rss_mb"], "exudyn_modes_peak_mb": peer["phase_peak_mb"].get("modes"),
+           "exudyn_over_flexsid_time": round(peer["modes_s"] / row["modes_s"], 3),
+           "exudyn_over_flexsid_rss": round(peer["peak_rss_mb"] / row["peak_rss_mb"], 3)}
+    mine = row["phase_peak_mb"].get("modes")
+    if mine and out["exudyn_modes_peak_mb"]:
+        out["exudyn_over_flexsid_modes_peak"] = round(out["exudyn_modes_peak_mb"] / mine, 3)
+    if "freqs_hz" in row and peer["dofs"] == row["dofs"]:
+        a, b = np.asarray(row["freqs_hz"]), np.asarray(peer["freqs_hz"])
+        out["exudyn_max_rel_freq_diff"] = float(np.max(np.abs(b / a - 1)))
+    return out
 
 
 if __name__ == "__main__":

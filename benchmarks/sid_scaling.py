@@ -12,7 +12,15 @@ write (without the full-field shapes unless --fields).
 One JSON line per size on stdout; at the end the fitted exponent p of t_total ~ (DOFs x modes^2)^p
 (least squares in log-log). Progress on stderr.
 
+``--solid hex20|tet10``: the 3D bars of benchmarks/fe_scaling.py (steel, 1 x 0.2 x 0.2 m, 5n x n x n
+bricks) as a mesh model, root face rigidly tied and clamped, tip face averaged into the node "tip";
+mode set: ``--modes`` cantilever eigenmodes + static modes of unit tip forces and torques x, y, z,
+Ritz (data/modesets/blade3d_tangent.toml's layout); times per reduce stage (eigen, static modes,
+stiffening, stresses) and peak memory; a model whose stiffness factor would not fit the memory
+available is refused on loading (preprocess/factor_memory.py), its line ``"error"``.
+
 Usage: python benchmarks/sid_scaling.py [--sizes 1e4,3e4,1e5,3e5,1e6] [--modes 30] [--fields]
+       [--solid hex20|tet10]
 """
 
 from __future__ import annotations
@@ -112,6 +120,91 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
             "peak_rss_mb": round(rss, 1), "f1_hz": float(np.min(sid.frequencies_hz)), "fields": fields}
 
 
+# -- 3D solids (--solid hex20|tet10): the bars of benchmarks/fe_scaling.py ---------------------------
+
+SOLID_MODEL = """[model]
+name = "bench_{solid}_bar"
+family = "mesh"
+description = "steel bar 1 x 0.2 x 0.2 m, 5n x n x n bricks of {cell} (benchmarks/fe_scaling.py)"
+[mesh]
+file = "bar.vtu"
+[material]
+youngs_modulus = 2.1e11
+density = 7850.0
+poisson_ratio = 0.3
+[nodes]
+root = {{ plane = {{ point = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] }} }}
+tip = {{ plane = {{ point = [1.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] }}, interface = "averaging" }}
+"""
+SOLID_MODESET = """name = "bench3d_tangent_{n}_plus_6"
+frame = "tangent"
+orthonormalise = "ritz"
+[[eigenmodes]]
+support = "cantilever"
+count = {n}
+[[static]]
+name = "tip forces"
+support = "cantilever"
+load = "node_force"
+node = "tip"
+direction = "*"
+[[static]]
+name = "tip torques"
+support = "cantilever"
+load = "node_torque"
+node = "tip"
+axis = "*"
+"""
+
+
+def run_one_solid(solid: str, target: float, modes: int, fields: bool) -> dict:
+    """The complete SID of the ``solid`` bar (root face clamped through a rigid tie, tip face
+    averaged into the interface node "tip"): ``modes`` eigenmodes + tip forces and torques x, y, z,
+    Ritz; time per reduce stage and peak memory of this process."""
+    import resource
+
+    import meshio
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import fe_scaling as fs
+    import reducer.reduce as rr
+    from flexsid.sid import write_sid_hdf5
+    from preprocess.model_file import load_model
+
+    n, _ = fs.solid_mesh_for(solid, target)
+    pts, conn = fs.bar_hex20(n) if solid == "hex20" else fs.bar_tet10(n)
+    times: dict[str, float] = {}
+    marks: list = []
+
+    def stage(name):
+        marks.append((name, time.perf_counter()))
+
+    with tempfile.TemporaryDirectory() as tmp:
+        meshio.Mesh(pts, [(fs.SOLIDS[solid], conn)]).write(Path(tmp) / "bar.vtu")
+        del pts, conn
+        (Path(tmp) / "bar.toml").write_text(SOLID_MODEL.format(solid=solid, cell=fs.SOLIDS[solid]))
+        (Path(tmp) / "set.toml").write_text(SOLID_MODESET.format(n=modes))
+        t0 = time.perf_counter()
+        model = load_model(Path(tmp) / "bar.toml")
+        times["assembly_s"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        sid = rr.reduce(model, Path(tmp) / "set.toml", fields=fields, stage=stage)
+        t2 = time.perf_counter()
+        times["reduce_s"] = t2 - t1
+        ends = [t for _, t in marks[1:]] + [t2]
+        for (name, t), e in zip(marks, ends):
+            times[name.replace(" ", "_") + "_s"] = times.get(name.replace(" ", "_") + "_s", 0.0) + e - t
+        out = Path(tmp) / "bench.sid.h5"
+        write_sid_hdf5(sid, out)
+        times["write_s"] = time.perf_counter() - t2
+        size = out.stat().st_size
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return {"solid": solid, "target_dofs": target, "ndof": int(model.ndof), "n": n, "bricks": [5 * n, n, n],
+            "nq": sid.nq, "total_s": times["assembly_s"] + times["reduce_s"] + times["write_s"],
+            **{k: round(v, 4) for k, v in times.items()}, "file_mb": round(size / 2**20, 3),
+            "peak_rss_mb": round(rss, 1), "f1_hz": float(np.min(sid.frequencies_hz)), "fields": fields}
+
+
 def fit_exponent(rows: list[dict]) -> float | None:
     """p in t = c (ndof nq^2)^p, least squares in log-log (None for fewer than 2 sizes)."""
     if len(rows) < 2:
@@ -126,15 +219,20 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="1e4,3e4,1e5,3e5,1e6", help="target DOF counts, comma separated")
     ap.add_argument("--modes", type=int, default=30, help="eigenmodes (plus 6 static modes)")
     ap.add_argument("--fields", action="store_true", help="include the full-field shapes and 2D stresses")
+    ap.add_argument("--solid", choices=("hex20", "tet10"), default=None,
+                    help="a 3D solid bar (benchmarks/fe_scaling.py's) instead of the 2D strip: eigenmodes + "
+                    "tip forces and torques x, y, z at the averaged tip face")
     ap.add_argument("--one", type=float, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.one:
-        print(json.dumps(run_one(a.one, a.modes, a.fields)), flush=True)
+        row = run_one_solid(a.solid, a.one, a.modes, a.fields) if a.solid else run_one(a.one, a.modes, a.fields)
+        print(json.dumps(row), flush=True)
         return 0
     rows = []
     for s in (float(v) for v in a.sizes.split(",")):
         log(f"size {s:.0e} ...")
         cmd = [sys.executable, __file__, "--one", repr(s), "--modes", str(a.modes)] + (["--fields"] if a.fields else [])
+        cmd += ["--solid", a.solid] if a.solid else []
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             log(res.stderr.strip().splitlines()[-1] if res.stderr.strip() else f"exit {res.returncode}")

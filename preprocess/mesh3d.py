@@ -24,6 +24,7 @@ from flexsid.errors import InputError
 
 from .constraints import stack
 from .fe_model import SPATIAL_DOF_KINDS, TRANSLATION_KINDS, FEModel, NamedNode
+from .factor_memory import check_factor_memory
 from .interface3d import Tie3D, check_tie_3d, select_nodes, tie_rows_3d
 from .mesh_import import _named_sets, check_coordinates
 from .model_file import assembly_check
@@ -43,8 +44,9 @@ NEWTON_STEPS = 25  # of the inverse isoparametric map; quadratic convergence fro
 
 def checked_solid_arrays(mio, file: str, field: str = "mesh.file"):
     """(points (n, 3) float, [(cell type, conn (nel, k) int64), ...]) of the 3D cells, checked:
-    supported types, element count and assembly memory within the limits, 3D points, finite
-    coordinates within the position range, point indices in range."""
+    supported types, element count, assembly memory and the stiffness factor's memory
+    (preprocess.factor_memory) within the limits, 3D points, finite coordinates within the position
+    range, point indices in range."""
     solid = [b for b in mio.cells if b.dim == 3]
     bad = sorted({b.type for b in solid if b.type not in CELL_TYPES})
     if bad:
@@ -65,6 +67,8 @@ def checked_solid_arrays(mio, file: str, field: str = "mesh.file"):
         raise InputError(f"has points of shape {pts.shape}; a 3D mesh needs (n, 3) coordinates", file=file,
                          field=field)
     check_coordinates(pts, file, field)
+    check_factor_memory(3 * npts, max(blocks, key=lambda b: len(b[1]))[0], np.ptp(pts, axis=0), file=file,
+                        field=field)
     for ctype, conn in blocks:
         out = (conn < 0) | (conn >= npts)
         if out.any():
