@@ -9,6 +9,13 @@ memory (ru_maxrss) is its own; stages timed: assembly, basis (eigen + static sol
 (one factorisation, 16 unit loads, K_G projections), mass objects, modal stresses, and the HDF5
 write (without the full-field shapes unless --fields).
 
+The floor: right after the reduction, in the same process and with the same backend, one
+factorisation of the cantilever-constrained K and the solves the reduction made (every block of
+right-hand sides it passed, replayed with its width on that factor): ``floor_s``, and
+``ratio_to_floor`` = total_s / floor_s (total_s: assembly + reduction + HDF5 write). The checks:
+the SID's Ritz frequencies against the FE eigen solve the reduction made (``f_fe_hz``,
+``f_rel_err``, the lowest ``--modes`` of them) and its mass against rho L h t (``mass_rel_err``).
+
 One JSON line per size on stdout; at the end the fitted exponent p of t_total ~ (DOFs x modes^2)^p
 (least squares in log-log). Progress on stderr.
 
@@ -80,6 +87,7 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
 
     from flexsid.sid import write_sid_hdf5
     from preprocess.model_file import load_model
+    import preprocess.plane2d  # noqa: F401  (scikit-fem's import, about 1 s, is not the assembly's time)
     import reducer.reduce as rr
 
     times: dict[str, float] = {}
@@ -93,6 +101,33 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
                 times[name] = times.get(name, 0.0) + time.perf_counter() - t0
         return wrapper
 
+    import preprocess.linalg as la
+    import reducer.basis as rb
+
+    solves: list[int] = []  # columns of every solve call the reduction makes, in order
+    fe_modes: list = []
+    fac_init, fac_solve, solve_modes = la.Factorization.__init__, la.Factorization.solve, rb.solve_modes
+
+    def init(self, *a, **k):
+        t0 = time.perf_counter()
+        fac_init(self, *a, **k)
+        times["factor_s"] = times.get("factor_s", 0.0) + time.perf_counter() - t0
+
+    def solve(self, b):
+        t0 = time.perf_counter()
+        try:
+            return fac_solve(self, b)
+        finally:
+            times["solve_s"] = times.get("solve_s", 0.0) + time.perf_counter() - t0
+            solves.append(1 if np.ndim(b) == 1 else int(np.shape(b)[1]))
+
+    def recorded_modes(*a, **k):
+        m = solve_modes(*a, **k)
+        fe_modes.append(m)
+        return m
+
+    la.Factorization.__init__, la.Factorization.solve, rb.solve_modes = init, solve, recorded_modes
+    rr._prewarm_eigen = timed("eigen_s", rr._prewarm_eigen)
     rr.build_basis = timed("basis_s", rr.build_basis)
     rr.stiffening_projections = timed("stiffening_s", rr.stiffening_projections)
     rr.mass_objects = timed("mass_objects_s", rr.mass_objects)
@@ -113,11 +148,57 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
         write_sid_hdf5(sid, out)
         times["write_s"] = time.perf_counter() - t2
         size = out.stat().st_size
+    la.Factorization.__init__, la.Factorization.solve, rb.solve_modes = fac_init, fac_solve, solve_modes
+    checks = frequency_and_mass_checks(model, sid, fe_modes, modes)
+    ncalls, ncols = len(solves), int(sum(solves))
+    del sid
+    fe_modes.clear()
+    floor = floor_time(model, solves)
+    total = times["assembly_s"] + times["reduce_s"] + times["write_s"]
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return {"target_dofs": target, "ndof": int(model.ndof), "elements_x": nx, "elements_y": ny, "nq": sid.nq,
-            "total_s": times["assembly_s"] + times["reduce_s"] + times["write_s"],
-            **{k: round(v, 4) for k, v in times.items()}, "file_mb": round(size / 2**20, 3),
-            "peak_rss_mb": round(rss, 1), "f1_hz": float(np.min(sid.frequencies_hz)), "fields": fields}
+    return {"target_dofs": target, "ndof": int(model.ndof), "elements_x": nx, "elements_y": ny, "nq": checks.pop("nq"),
+            "total_s": total, **{k: round(v, 4) for k, v in times.items()}, "file_mb": round(size / 2**20, 3),
+            "peak_rss_mb": round(rss, 1), "f1_hz": checks.pop("f1_hz"), "fields": fields,
+            "solve_calls": ncalls, "solve_columns": ncols,
+            **{k: (round(v, 4) if isinstance(v, float) else v) for k, v in floor.items()},
+            "ratio_to_floor": round(total / floor["floor_s"], 3), **checks}
+
+
+def floor_time(model, solves: list[int]) -> dict:
+    """floor_s = floor_factor_s + floor_solve_s: one factorisation of the cantilever-constrained K
+    (the backend the reduction took) and the solve calls the reduction made, replayed with their
+    widths on it (random right-hand sides)."""
+    from preprocess.linalg import Factorization
+    from preprocess.supports import constrain, make_support
+
+    system = constrain(model, make_support(model, "cantilever"))
+    t0 = time.perf_counter()
+    fac = Factorization(system.K)
+    t1 = time.perf_counter()
+    rng = np.random.default_rng(0)
+    blocks = {w: np.asfortranarray(rng.standard_normal((system.K.shape[0], w))) for w in set(solves)}
+    t_solve = 0.0
+    for w in solves:
+        b = blocks[w][:, 0] if w == 1 else blocks[w]
+        t2 = time.perf_counter()
+        fac.solve(b)
+        t_solve += time.perf_counter() - t2
+    return {"floor_factor_s": t1 - t0, "floor_solve_s": t_solve, "floor_s": t1 - t0 + t_solve,
+            "backend": fac.backend}
+
+
+def frequency_and_mass_checks(model, sid, fe_modes: list, modes: int) -> dict:
+    """The SID's lowest ``modes`` Ritz frequencies against the FE eigen solve the reduction made
+    (f_fe_hz, relative errors), and its mass against rho * volume (the strip L x h x t)."""
+    ritz = np.sort(np.asarray(sid.groups["modes"]["ritz_frequencies_hz"], dtype=float))[:modes]
+    f_fe = np.sort(np.asarray(fe_modes[0].frequencies_hz, dtype=float))[:modes] if fe_modes else np.full(modes, np.nan)
+    rel = np.abs(ritz - f_fe) / f_fe
+    s = model.section
+    m_ref = model.material.density * model.length * s.height * s.thickness
+    return {"nq": sid.nq, "f1_hz": float(np.min(sid.frequencies_hz)), "f_fe_hz": [float(v) for v in f_fe],
+            "f_ritz_hz": [float(v) for v in ritz], "f_rel_err": [float(v) for v in rel],
+            "f_rel_err_max": float(np.max(rel)), "mass_kg": float(sid.refmod.mass), "mass_rho_volume_kg": m_ref,
+            "mass_rel_err": abs(float(sid.refmod.mass) - m_ref) / m_ref}
 
 
 # -- 3D solids (--solid hex20|tet10): the bars of benchmarks/fe_scaling.py ---------------------------
