@@ -88,6 +88,7 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
     from flexsid.sid import write_sid_hdf5
     from preprocess.model_file import load_model
     import preprocess.plane2d  # noqa: F401  (scikit-fem's import, about 1 s, is not the assembly's time)
+    import h5py  # noqa: F401  (nor is h5py's the write's)
     import reducer.reduce as rr
 
     times: dict[str, float] = {}

@@ -219,7 +219,7 @@ def stiffening_projections(model: FEModel, solver: StaticSolver, Se: np.ndarray,
     live = [j for j in range(U.shape[1]) if np.any(U[:, j])]
     fast = getattr(model.fe, "geometric_projections", None) if model.fe is not None else None
     if fast is not None:  # the family projects K_G without assembling it (plane2d)
-        Gs = dict(zip(live, fast(U[:, live], Se)))
+        Gs = dict(zip(live, fast(U if len(live) == U.shape[1] else U[:, live], Se)))
     else:
         Gs = {j: Se.T @ (model.geometric_stiffness(u=U[:, j]) @ Se) for j in live}
     out = [0.5 * (Gs[j] + Gs[j].T) if j in Gs else np.zeros((nq, nq)) for j in range(U.shape[1])]
