@@ -131,13 +131,18 @@ def find_engine(python: str | None = None) -> tuple[str, str, int]:
     return found
 
 
+# where mpi4py is there, it goes first: the MPICH of a pip wheel (dolfinx-solver-real) is found only once
+# mpi4py has loaded it
+_MPI_FIRST = "try:\n    from mpi4py import MPI\nexcept ImportError:\n    pass\n"
+
+
 @functools.lru_cache(maxsize=8)
 def _probe(pythons: tuple[str, ...], mpiexec: str | None):
     """(mpiexec or "", python, index bytes) of the first of ``pythons`` that imports SLEPc, else None."""
     import shutil
     import subprocess
 
-    code = ("from petsc4py import PETSc; from slepc4py import SLEPc; import numpy as np; "
+    code = (_MPI_FIRST + "from petsc4py import PETSc; from slepc4py import SLEPc; import numpy as np; "
             "print(np.dtype(PETSc.IntType).itemsize)")
     for exe in pythons:
         if not shutil.which(exe):
@@ -287,6 +292,10 @@ def _worker(folder: Path) -> int:
     """Solve the job in ``folder`` on the ranks of COMM_WORLD; write modes.petsc, result.json, rank<i>.json."""
     import resource
 
+    try:  # as _MPI_FIRST
+        from mpi4py import MPI  # noqa: F401
+    except ImportError:
+        pass
     import petsc4py
 
     petsc4py.init(sys.argv[:1])
@@ -342,12 +351,19 @@ def _worker(folder: Path) -> int:
     t2 = time.perf_counter()
 
     nconv = min(eps.getConverged(), job["count"])
-    vals, resid = [], []
+    X = [K.createVecRight() for _ in range(nconv)]
+    for i, x in enumerate(X):
+        eps.getEigenpair(i, x)
+    resid0 = [float(eps.computeError(i, SLEPc.EPS.ErrorType.RELATIVE)) for i in range(nconv)]
+    vals, X = _refine(st, K, M, X, deflate)
+    t3 = time.perf_counter()
     viewer = PETSc.Viewer().createBinary(str(folder / "modes.tmp"), "w", comm=comm)
-    x = K.createVecRight()
-    for i in range(nconv):
-        vals.append(float(eps.getEigenpair(i, x).real))
-        resid.append(float(eps.computeError(i, SLEPc.EPS.ErrorType.RELATIVE)))
+    resid, r = [], K.createVecLeft()
+    for lam, x in zip(vals, X):
+        M.mult(x, r)
+        r.scale(-lam)
+        K.multAdd(x, r, r)  # r = K x - lam M x
+        resid.append(r.norm() / max(abs(lam), 1e-300) / x.norm())
         x.view(viewer)
     viewer.destroy()
     rank = comm.getRank()
@@ -360,14 +376,52 @@ def _worker(folder: Path) -> int:
         for extra in ("modes.tmp.info", "modes.petsc.info"):
             if (folder / extra).exists():
                 os.remove(folder / extra)
-        res = {"omega2": vals, "relative_residual": resid, "converged": int(eps.getConverged()),
+        res = {"omega2": [float(v) for v in vals], "relative_residual": [float(v) for v in resid],
+               "relative_residual_slepc": resid0, "converged": int(eps.getConverged()),
                "iterations": int(eps.getIterationNumber()), "setup_s": t1 - t0, "solve_s": t2 - t1,
+               "refine_s": t3 - t2,
                "versions": {"petsc": ".".join(map(str, PETSc.Sys.getVersion())),
                             "slepc": ".".join(map(str, SLEPc.Sys.getVersion()))}}
         (folder / "result.tmp").write_text(json.dumps(res))
         os.replace(folder / "result.tmp", folder / "result.json")
     comm.barrier()
     return 0
+
+
+def _refine(st, K, M, X, R):
+    """One more shift-invert step Y = (K - sigma M)^-1 M X and Rayleigh-Ritz on span(Y): as
+    preprocess/block_eigen.py's ``refine``, it damps what is left of the high modes in SLEPc's
+    vectors (round-off that K amplifies; without it omega^2 of the first mode of a thin strip,
+    cond(K) 1e13, was 1e-4 off). Y is projected M-orthogonally off the rigid fields R (M-orthonormal)
+    as SLEPc's deflation keeps its basis. Returns omega^2 ascending and the M-orthonormal vectors."""
+    MR = [M.createVecLeft() for _ in R]
+    for r, mr in zip(R, MR):
+        M.mult(r, mr)
+    Y = []
+    for x in X:
+        y = x.duplicate()
+        st.apply(x, y)
+        for r, mr in zip(R, MR):
+            y.axpy(-y.dot(mr), r)
+        Y.append(y)
+    k = len(Y)
+    KY, MY = [K.createVecLeft() for _ in Y], [M.createVecLeft() for _ in Y]
+    for y, ky, my in zip(Y, KY, MY):
+        K.mult(y, ky)
+        M.mult(y, my)
+    A = np.array([[Y[i].dot(KY[j]) for j in range(k)] for i in range(k)])
+    B = np.array([[Y[i].dot(MY[j]) for j in range(k)] for i in range(k)])
+    Lc = np.linalg.cholesky(0.5 * (B + B.T))
+    Li = np.linalg.inv(Lc)
+    lam, W = np.linalg.eigh(Li @ (0.5 * (A + A.T)) @ Li.T)
+    S = Li.T @ W  # Y S is M-orthonormal
+    out = []
+    for j in range(k):
+        x = Y[0].duplicate()
+        x.set(0.0)
+        x.maxpy(S[:, j].tolist(), Y)
+        out.append(x)
+    return lam, out
 
 
 if __name__ == "__main__":
