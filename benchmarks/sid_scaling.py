@@ -194,9 +194,13 @@ def frequency_and_mass_checks(model, sid, fe_modes: list, modes: int) -> dict:
     ritz = np.sort(np.asarray(sid.groups["modes"]["ritz_frequencies_hz"], dtype=float))[:modes]
     f_fe = np.sort(np.asarray(fe_modes[0].frequencies_hz, dtype=float))[:modes] if fe_modes else np.full(modes, np.nan)
     rel = np.abs(ritz - f_fe) / f_fe
-    s = model.section
-    m_ref = model.material.density * model.length * s.height * s.thickness
-    return {"nq": sid.nq, "f1_hz": float(np.min(sid.frequencies_hz)), "f_fe_hz": [float(v) for v in f_fe],
+    s, mat, L = model.section, model.material, model.length
+    m_ref = mat.density * L * s.height * s.thickness
+    # first cantilever bending frequency of the Euler-Bernoulli beam, (beta L)^2 = 3.5160 (h / L = 1.5e-3: shear
+    # and rotary inertia below 1e-5): an independent value for f_fe_hz[0] and the Ritz one
+    f_eb = 1.8751040687119611**2 / (2 * np.pi) * np.sqrt(mat.youngs_modulus * s.izz / (mat.density * s.area * L**4))
+    return {"nq": sid.nq, "f1_hz": float(np.min(sid.frequencies_hz)), "f1_euler_bernoulli_hz": float(f_eb),
+            "f1_rel_err_euler_bernoulli": float(abs(ritz[0] - f_eb) / f_eb), "f_fe_hz": [float(v) for v in f_fe],
             "f_ritz_hz": [float(v) for v in ritz], "f_rel_err": [float(v) for v in rel],
             "f_rel_err_max": float(np.max(rel)), "mass_kg": float(sid.refmod.mass), "mass_rho_volume_kg": m_ref,
             "mass_rel_err": abs(float(sid.refmod.mass) - m_ref) / m_ref}

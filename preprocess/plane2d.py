@@ -910,18 +910,18 @@ class PlaneFamily(ElementFamily):
     def geometric_projections(self, U, Se) -> list:
         """[Se^T K_G(u_j) Se (nq, nq)] for the columns u_j of U (ndof, m), without assembling the
         padded (ndof, ndof) K_G: its uu and vv blocks are the one scalar matrix S (N, N), so
-        K_G Se = (S Se_x, S Se_y, 0 at the master DOFs), each row the same sum as the CSR product
-        with K_G (the numbers of :meth:`geometric_stiffness` projected, bit for bit)."""
+        K_G Se = (S Se_x, S Se_y, 0 at the master DOFs), one CSR product of S with the (N, 2 nq)
+        view of Se's mesh rows in pairs; each entry the same sum as the CSR product with K_G (the
+        numbers of :meth:`geometric_stiffness` projected, bit for bit)."""
         Se = np.asarray(Se, dtype=float)
-        N = self.N
-        Sx, Sy = np.ascontiguousarray(Se[0:2 * N:2]), np.ascontiguousarray(Se[1:2 * N:2])
-        Y = np.zeros((Se.shape[0], Se.shape[1]))
+        N, nq = self.N, Se.shape[1]
+        pairs = np.ascontiguousarray(Se[: 2 * N]).reshape(N, 2 * nq)  # row s: (Se[2 s], Se[2 s + 1]), no copy
+        Y = np.zeros((Se.shape[0], nq))
         out = []
         for j in range(U.shape[1]):  # loads
             sxx, sxy, syy = self._stress(U[:, j])
             S = self.space.geometric_scalar(sxx, sxy, syy, self.t)
-            Y[0:2 * N:2] = S @ Sx
-            Y[1:2 * N:2] = S @ Sy
+            Y[: 2 * N] = (S @ pairs).reshape(2 * N, nq)  # (S Se_x, S Se_y) interleaved: K_G Se's mesh rows
             out.append(Se.T @ Y)
         return out
 
