@@ -23,8 +23,9 @@ One JSON line per size on stdout; at the end the fitted exponent p of t_total ~ 
 bricks) as a mesh model, root face rigidly tied and clamped, tip face averaged into the node "tip";
 mode set: ``--modes`` cantilever eigenmodes + static modes of unit tip forces and torques x, y, z,
 Ritz (data/modesets/blade3d_tangent.toml's layout); times per reduce stage (eigen, static modes,
-stiffening, stresses) and peak memory; a model whose stiffness factor would not fit the memory
-available is refused on loading (preprocess/factor_memory.py), its line ``"error"``.
+stiffening, stresses) and peak memory; a size whose SID would not fit the memory available
+(SID_FACTOR_MULTIPLE x the factor estimate of preprocess/factor_memory.py) is refused in one line
+``"refused"`` before it starts.
 
 Usage: python benchmarks/sid_scaling.py [--sizes 1e4,3e4,1e5,3e5,1e6] [--modes 30] [--fields]
        [--solid hex20|tet10]
@@ -243,6 +244,31 @@ axis = "*"
 """
 
 
+# peak memory of the complete SID / the stiffness factor's estimate (preprocess.factor_memory),
+# measured at 3e4 DOFs: hex20 2.48, tet10 2.83 (two factorisations are alive in the reduction: the
+# eigen solve's and the clamped statics'; plus K, M, K_G and the shapes)
+SID_FACTOR_MULTIPLE = 2.9
+
+
+def solid_refusal(solid: str, target: float) -> str | None:
+    """One line when the complete SID of the ``solid`` bar would not fit the memory available
+    (FLEXSID_MAX_MEMORY where set, else MemAvailable), else None."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import fe_scaling as fs
+    from flexsid.limits import ENV_MEMORY, _human, memory_budget
+    from preprocess.factor_memory import available_memory, factor_bytes
+
+    _, ndof = fs.solid_mesh_for(solid, target)
+    est = SID_FACTOR_MULTIPLE * factor_bytes(ndof, fs.SOLIDS[solid], (fs.L3, fs.B3, fs.B3))
+    avail = memory_budget() if os.environ.get(ENV_MEMORY) else available_memory()
+    if avail is None or est <= avail:
+        return None
+    src = ENV_MEMORY if os.environ.get(ENV_MEMORY) else "MemAvailable"
+    return (f"{solid} bar of {ndof} DOFs refused: the complete SID would need about {_human(est)} "
+            f"({SID_FACTOR_MULTIPLE:g} x the stiffness factor's estimate, preprocess.factor_memory), "
+            f"{_human(avail)} available ({src})")
+
+
 def run_one_solid(solid: str, target: float, modes: int, fields: bool) -> dict:
     """The complete SID of the ``solid`` bar (root face clamped through a rigid tie, tip face
     averaged into the interface node "tip"): ``modes`` eigenmodes + tip forces and torques x, y, z,
@@ -317,6 +343,11 @@ def main(argv=None) -> int:
     rows = []
     for s in (float(v) for v in a.sizes.split(",")):
         log(f"size {s:.0e} ...")
+        why = solid_refusal(a.solid, s) if a.solid else None
+        if why:
+            log(why)
+            print(json.dumps({"solid": a.solid, "target_dofs": s, "refused": why}), flush=True)
+            continue
         cmd = [sys.executable, __file__, "--one", repr(s), "--modes", str(a.modes)] + (["--fields"] if a.fields else [])
         cmd += ["--solid", a.solid] if a.solid else []
         res = subprocess.run(cmd, capture_output=True, text=True)
