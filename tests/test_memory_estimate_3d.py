@@ -31,7 +31,8 @@ def _no_memory_env(monkeypatch):
 def test_estimate_bounds_the_superlu_factor(cell, nx, n):
     """The estimate is an upper envelope of the measured fill: on the clamped 5:1:1 bar (2520 and
     4410 DOFs here) SuperLU's stored entries are below it and above half of it (measured ratio
-    estimate / actual 1.5-1.7 at these sizes, 1.0-1.4 from 1e4 to 3e5 DOFs, docs/solvers.md)."""
+    estimate / actual 1.3 (hex20) and 1.5 (tet10) at these sizes, 1.0-1.2 from 1e4 to 3e5 DOFs,
+    docs/solvers.md)."""
     from preprocess.solid3d import CELL_TYPES, Block, SolidMesh
 
     m = box_bar(cell, 1.0, 0.2, 0.2, nx, n, n, sets=False)
@@ -54,13 +55,13 @@ def test_shape_factor_slender_and_compact():
 
 def test_one_million_dof_hex20_refused_in_one_line():
     """A 1e6-DOF hex20 bar against 24 GiB available: refused, the line naming the estimate (about
-    100 GiB: 10 x (1e6)^1.5 entries of 11 B) and what is available."""
+    150 GiB: 3.6 x (1e6)^1.6 entries of 11 B) and what is available."""
     with pytest.raises(InputError) as e:
         fm.check_factor_memory(1_008_600, "hexahedron20", (1.0, 0.2, 0.2), file="bar.toml", field="mesh.file",
                                available=lambda: 24 * 2**30)
     text = str(e.value)
     assert "\n" not in text
-    assert "would need about 104 GiB" in text and "24 GiB available on this machine" in text
+    assert "would need about 149 GiB" in text and "24 GiB available on this machine" in text
     assert "bar.toml" in text and "mesh.file" in text
     assert fm.check_factor_memory(1_008_600, "hexahedron20", (1.0, 0.2, 0.2), available=lambda: 2**40) > 1e11
 
