@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexsid.errors import InputError
-from flexsid.sid import omega_products
+from flexsid.sid import OE_PAIRS, omega_products
 
 from .rotations import cross, quat_to_matrix, skew
 
@@ -105,6 +105,10 @@ class BodyData:
     mesh_origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
     sigma_rows: tuple[str, ...] | None = None  # names of the 6 node sigma rows (the SID's sigma_convention)
     stress_points: dict[str, np.ndarray] | None = None  # side group stress_points: labels, xyz, sigma (np, 6, nq)
+    # side group inertia: A[a, b, k, l] = int Phi_k,a Phi_l,b dm (3, 3, nq, nq), None where the SID has none;
+    # ``second_order_inertia``: whether the equations use it (:meth:`with_second_order_inertia`)
+    inertia2: np.ndarray | None = None
+    second_order_inertia: bool = False
 
     @property
     def nx(self) -> int:
@@ -113,6 +117,13 @@ class BodyData:
     @property
     def nv(self) -> int:
         return 6 + self.nq
+
+    def with_second_order_inertia(self, on: bool = True) -> "BodyData":
+        """A copy whose equations use the second-order inertia of the side group ``inertia``
+        (:func:`second_order_terms`); a body without the group is returned unchanged."""
+        out = copy.copy(self)
+        out.second_order_inertia = bool(on) and self.inertia2 is not None and self.nq > 0
+        return out
 
     def without_stiffening(self) -> "BodyData":
         """A copy with the first-order geometric stiffening terms removed."""
@@ -144,6 +155,38 @@ class BodyData:
         return out
 
 
+def second_order_terms(A: np.ndarray, oe_geometric: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(J2, Gr2): the second-order parts of J(q) and Gr(q) that make the equations conservative.
+
+    From the second-order mass integrals A[a, b, k, l] = int Phi_k,a Phi_l,b dm (the side group
+    ``inertia``), exactly: J(q) gains sum_kl J2[:, :, k, l] q_k q_l = int (Phi q)~^T (Phi q)~ dm,
+    J2[a, b, k, l] = delta_ab tr A_kl - A[b, a, k, l], and Gr(q) gains Gr2 q, the rotational
+    equation's 2 int (Phi q) x (omega x Phi q_dot) dm: Gr2[a, k, c, l] = 2 (delta_ac tr A_kl -
+    A[a, c, k, l]). The modal equations' centrifugal term (the mass part of Oe.M1) is
+    d/dq of 1/2 omega^T J2 omega; without J2 it has no counterpart in the rotational equation and
+    the equations are not conservative.
+
+    ``oe_geometric`` (nq, 6, nq), the geometric part of Oe.M1 (spin stiffening), adds its own
+    counterpart the same way: the J2 whose 1/2 omega^T J2(q) omega = -1/2 sum_i Omega_i q^T Oe_i q
+    (the inward shift of mass that stiffening stands for), and Gr2 += d/dt of it. Shapes: J2
+    (3, 3, nq, nq), Gr2 (3, nq, 3, nq) as Gr1 of :class:`BodyData`."""
+    A = np.asarray(A, dtype=float)
+    tr = np.einsum("cckl->kl", A)
+    eye = np.eye(3)
+    J2 = eye[:, :, None, None] * tr[None, None] - A.transpose(1, 0, 2, 3)
+    Gr2 = 2.0 * (eye[:, None, :, None] * tr[None, :, None, :] - A.transpose(0, 2, 1, 3))
+    if oe_geometric is not None and np.any(oe_geometric):
+        S = 0.5 * (oe_geometric + oe_geometric.transpose(2, 1, 0))  # (k, i, l), symmetric in k, l
+        W = np.zeros((len(OE_PAIRS), 3, 3))  # omega^T W_i omega = Omega_i
+        for i, (a, b) in enumerate(OE_PAIRS):
+            W[i, a, b] += 0.5
+            W[i, b, a] += 0.5
+        Jg = -np.einsum("iab,kil->abkl", W, S)  # symmetric in (a, b) and in (k, l)
+        J2 = J2 + Jg
+        Gr2 = Gr2 + 2.0 * Jg.transpose(0, 2, 1, 3)  # d/dt (q^T Jg q) omega = 2 Jg[a, c, k, l] q_l qdot_k omega_c
+    return J2, Gr2
+
+
 def _stack(datas: list[BodyData], name: str) -> np.ndarray:
     return np.stack([np.asarray(getattr(d, name), dtype=float) for d in datas])
 
@@ -167,6 +210,14 @@ class BodyGroup:
         self.Gr1 = None
         if any(d.Gr1 is not None and np.any(d.Gr1) for d in datas):
             self.Gr1 = np.stack([d.Gr1 if d.Gr1 is not None else np.zeros((3, nq, 3, nq)) for d in datas])
+        self.J2 = None
+        if any(d.second_order_inertia for d in datas):
+            terms = [second_order_terms(d.inertia2, d.geometric.get("Oe") if d.stiffening else None)
+                     if d.second_order_inertia else
+                     (np.zeros((3, 3, nq, nq)), np.zeros((3, nq, 3, nq))) for d in datas]
+            self.J2 = np.stack([t[0] for t in terms])
+            gr2 = np.stack([t[1] for t in terms])
+            self.Gr1 = gr2 if self.Gr1 is None else self.Gr1 + gr2
         self.Ge1 = None
         if any(d.Ge1 is not None and np.any(d.Ge1) for d in datas):
             self.Ge1 = np.stack([d.Ge1 if d.Ge1 is not None else np.zeros((nq, nq, 3, nq)) for d in datas])
@@ -179,6 +230,8 @@ class BodyGroup:
         """The objects at q (nb, nq): mdCM, J, Ct, Cr, Oe, ksigma."""
         mdCM = self.mdCM0 + np.einsum("bak,bk->ba", self.mdCM1, q)
         J = self.J0 + np.einsum("bcak,bk->bca", self.J1, q)
+        if self.J2 is not None:
+            J = J + np.einsum("bcakl,bk,bl->bca", self.J2, q, q)
         Ct = self.Ct0 + np.einsum("bjak,bk->bja", self.Ct1, q) if self.has_ct1 else self.Ct0
         Cr = self.Cr0 + np.einsum("bjak,bk->bja", self.Cr1, q)
         Oe = self.Oe0 + np.einsum("bjik,bk->bji", self.Oe1, q) if self.has_oe1 else self.Oe0

@@ -19,6 +19,10 @@ from .integrator_scipy import coordinate_scales
 from .statics import StaticSolver, coloured_fd_columns
 
 
+NEWTON_SHARE = 10.0  # the Newton error of a run as a share of its truncation error (see _newton_tol)
+NEWTON_FLOOR = 1e-11  # an acceleration correction below this share of the largest (scaled) acceleration is round-off
+
+
 class GeneralizedAlpha(Integrator):
     """One integrator object per run: ``step()`` advances one accepted step (docs/mbs.md).
 
@@ -78,6 +82,7 @@ class GeneralizedAlpha(Integrator):
         colour = StaticSolver(system, t0)
         self.classes, self.rows = colour.classes, colour.rows
         self.t = float(t0)
+        self.t0_run = float(t0)
         self.x = system.normalize(np.asarray(x0, dtype=float))
         self.u = np.asarray(u0, dtype=float).copy()
         a0, lam0, _ = system.accelerations(self.t, self.x, self.u)
@@ -147,7 +152,9 @@ class GeneralizedAlpha(Integrator):
         lam = self.lam.copy()
         kx = h * h * self.beta * self.c
         tol = self.newton_tol * self.atol
+        e_fac = h * h * abs(self.beta - 1.0 / 6.0)  # the local error estimate per unit acceleration change
         fresh = False
+        best = None  # the last iterate that met the base test (``tol``), taken if the tighter one stalls
         for attempt in range(2):
             if self.lu is None or not 0.5 < h / self.lu_h < 2.0 or attempt == 1:
                 if attempt == 1:
@@ -166,19 +173,50 @@ class GeneralizedAlpha(Integrator):
                 a = a + dz[:nv]
                 lam = lam + dz[nv:]
                 err = float(np.abs(kx * dz[:nv] * self.sx_v).max(initial=0.0))
-                if err <= tol:
-                    x, u, abar, dxi = self._state(a, h)
+                if err <= tol and not self.fixed:
+                    x, u, abar, dxi = self._state(a, h)  # step control: its error test bounds the step
                     return x, u, a, abar, lam, dxi, ev
+                if err <= tol:
+                    if err <= self._newton_tol(tol, h, kx, e_fac, a):
+                        x, u, abar, dxi = self._state(a, h)
+                        return x, u, a, abar, lam, dxi, ev
+                    best = (a.copy(), lam.copy(), ev)
                 if prev is not None and err > 0.5 * prev and not fresh:
+                    if best is not None:
+                        break  # the tighter test stalls: the base test's iterate below
                     break  # slow: a new iteration matrix
                 if prev is not None and err > 2.0 * prev:
                     break  # diverging
                 prev = err
                 r, ev = self._residual(t_new, a, lam, h)
+            if best is not None:
+                a, lam, ev = best
+                x, u, abar, dxi = self._state(a, h)
+                return x, u, a, abar, lam, dxi, ev
             if fresh and attempt == 1:
                 break
         self.stats_["newton_failures"] += 1
         return None
+
+    def _newton_tol(self, tol: float, h: float, kx: float, e_fac: float, a: np.ndarray) -> float:
+        """The Newton test of a fixed step [scaled position units]: ``tol`` (newton_tol x atol),
+        tightened so that the Newton error stays below the step's truncation error as the step
+        shrinks (with step control the error test chooses h and ``tol`` alone is used; an iterate that
+        meets ``tol`` but stalls before the tighter test is taken, so the tightening never fails a step).
+
+        An acceleration error da left by Newton moves the velocity by about h da at each step and the
+        position by T^2 da / 2 over the run (T the time to integrate); the truncation error of the run
+        is about T e_loc / h with e_loc = h^2 |beta - 1/6| |a_new - a| the local error estimate. Asking
+        T^2 da / 2 <= NEWTON_SHARE T e_loc / h, i.e. kx da <= 2 NEWTON_SHARE kx e_loc / (T h), makes the
+        Newton error shrink with the step like the truncation error (second order) instead of
+        growing like 1 / h^2 at a fixed position tolerance; a floor at the round-off of the
+        accelerations (NEWTON_FLOOR of the largest) keeps Newton able to converge. NEWTON_SHARE = 10:
+        the T^2 da / 2 bound is pessimistic (measured on the 8-mode pendulum: at h = 1 ms the test
+        costs 0.25 Newton iterations per step more than the fixed one, and the tip moves 2e-9 m)."""
+        span = max(self.t_bound - self.t0_run, h)
+        e_loc = e_fac * float(np.abs((a - self.a) * self.sx_v).max(initial=0.0))
+        floor = kx * NEWTON_FLOOR * max(1.0, float(np.abs(a * self.sx_v).max(initial=0.0)))
+        return min(tol, max(2.0 * NEWTON_SHARE * kx * e_loc / (span * h), floor))
 
     def _error(self, a_new: np.ndarray, h: float, x_new: np.ndarray) -> float:
         e = h * h * abs(self.beta - 1.0 / 6.0) * (a_new - self.a)

@@ -92,10 +92,22 @@ def body_data_from_sid(sid, name: str, source: str | None = None) -> BodyData:
         mode_fields=sid.fields, mesh_origin=mesh_origin(sid.conventions),
         sigma_rows=sigma_rows(sid.conventions),
         stress_points=(sid.groups or {}).get(GROUP_STRESS_POINTS),
+        inertia2=_inertia2(sid, n),
         no_geometric_stiffness=str(conv.get("geometric_stiffening", "")).startswith("none"),
     )
 
 
+def _inertia2(sid, n: int) -> np.ndarray | None:
+    """A (3, 3, nq, nq) of the side group inertia, or None where the SID has none."""
+    g = (getattr(sid, "groups", None) or {}).get(GROUP_INERTIA) or {}
+    A = g.get("A")
+    if A is None or isinstance(A, str) or np.shape(A) != (3, 3, n, n):
+        return None
+    return np.asarray(A, dtype=float)
+
+
+# the side group of the second-order mass integrals (A[a, b, k, l] = int Phi_k,a Phi_l,b dm)
+GROUP_INERTIA = getattr(_sid, "GROUP_INERTIA", "inertia")
 # the side group of the stresses at the points a solid model names (labels, xyz, sigma (np, 6, nq))
 GROUP_STRESS_POINTS = getattr(_sid, "GROUP_STRESS_POINTS", "stress_points")
 

@@ -73,6 +73,11 @@ class SystemDoc:
         Whether the first-order (geometric stiffening) terms of the flexible bodies are on.
     node_rotation : str
         How node frames rotate, "exponential" or "linear" (``mbs.markers``).
+    inertia : str
+        "second_order" (default): the kinetic energy of a flexible body exact to second order in q,
+        from the SID's side group ``inertia`` where it has one (J(q) and Gr(q) gain their
+        second-order parts); "first_order": J and Gr to first order only, as the SID standard's
+        Taylor objects state them.
     analyses, outputs : list of dict
         The checked [[analyses]] (with their defaults) and the [[outputs]] tables.
     sid_resolver : callable or None
@@ -90,6 +95,7 @@ class SystemDoc:
     analyses: list[dict] = field(default_factory=list)
     outputs: list[dict] = field(default_factory=list)
     sid_resolver: object = None  # callable(spec, base=, file=, field=) -> Path of a SID named by model/mode set
+    inertia: str = "second_order"  # "second_order": the SID's inertia group enters J and Gr; "first_order": not
 
     @property
     def folder(self) -> Path:
@@ -110,6 +116,10 @@ class BuiltSystem:
     joint_index: dict
     force_index: dict
     removed: list = field(default_factory=list)
+
+
+INERTIA_MODELS = ("second_order", "first_order")
+DEFAULT_INERTIA = "second_order"
 
 
 def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | None = None,
@@ -148,13 +158,14 @@ def load_system_file(path, overrides: dict | None = None, *, stiffening: bool | 
     gravity = np.array(st.vector("gravity", 3, [0.0, 0.0, 0.0]))
     stiff = st.boolean("geometric_stiffening", True)
     node_rotation_file = st.string("node_rotation", "exponential", choices=NODE_ROTATIONS)
+    inertia = st.string("inertia", DEFAULT_INERTIA, choices=INERTIA_MODELS)
     st.finish()
     if stiffening is not None:
         stiff = stiff and stiffening
     if node_rotation is not None and node_rotation not in NODE_ROTATIONS:
         raise InputError(f"node_rotation must be one of {', '.join(NODE_ROTATIONS)}, got {node_rotation!r}")
     doc = SystemDoc(p, data, params, name, description, gravity, stiff, node_rotation or node_rotation_file,
-                    sid_resolver=sid_resolver)
+                    sid_resolver=sid_resolver, inertia=inertia)
     # validate all parts once by building the tables (SID files are opened by build_system)
     _check_structure(root, doc)
     root.finish()

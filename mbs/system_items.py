@@ -120,7 +120,7 @@ def flexible_body(t: Table, name: str, doc) -> BodyData:
         bd.De = bd.De + np.diag(2 * zeta * w * d) + ray[0] * bd.Me + ray[1] * bd.Ke
     if not doc.stiffening:
         bd = bd.without_stiffening()
-    return bd
+    return bd.with_second_order_inertia(getattr(doc, "inertia", "second_order") == "second_order")
 
 
 def sid_path(doc, t: Table) -> Path:

@@ -149,8 +149,9 @@ def test_c3d10_deck_in_abaqus_order_is_the_meshio_model(tmp_path):
     model = deck_model(tmp_path, tmp_path / "t10.inp", nodes="")
 
     def free12(m):
+        v0 = np.random.default_rng(7).standard_normal(m.ndof)  # ARPACK's own start vector varies by process
         lam = spla.eigsh(sp.csc_matrix(m.K), 12, sp.csc_matrix(m.M), sigma=-1e4, which="LM",
-                         return_eigenvectors=False, tol=1e-12)
+                         return_eigenvectors=False, tol=1e-12, v0=v0)
         return np.sort(np.sqrt(np.abs(lam))) / (2 * np.pi)
 
     f_ref, f = free12(ref)[6:], free12(model)[6:]
