@@ -1,6 +1,6 @@
 """SID files made from shipped (or the user's) models and mode sets, made once per (model text, mode-set
-text, overrides, flexsid version) and kept in the user cache folder (:func:`flexsid.cache.cache_dir`),
-never in the installed data folder or the source tree."""
+text, overrides, flexsid version, the code that makes a SID) and kept in the user cache folder
+(:func:`flexsid.cache.cache_dir`), never in the installed data folder or the source tree."""
 
 from __future__ import annotations
 
@@ -12,6 +12,26 @@ from flexsid.errors import InputError
 from flexsid.sid import read_sid_hdf5
 from preprocess.model_file import load_model
 from reducer.reduce import reduce_to_file
+
+
+_CODE_DIGEST: list[str] = []
+SID_CODE = ("preprocess", "reducer")  # the packages whose code makes a SID (with flexsid's SID modules)
+
+
+def code_digest() -> str:
+    """SHA-256 over the source of the code that makes a SID (preprocess/, reducer/, flexsid/sid*.py),
+    once per process: a cached SID made by other code (a development tree between versions) is made
+    again instead of being taken for the SID this code would make."""
+    if not _CODE_DIGEST:
+        root = Path(__file__).resolve().parents[2]
+        files = sorted(f for pkg in SID_CODE for f in (root / pkg).glob("*.py"))
+        files += sorted((root / "flexsid").glob("sid*.py"))
+        h = hashlib.sha256()
+        for f in files:
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+        _CODE_DIGEST.append(h.hexdigest())
+    return _CODE_DIGEST[0]
 
 
 def cached_path(model_file: Path, modeset_file: Path, overrides: dict, folder: Path, stem: str) -> Path:
@@ -29,7 +49,7 @@ def cached_path(model_file: Path, modeset_file: Path, overrides: dict, folder: P
         The file name's first part (``<stem>_<16 hex digits>.sid.h5``).
     """
     h = hashlib.sha256()
-    for part in (__version__, Path(model_file).read_text(), Path(modeset_file).read_text(),
+    for part in (__version__, code_digest(), Path(model_file).read_text(), Path(modeset_file).read_text(),
                  repr(sorted(overrides.items(), key=str))):
         h.update(part.encode())
     return Path(folder) / f"{stem}_{h.hexdigest()[:16]}.sid.h5"
