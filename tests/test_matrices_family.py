@@ -23,24 +23,7 @@ from preprocess.model_file import load_model
 from reducer.reduce import reduce
 
 DATA = Path(__file__).parent / "data" / "matrices"
-MODESET = """name = "matrices_test"
-frame = "buckens"
-[[eigenmodes]]
-support = "free"
-count = 6
-[[static]]
-name = "tip forces"
-support = "free"
-load = "node_force"
-node = "tip"
-direction = "*"
-[[static]]
-name = "tip torques"
-support = "free"
-load = "node_torque"
-node = "tip"
-axis = "*"
-"""
+MODESET = Path(__file__).parent / "data" / "matrices" / "buckens_tip.toml"
 IMPORTS = [("hex20", "hex20_mm"), ("hex20", "hex20_abaqus"), ("tet10", "tet10_mm")]
 
 
@@ -63,8 +46,7 @@ def test_imported_frequencies_equal_the_native_models(case, name):
 
 @pytest.fixture(scope="module")
 def sids(tmp_path_factory):
-    ms = tmp_path_factory.mktemp("ms") / "matrices_test.toml"
-    ms.write_text(MODESET)
+    ms = MODESET
     out = {}
     for case in ("hex20", "tet10"):
         out[case] = reduce(load_model(DATA / f"{case}_native.toml"), ms)

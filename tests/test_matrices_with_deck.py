@@ -23,30 +23,12 @@ from reducer.reduce import reduce
 
 DATA = Path(__file__).parent / "data" / "matrices" / "with_deck"
 MATRICES = DATA.parent
-MODESET = """name = "with_deck_test"
-frame = "buckens"
-[[eigenmodes]]
-support = "free"
-count = 6
-[[static]]
-name = "tip forces"
-support = "free"
-load = "node_force"
-node = "tip"
-direction = "*"
-[[static]]
-name = "tip torques"
-support = "free"
-load = "node_torque"
-node = "tip"
-axis = "*"
-"""
+MODESET = Path(__file__).parent / "data" / "matrices" / "buckens_tip.toml"
 
 
 @pytest.fixture(scope="module")
 def sids(tmp_path_factory):
-    ms = tmp_path_factory.mktemp("ms") / "with_deck_test.toml"
-    ms.write_text(MODESET)
+    ms = MODESET
     return {name: reduce(load_model(f), ms) for name, f in (("deck", DATA / "hex20_deck.toml"),
                                                             ("with_deck", DATA / "hex20_mm_deck.toml"),
                                                             ("without", MATRICES / "hex20_mm.toml"))}
