@@ -33,26 +33,7 @@ NASTRAN = Path(__file__).resolve().parent / "data" / "nastran"
 ROOT_MASTER, TIP_MASTER = (-0.05, 0.03, 0.02), (0.56, 0.035, 0.025)  # make_decks.py
 LOADS = {"fy": 100.0, "fz": -50.0, "mx": 20.0}  # make_decks.py: N, N, N m at the tip master
 
-# Buckens frame: 6 free eigenmodes and inertia-relief static modes of unit forces and torques about
-# x, y, z at every named node (both RBE2 masters)
-MODESET = """name = "rbe2_interfaces"
-frame = "buckens"
-[[eigenmodes]]
-support = "free"
-count = 6
-[[static]]
-name = "forces"
-support = "free"
-load = "node_force"
-node = "*"
-direction = "*"
-[[static]]
-name = "torques"
-support = "free"
-load = "node_torque"
-node = "*"
-axis = "*"
-"""
+MODESET = Path(__file__).parent / "data" / "buckens_interfaces_raw.toml"  # 6 free + unit loads at every node
 
 
 def model_file(tmp_path, deck: str, nodes: str = "", name: str = "m") -> Path:
@@ -86,8 +67,7 @@ def test_rbe2_deck_equals_the_same_ties_written_natively(tmp_path):
     b = load_model(str(DATA / "bar_native.toml"))
     for x, y in ((a.K, b.K), (a.M, b.M), (a.constraints, b.constraints)):
         assert abs(x - y).max() == 0
-    ms = tmp_path / "ms.toml"
-    ms.write_text(MODESET)
+    ms = MODESET
     sa, sb = reduce(a, ms, fields=False), reduce(b, ms, fields=False)
     assert sa.mode_names == sb.mode_names and sum(n.startswith("static") for n in sa.mode_names) == 12
     for label in ("root", "RBE2_102"):

@@ -24,26 +24,7 @@ CCX = Path(__file__).resolve().parent / "data" / "ccx"
 REFERENCE = json.loads((CCX / "ccx_reference.json").read_text())["cases"]
 
 
-# Buckens frame: 6 free eigenmodes and the inertia-relief static modes of unit forces and torques
-# about x, y, z at every named node (the deck's node sets ROOT and TIP)
-MODESET = """name = "deck_interfaces"
-frame = "buckens"
-[[eigenmodes]]
-support = "free"
-count = 6
-[[static]]
-name = "forces"
-support = "free"
-load = "node_force"
-node = "*"
-direction = "*"
-[[static]]
-name = "torques"
-support = "free"
-load = "node_torque"
-node = "*"
-axis = "*"
-"""
+MODESET = Path(__file__).parent / "data" / "buckens_interfaces_raw.toml"  # 6 free + unit loads at every node
 
 
 def _import(tmp_path, case: str, capsys) -> Path:
@@ -75,8 +56,7 @@ def test_imported_deck_against_calculix(tmp_path, capsys, case, extra):
 
 def test_imported_deck_reduces_with_static_modes_at_both_interfaces(tmp_path, capsys):
     out = _import(tmp_path, "hex20", capsys)
-    ms = tmp_path / "ms.toml"
-    ms.write_text(MODESET)
+    ms = MODESET
     reduce_to_file(load_model(str(out)), ms, tmp_path / "deck.sid.h5")
     sid = read(tmp_path / "deck.sid.h5")
     names = sid.mode_names
