@@ -120,21 +120,7 @@ def build(model: str, target: float, out: Path) -> dict:
 
 # -- memory ----------------------------------------------------------------------------------------
 
-def _status_kb(field: str) -> int:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith(field + ":"):
-                return int(line.split()[1])
-    return -1
-
-
-def _reset_peak() -> bool:
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
+from fe_scaling import _status_kb, reset_peak as _reset_peak  # noqa: E402  (one /proc reader for the benchmarks)
 
 
 # -- one measurement -------------------------------------------------------------------------------
