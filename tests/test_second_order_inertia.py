@@ -7,9 +7,10 @@ group ``inertia`` (A[a, b, k, l] = int Phi_k,a Phi_l,b dm) and the geometric par
 - the mass part of Oe.M1 (the modal equations' centrifugal term) is d/dq of 1/2 w^T J2 w: the
   identity that makes the equations conservative, checked on the SID's own numbers;
 - the 8-mode pendulum without geometric stiffening and without numerical damping (rho_inf = 1):
-  with first-order J the modal centrifugal term has no counterpart in the rotational equation,
-  the high modes gain energy and the run fails near t = 0.57 s; with the second-order terms it runs
-  and keeps its energy (measured drift 4.8e-5 J of m g L/2 = 66 J over 0.6 s).
+  with first-order J the modal centrifugal term has no counterpart in the rotational equation and
+  the high modes gain energy (measured 9.4e-3 J by 0.6 s; with the position-only Newton test of
+  before the run failed near t = 0.57 s); with the second-order terms it keeps its energy (drift
+  4.0e-5 J of m g L/2 = 66 J over 0.6 s).
 """
 
 import shutil
@@ -18,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexsid.errors import NumericalError
 from flexsid.sid import OE_PAIRS, write
 from mbs.body_flexible import second_order_terms
 from preprocess.model_file import load_model
@@ -89,7 +89,8 @@ def _run(path, inertia):
 
 @pytest.mark.slow
 def test_pendulum_without_stiffening_keeps_its_energy_with_second_order_inertia(swing):
-    E = _run(swing, "second_order")
-    assert E.max() - E.min() < 2e-4  # J, of m g L/2 = 66 J
-    with pytest.raises((NumericalError, Exception), match="integration failed"):
-        _run(swing, "first_order")
+    E2 = _run(swing, "second_order")
+    E1 = _run(swing, "first_order")
+    drift2 = E2.max() - E2.min()
+    assert drift2 < 2e-4  # J, of m g L/2 = 66 J (measured 4.0e-5)
+    assert E1[-1] - E1[0] > 50 * drift2  # first order gains energy (measured 9.4e-3 J by 0.6 s)
