@@ -30,6 +30,8 @@ from reducer.reduce import reduce
 HAVE_PYNASTRAN = importlib.util.find_spec("pyNastran") is not None
 needs_pynastran = pytest.mark.skipif(not HAVE_PYNASTRAN, reason="pyNastran (pip install 'flexsid[nastran]') not installed")
 
+from mode_signs import align, mode_signs  # noqa: E402
+
 DATA = Path(__file__).parent / "data" / "matrices" / "nastran"
 MODESET = """name = "nastran_test"
 frame = "buckens"
@@ -67,24 +69,6 @@ def sids(tmp_path_factory, native):
     for name in READABLE:
         out[name] = reduce(load_model(DATA / f"{name}.toml"), ms)
     return out
-
-
-def _signs(a, b):
-    """+-1 per mode: the eigensolver's sign of each eigenmode is arbitrary; the tip's translations
-    and rotations (phi, psi M0) tell b's sign relative to a's."""
-    A = np.vstack([a.frames["tip"].phi.M0, a.frames["tip"].psi.M0])
-    B = np.vstack([b.frames["tip"].phi.M0, b.frames["tip"].psi.M0])
-    d = np.sum(A * B, axis=0) / np.sum(A * A, axis=0)
-    assert np.allclose(np.abs(d), 1.0, atol=1e-8)  # the same shapes up to the sign
-    return np.sign(d)
-
-
-def _align(A, s):
-    A = np.asarray(A, dtype=float)
-    for ax, n in enumerate(A.shape):
-        if n == s.size:
-            A = A * s.reshape([-1 if k == ax else 1 for k in range(A.ndim)])
-    return A
 
 
 # -- the files are Nastran's layouts ----------------------------------------------------------
@@ -192,12 +176,12 @@ def test_op4_gset_order_from_the_deck_removes_what_the_size_says(native):
 @pytest.mark.parametrize("name", PARAMS)
 def test_sid_mass_objects_equal_the_deck_sid(sids, name):
     a, b = sids["native"], sids[name]
-    s = _signs(a, b)
+    s = mode_signs(a, b)
     m, L = a.mass, 0.5
     assert abs(b.mass - m) <= 1e-10 * m
     scale = {"mdCM": m * L, "J": m * L**2, "Ct": m**0.5, "Cr": m**0.5 * L, "Oe": m**0.5 * L}
     for key in ("mdCM", "J", "Ct", "Cr", "Oe", "Me", "Ke"):
-        A, B = getattr(a, key).M0, _align(getattr(b, key).M0, s)
+        A, B = getattr(a, key).M0, align(getattr(b, key).M0, s)
         assert np.allclose(B, A, rtol=0, atol=1e-8 * max(abs(A).max(), scale.get(key, 0.0))), key
     assert np.allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-8, atol=0)
 
@@ -205,16 +189,16 @@ def test_sid_mass_objects_equal_the_deck_sid(sids, name):
 @pytest.mark.parametrize("name", PARAMS)
 def test_first_order_terms_come_with_the_deck_only(sids, name):
     a, b = sids["native"], sids[name]
-    s = _signs(a, b)
+    s = mode_signs(a, b)
     with_deck = name.endswith("_deck")
     assert b.conventions["geometric_stiffening"].startswith("none:") is not with_deck
     for key in ("Cr", "Oe"):
-        A, B = np.asarray(a.groups[GROUP_STIFFENING][key]), _align(b.groups[GROUP_STIFFENING][key], s)
+        A, B = np.asarray(a.groups[GROUP_STIFFENING][key]), align(b.groups[GROUP_STIFFENING][key], s)
         if with_deck:  # the deck's K_G of the same static solutions: 1e-8 of the object
             assert np.allclose(B, A, rtol=0, atol=1e-8 * abs(getattr(a, key).M1).max()), key
         else:
             assert not np.any(B)
-    phi_a, phi_b = a.frames["tip"].phi.M1, _align(b.frames["tip"].phi.M1, s)
+    phi_a, phi_b = a.frames["tip"].phi.M1, align(b.frames["tip"].phi.M1, s)
     assert np.any(phi_a)
     if with_deck:
         assert np.allclose(phi_b, phi_a, rtol=0, atol=1e-8 * abs(phi_a).max())

@@ -21,6 +21,8 @@ from preprocess.matrices import DECK_K_RTOL
 from preprocess.model_file import load_model
 from reducer.reduce import reduce
 
+from mode_signs import align, mode_signs  # noqa: E402
+
 DATA = Path(__file__).parent / "data" / "matrices" / "with_deck"
 MATRICES = DATA.parent
 MODESET = Path(__file__).parent / "data" / "matrices" / "buckens_tip.toml"
@@ -34,40 +36,23 @@ def sids(tmp_path_factory):
                                                             ("without", MATRICES / "hex20_mm.toml"))}
 
 
-def _signs(a, b):
-    """+-1 per mode (an eigensolver's sign is arbitrary), from the tip's phi and psi M0."""
-    A = np.vstack([a.frames["tip"].phi.M0, a.frames["tip"].psi.M0])
-    B = np.vstack([b.frames["tip"].phi.M0, b.frames["tip"].psi.M0])
-    d = np.sum(A * B, axis=0) / np.sum(A * A, axis=0)
-    assert np.allclose(np.abs(d), 1.0, atol=1e-8)
-    return np.sign(d)
-
-
-def _align(A, s):
-    A = np.asarray(A, dtype=float)
-    for ax, n in enumerate(A.shape):
-        if n == s.size:
-            A = A * s.reshape([-1 if k == ax else 1 for k in range(A.ndim)])
-    return A
-
-
 def test_first_order_terms_equal_the_deck_sid(sids):
     a, b = sids["deck"], sids["with_deck"]
-    s = _signs(a, b)
+    s = mode_signs(a, b)
     assert not b.conventions["geometric_stiffening"].startswith("none:")
     assert b.conventions["geometric_stiffening"] == a.conventions["geometric_stiffening"]
     m, L = a.mass, 0.5
     # the stiffening parts and the whole first-order objects: 1e-8 of each object's scale (measured 3e-11:
     # K, M written with 17 digits, the same K_G of the same static solutions)
     for key, scale in (("Ct", m**0.5), ("Cr", m**0.5 * L), ("Oe", m**0.5 * L)):
-        A, B = getattr(a, key).M1, _align(getattr(b, key).M1, s)
+        A, B = getattr(a, key).M1, align(getattr(b, key).M1, s)
         assert np.allclose(B, A, rtol=0, atol=1e-8 * max(abs(A).max(), scale)), key
     for key in ("Cr", "Oe"):
-        A, B = np.asarray(a.groups[GROUP_STIFFENING][key]), _align(b.groups[GROUP_STIFFENING][key], s)
+        A, B = np.asarray(a.groups[GROUP_STIFFENING][key]), align(b.groups[GROUP_STIFFENING][key], s)
         assert np.allclose(B, A, rtol=0, atol=1e-8 * abs(getattr(a, key).M1).max()), key
     assert np.any(a.groups[GROUP_STIFFENING]["Oe"])  # the check can fail: the deck's SID has them
     for k in ("phi", "psi"):
-        A, B = getattr(a.frames["tip"], k).M1, _align(getattr(b.frames["tip"], k).M1, s)
+        A, B = getattr(a.frames["tip"], k).M1, align(getattr(b.frames["tip"], k).M1, s)
         assert np.any(A) and np.allclose(B, A, rtol=0, atol=1e-8 * abs(A).max()), k
 
 
