@@ -303,12 +303,28 @@ def exudyn_energy(d: dict, r, v, A, w, q, qd, g) -> np.ndarray:
     return T + U
 
 
-def exudyn_solid_run(npz: Path, n: int, L: float, t_end: float, h: float, rho: float, out_step: float) -> dict:
+def _left_out_torque(exu, b, g):
+    """Exudyn load user function: (mPhitTPsi q) x A^T g [N m, body axes] of the body ``b``."""
+    P, gv = np.asarray(b.data["mPhitTPsi"], dtype=float), np.asarray(g, dtype=float)
+    OV, CT = exu.OutputVariableType, exu.ConfigurationType
+
+    def uf(mbs, t, load):
+        q = np.asarray(mbs.GetNodeOutput(b.node_modal, OV.Coordinates, CT.Current))
+        A = np.asarray(mbs.GetNodeOutput(b.node_rigid, OV.RotationMatrix, CT.Current)).reshape(3, 3)
+        return list(np.cross(P @ q, A.T @ gv))
+
+    return uf
+
+
+def exudyn_solid_run(npz: Path, n: int, L: float, t_end: float, h: float, rho: float, out_step: float,
+                     gravity_torque: bool = False) -> dict:
     """The same chain (n = 1: pendulum) in Exudyn: ObjectFFRFreducedOrder bodies (flexsid's loader),
     a MarkerSuperElementRigid on the rigid tie of each end face (its mesh points and weights from
     the export), ObjectJointRevoluteZ joints, gravity as LoadMassProportional; generalized-alpha
     at the fixed step h with Exudyn's default Newton (modified Newton, relative 1e-8, absolute
-    1e-10). CPU time of SolveDynamic alone."""
+    1e-10). CPU time of SolveDynamic alone. ``gravity_torque``: add, per body, the gravity torque
+    LoadMassProportional leaves out, (mPhitTPsi q) x A^T g in body axes (docs/exports.md), as a
+    LoadTorqueVector with a Python user function (a check of the model difference, not for timing)."""
     import exudyn as exu
     import exudyn.itemInterface as eii
 
@@ -335,6 +351,10 @@ def exudyn_solid_run(npz: Path, n: int, L: float, t_end: float, h: float, rho: f
                 bodyNumber=b.body, offset=[0.0, 0.0, 0.0], meshNodeNumbers=[int(j) for j in nodes],
                 weightingFactors=[float(x) for x in wts]))
         mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[prev, rigid["root"]]))
+        if gravity_torque:
+            mbs.AddLoad(eii.LoadTorqueVector(markerNumber=mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=b.node_rigid)),
+                                             loadVector=[0.0, 0.0, 0.0], bodyFixed=True,
+                                             loadVectorUserFunction=_left_out_torque(exu, b, g)))
         prev = rigid["tip"]
         bodies.append(b)
         sens = {key: mbs.AddSensor(eii.SensorNode(nodeNumber=b.node_rigid, outputVariableType=var, storeInternal=True,
@@ -402,6 +422,9 @@ def peer_case(key: str, args, tmp: Path):
         print(f"{name}: converged references at h = {args.converged_step:g} s", file=sys.stderr, flush=True)
         f, e = runs(args.converged_step, t_end)
         conv = (f(), e())
+        if args.gravity_torque_check:
+            conv += (exudyn_solid_run(body["npz"], n, L, t_end, args.converged_step, rho,
+                                      output_step(t_end, args.converged_step), gravity_torque=True),)
     for h in steps:
         f, e = runs(h, t_end)
         fw, ew = runs(h, 10 * h)  # untimed warm-up of both (a compiled kernel loads or compiles here)
@@ -440,6 +463,9 @@ def peer_case(key: str, args, tmp: Path):
                         "converged_tip_distance_m": _dist(conv[0]["tip"], conv[1]["tip"]),
                         "tip_to_converged_flexsid_m": _dist(fs["tip"], conv[0]["tip"]),
                         "tip_to_converged_exudyn_m": _dist(ex["tip"], conv[1]["tip"])})
+            if len(conv) > 2:
+                rec.update({"tip_converged_exudyn_gravity_torque": conv[2]["tip"],
+                            "converged_tip_distance_gravity_torque_m": _dist(conv[0]["tip"], conv[2]["tip"])})
         yield rec
 
 
@@ -479,6 +505,8 @@ def main(argv=None):
     p.add_argument("--converged-step", type=float, default=2.5e-4,
                    help="with --peer: step of the converged reference runs [s]; 0: none")
     p.add_argument("--stiffening", action="store_true", help="with --peer: flexsid with geometric stiffening")
+    p.add_argument("--gravity-torque-check", action=argparse.BooleanOptionalAction, default=True,
+                   help="with --peer: also the converged Exudyn run with the gravity torque its load leaves out")
     p.add_argument("--kernel", default=None, help="with --peer: the generalized-alpha option kernel "
                    "(e.g. reference, compiled; default: left out, the integrator's default)")
     args = p.parse_args(argv)

@@ -42,7 +42,8 @@ def test_peer_exudyn_pendulum_short(capsys):
     leaves out ((mPhitTPsi q) x g, q small this early): each well below 1e-7 m here. The bound is 1/60
     of each code's own discretisation error at this step (measured 6.6e-5 m to its converged run),
     so a difference in the formulation of the size of the integrator's error fails it. The tip has
-    fallen 1.8 mm (between 1 mm and the 2.9 mm of the rigid bar, 3 g t^2 / 4); each energy stays within
+    fallen 1.8 mm (less than the 2.9 mm of the rigid bar, 3 g t^2 / 4: the bending lets the tip lag;
+    the lower bound 1 mm only catches a run that did not fall); each energy stays within
     1e-4 J of its start (of m g L / 2 = 66 J; measured 1.2e-6 J, 1.7e-6 J)."""
     pytest.importorskip("exudyn")
     from mbs_speed import main
@@ -56,6 +57,7 @@ def test_peer_exudyn_pendulum_short(capsys):
     assert r["flexsid_newton_iterations_per_step"] >= 1 and r["exudyn_newton_iterations_per_step"] >= 1
     assert r["tip_distance_m"] < 1e-6, r
     assert math.dist(r["tip_converged_flexsid"], r["tip_converged_exudyn"]) < 1e-6, r
+    assert r["converged_tip_distance_gravity_torque_m"] < 1e-6, r
     assert r["tip_to_converged_flexsid_m"] > 60 * r["tip_distance_m"], r
     assert -2.95e-3 < r["tip_flexsid"][1] < -1e-3, r
     assert r["energy_drift_flexsid_J"] < 1e-4 and r["energy_drift_exudyn_J"] < 1e-4, r
