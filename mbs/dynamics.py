@@ -180,7 +180,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, method:
         t_prev = t0
         stopped = False
         while integ.status == "running" and not stopped:
-            msg = integ.step()
+            msg = integ.step_until(float(ts_out[k]) if k < len(ts_out) else integ.t_bound)
             if msg is not None:
                 if bar is not None:
                     bar.close()

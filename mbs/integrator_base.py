@@ -19,7 +19,7 @@ from flexsid.errors import InputError, NumericalError
 # the statistics every method reports (None where it does not count the thing); the JSON of a dynamic
 # analysis writes them under "integrator", with simulate's simulated_s, wall_s, wall_per_simulated_s
 STATS_KEYS = ("integrator", "steps", "rejected", "newton_iterations", "jacobians", "newton_failures",
-              "projections", "rhs_evaluations", "lu_decompositions", "step_size")
+              "projections", "rhs_evaluations", "lu_decompositions", "step_size", "kernel")
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,14 @@ def positive_integer(v) -> str | None:
 def boolean(v) -> str | None:
     """true or false."""
     return None if isinstance(v, (bool, np.bool_)) else f"must be true or false, got {v!r}"
+
+
+def one_of(choices) -> Callable[[object], str | None]:
+    """One of the strings ``choices``."""
+    def check(v) -> str | None:
+        return None if v in choices else f"must be one of {', '.join(map(repr, choices))}, got {v!r}"
+
+    return check
 
 
 def within(lo: float, hi: float) -> Callable[[object], str | None]:
@@ -123,10 +131,23 @@ class Integrator:
     def step(self) -> str | None:
         """Advance one accepted step; None, or the message why the method failed (then ``status`` is
         "failed": a step-size floor, a NumericalError of the system, a state that is not finite)."""
+        return self._run(self._step_impl)
+
+    def step_until(self, t_target: float) -> str | None:
+        """Advance accepted steps until one reaches t_target (or t_bound): :meth:`step` for a method
+        without :meth:`_advance_impl`; a compiled method takes them in one call. Returns as :meth:`step`,
+        and :meth:`dense_output` covers the last step taken."""
+        return self._run(lambda: self._advance_impl(t_target))
+
+    def _advance_impl(self, t_target: float) -> str | None:
+        """Steps until t_target; by default one step (the caller asks again)."""
+        return self._step_impl()
+
+    def _run(self, impl) -> str | None:
         if self.status != "running":
             raise RuntimeError(f"step() of a {self.status} integrator")
         try:
-            msg = self._step_impl()
+            msg = impl()
         except NumericalError as exc:  # e.g. a singular mass/constraint matrix in a right-hand side
             msg = exc.message
         if msg is None:

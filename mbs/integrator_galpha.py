@@ -12,15 +12,18 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from flexsid.errors import NumericalError
+from flexsid.errors import InputError, NumericalError
 
-from .integrator_base import Integrator, Option, boolean, positive, positive_integer, within
+from .integrator_base import Integrator, Option, boolean, one_of, positive, positive_integer, within
 from .integrator_scipy import coordinate_scales
 from .statics import StaticSolver, coloured_fd_columns
 
 
 NEWTON_SHARE = 10.0  # the Newton error of a run as a share of its truncation error (see _newton_tol)
 NEWTON_FLOOR = 1e-11  # an acceleration correction below this share of the largest (scaled) acceleration is round-off
+# "compiled": the whole step in numba (mbs.kernel_galpha); "reference": this module's numpy steps;
+# "auto": compiled where numba imports and the system packs, else reference
+KERNELS = ("auto", "compiled", "reference")
 
 
 class GeneralizedAlpha(Integrator):
@@ -49,6 +52,7 @@ class GeneralizedAlpha(Integrator):
         "newton_tol": Option(1.0, positive, "Newton tolerance, times atol"),
         "maxiter": Option(8, positive_integer, "Newton iterations per try"),
         "min_step": Option(1e-12, positive, "smallest step [s]"),
+        "kernel": Option("auto", one_of(KERNELS), "evaluation: compiled (numba), reference (numpy) or auto"),
     }
 
     def __init__(self, system, t0: float, x0: np.ndarray, u0: np.ndarray, t_end: float, **options):
@@ -101,6 +105,68 @@ class GeneralizedAlpha(Integrator):
         self.n_eval0 = system.n_eval
         self.stats_ = {"steps": 0, "rejected": 0, "newton_iterations": 0, "jacobians": 0, "newton_failures": 0,
                        "projections": 0}
+        self.kernel = "reference"
+        self._compiled = None
+        if o["kernel"] != "reference":
+            self._compiled = self._compile(o["kernel"] == "compiled")
+            if self._compiled is not None:
+                self.kernel = "compiled"
+
+    # -- the compiled kernel ------------------------------------------------------------------------
+    def _compile(self, required: bool):
+        """The compiled step's data (mbs.kernel_galpha), or None (reference steps) where numba is
+        missing or the system has something the kernel does not cover; with ``required`` that is an
+        InputError instead."""
+        try:
+            from . import kernel_galpha as kg
+            from .kernel_system import CompiledSystem
+            cs = CompiledSystem(self.system)
+        except (ImportError, NotImplementedError) as exc:
+            if required:
+                raise InputError(f"cannot be compiled here ({exc}); use kernel = \"reference\"",
+                                 field="kernel") from None
+            return None
+        s = self.system
+        fs = np.zeros(kg.N_FS)
+        fs[kg.F_T], fs[kg.F_H], fs[kg.F_LU_H], fs[kg.F_TB] = self.t, self.h, 1.0, self.t_bound
+        fs[kg.F_MAXSTEP], fs[kg.F_MINSTEP], fs[kg.F_RTOL], fs[kg.F_ATOL] = self.max_step, self.min_step, self.rtol, self.atol
+        fs[kg.F_NTOL], fs[kg.F_AM], fs[kg.F_AF], fs[kg.F_GAMMA] = self.newton_tol, self.am, self.af, self.gamma
+        fs[kg.F_BETA], fs[kg.F_C], fs[kg.F_T0] = self.beta, self.c, self.t0_run
+        fs[kg.F_HFIX] = self.h_fixed if self.fixed else 0.0
+        fs[kg.F_SHARE], fs[kg.F_FLOOR] = NEWTON_SHARE, NEWTON_FLOOR
+        ist = np.zeros(kg.N_IS, dtype=np.int64)
+        ist[kg.I_FIXED], ist[kg.I_PROJECT], ist[kg.I_MAXITER] = int(self.fixed), int(bool(self.project)), self.maxiter
+        n = s.nv + s.m
+        K = (cs.bp, cs.mp, cs.jp, cs.fp, cs.ws, cs.gravity, cs.active_rows())
+        return {"kg": kg, "cs": cs, "K": K, "fs": fs, "ist": ist, "st": np.zeros(kg.N_ST, dtype=np.int64),
+                "J": np.zeros((n, n)), "piv": np.zeros(n, dtype=np.int64),
+                "sx_v": np.ascontiguousarray(self.sx_v, dtype=float), "pos": np.ascontiguousarray(self._pos_of_v),
+                "px": np.zeros(s.nx), "pu": np.zeros(s.nv), "pd": np.zeros(s.nv)}
+
+    def _advance_impl(self, t_target: float) -> str | None:
+        """Accepted steps until one reaches t_target: the compiled kernel's (one call per output time),
+        or one reference step."""
+        c = self._compiled
+        if c is None:
+            return self._step_impl()
+        kg = c["kg"]
+        while True:
+            code = kg.advance(c["K"], float(t_target), c["fs"], c["ist"], c["st"], c["sx_v"], c["pos"], self.x,
+                              self.u, self.a, self.abar, self.lam, c["J"], c["piv"], c["px"], c["pu"], c["pd"],
+                              10000)
+            fs = c["fs"]
+            self.t, self.h = float(fs[kg.F_T]), float(fs[kg.F_H])
+            if c["st"][kg.S_STEPS]:
+                self.prev = (float(fs[kg.F_PT]), c["px"].copy(), c["pu"].copy(), c["pd"].copy(), float(fs[kg.F_PH]))
+            if code == kg.MORE:
+                continue
+            if code == kg.OK:
+                return None
+            if code == kg.FAIL_MIN_STEP:
+                return f"step size {fs[kg.F_PH]:.3g} s below the minimum {self.min_step:.3g} s"
+            if code == kg.FAIL_SINGULAR:
+                return "the iteration matrix of the generalized-alpha step is singular"
+            return "the state is no longer finite"
 
     # ------------------------------------------------------------------------------------------
     def _initial_step(self) -> float:
@@ -229,6 +295,8 @@ class GeneralizedAlpha(Integrator):
     # ------------------------------------------------------------------------------------------
     def _step_impl(self) -> str | None:
         """One accepted step; None, or a message when the step size falls below min_step."""
+        if self._compiled is not None:
+            return self._advance_impl(self.t)
         s = self.system
         while True:
             h = min(self.h, self.max_step, self.t_bound - self.t)
@@ -295,9 +363,20 @@ class GeneralizedAlpha(Integrator):
 
     def _stats(self) -> dict:
         st = dict(self.stats_)
+        c = self._compiled
+        if c is not None:
+            kg, cs = c["kg"], c["st"]
+            for key, i in (("steps", kg.S_STEPS), ("rejected", kg.S_REJECTED), ("newton_iterations", kg.S_NEWTON),
+                           ("jacobians", kg.S_JACOBIANS), ("newton_failures", kg.S_FAILURES),
+                           ("projections", kg.S_PROJECTIONS)):
+                st[key] = int(cs[i])
+            fd = int(cs[kg.S_FD])
+            matrix = "analytic iteration matrix" + (f", {fd} by finite differences" if fd else "")
         st["integrator"] = (f"generalized-alpha (index 3, Lie group, rho_inf {self.rho:g}, "
-                            + (f"fixed step {self.h_fixed:g} s" if self.fixed else "step control") + ")")
-        st["rhs_evaluations"] = int(self.system.n_eval - self.n_eval0)
+                            + (f"fixed step {self.h_fixed:g} s" if self.fixed else "step control")
+                            + (f", compiled, {matrix})" if c is not None else ")"))
+        st["rhs_evaluations"] = int(self.system.n_eval - self.n_eval0) + (int(c["st"][c["kg"].S_EVALS]) if c else 0)
         st["lu_decompositions"] = st["jacobians"]
+        st["kernel"] = self.kernel
         st["step_size"] = self.h
         return st

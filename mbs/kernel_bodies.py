@@ -65,8 +65,9 @@ def pack_bodies(system) -> tuple:
     boff = np.zeros((nb, NOBJ), dtype=np.int64)
     chunks = []
     pos = 0
+    group_of = dict(enumerate(system.groups))  # group index -> BodyGroup
     for k in range(nb):
-        grp = system.groups[int(system.body_group[k])]
+        grp = group_of[int(system.body_group[k])]
         s = int(system.body_slot[k])
         n = grp.nq
         obj = {"mass": np.array([grp.m[s]])}

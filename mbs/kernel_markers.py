@@ -49,10 +49,9 @@ def pack_markers(system) -> tuple:
         mint[i, BODY] = -1
         mint[i, BRANCH] = GROUND
         objs[i] = {"origin0": ms.ground_p[j], "AP0": ms.ground_A[j]}
-    for gi, d in enumerate(ms.per_group):
+    for gi, (grp, d) in enumerate(zip(system.groups, ms.per_group)):
         if d is None:
             continue
-        grp = system.groups[gi]
         n = grp.nq
         if n == 0:
             branch = RIGID

@@ -289,7 +289,7 @@ def _check_static(t: Table, out: dict) -> None:
 
 def _check_dynamic(t: Table, out: dict, doc: SystemDoc) -> None:
     """The settings of a dynamic analysis into ``out``: t_end [s], output_step [s], the method and
-    the options the file gives it (checked by the method), until_rest [J], final_static, project."""
+    the options the file gives it (checked by the method), until_rest [J], final_static, project, kernel."""
     out["t_end"] = t.number("t_end", positive=True)
     if out["t_end"] < MIN_T_END:
         raise t.error("t_end", f"must be at least {MIN_T_END:g} s, got {out['t_end']!r}")
@@ -310,8 +310,9 @@ def _check_dynamic(t: Table, out: dict, doc: SystemDoc) -> None:
     out["until_rest"] = t.number("until_rest", None, positive=True)
     out["final_static"] = t.boolean("final_static", False)
     out["project"] = t.boolean("project", True)
+    out["kernel"] = t.string("kernel", None)
     # the options this file gives, checked by the method (mbs.integrators); the others take its defaults
-    out["options"] = {k: out[k] for k in ("rtol", "atol", "max_step", "step", "spectral_radius", "project")
+    out["options"] = {k: out[k] for k in ("rtol", "atol", "max_step", "step", "spectral_radius", "project", "kernel")
                       if k in t}
     check_options(out["method"], out["options"], file=str(doc.path), where=t.path)
 
