@@ -96,6 +96,8 @@ class System:
         # quaternion and elastic index sets (for normalisation and scales)
         self.quat_idx = np.array([self.ix[k][3:7] for k in range(len(bodies))]).reshape(-1, 4)
         self.n_eval = 0
+        # a mbs.kernel_system.CompiledSystem that evaluate_core uses where set (a compiled integrator sets it)
+        self.compiled = None
 
     # ---------------------------------------------------------------------------------------
     @property
@@ -181,6 +183,15 @@ class System:
             out["gddot"] = je["gddot"][a]
         return out
 
+    def evaluate_core(self, t: float, x: np.ndarray, u: np.ndarray, **kw) -> dict:
+        """The keys M, Q, Qbody, g and, as asked, G, Gf, gdot, gddot of :meth:`evaluate` (same
+        parameters), from the compiled kernel where one is attached (``compiled``; equal to round-off),
+        else from :meth:`evaluate`. For the callers that need no marker state (projections, samples)."""
+        if self.compiled is None:
+            return self.evaluate(t, x, u, **kw)
+        self.n_eval += 1
+        return self.compiled.evaluate(t, x, u, **kw)
+
     def _full_lam(self, lam):
         if lam is None:
             return None
@@ -239,7 +250,10 @@ class System:
             lam0 = lam_guess if lam_guess is not None else self._lam_cache
             if lam0 is not None and len(lam0) != self.m:
                 lam0 = None
-            ev = self.evaluate(t, x, u, lam=lam0)
+            if self.forces.needs_multipliers:
+                ev = self.evaluate(t, x, u, lam=lam0)  # the friction iteration below needs the marker state
+            else:
+                ev = self.evaluate_core(t, x, u, lam=lam0)
         nv, m = self.nv, self.m
         iters = 4 if self.forces.needs_multipliers else 1
         Q = ev["Q"]
@@ -308,7 +322,7 @@ class System:
             return x
         u0 = np.zeros(self.nv)
         for it in range(maxiter):
-            ev = self.evaluate(t, x, u0, jets=False, forces=False)
+            ev = self.evaluate_core(t, x, u0, jets=False, forces=False)
             g = ev["g"]
             err = np.abs(g).max(initial=0.0)
             if err <= tol:
@@ -329,7 +343,7 @@ class System:
         if self.m == 0:
             return u
         if ev is None:
-            ev = self.evaluate(t, x, u, forces=False)
+            ev = self.evaluate_core(t, x, u, forces=False)
         return u + self._schur_step(ev["M"], ev["G"], ev["gdot"])
 
     def detect_redundancy(self, t: float, x: np.ndarray, rtol: float = 1e-9) -> list[str]:

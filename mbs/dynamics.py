@@ -159,7 +159,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, method:
     def violation(t, x):
         if not system.m:
             return 0.0
-        return float(np.abs(system.evaluate(t, system.normalize(x), np.zeros(system.nv), jacobian=False,
+        return float(np.abs(system.evaluate_core(t, system.normalize(x), np.zeros(system.nv), jacobian=False,
                                             jets=False, forces=False)["g"]).max(initial=0.0))
 
     def partial():

@@ -107,10 +107,12 @@ class GeneralizedAlpha(Integrator):
                        "projections": 0}
         self.kernel = "reference"
         self._compiled = None
+        system.compiled = None
         if o["kernel"] != "reference":
             self._compiled = self._compile(o["kernel"] == "compiled")
             if self._compiled is not None:
                 self.kernel = "compiled"
+                system.compiled = self._compiled["cs"]  # the samples' projections use it too
 
     # -- the compiled kernel ------------------------------------------------------------------------
     def _compile(self, required: bool):
