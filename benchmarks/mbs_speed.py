@@ -376,7 +376,12 @@ def exudyn_solid_run(npz: Path, n: int, L: float, t_end: float, h: float, rho: f
     st.solution.file.write = False
     st.solution.sensors.writePeriod = out_step
     c1 = time.process_time()
-    ok = exu.SolveDynamic(mbs, st, solverType=exu.DynamicSolverType.GeneralizedAlpha, storeSolver=True)
+    if gravity_torque:  # Exudyn warns on stdout of the user function's memory allocations
+        exu.SetWriteToConsole(False)
+    try:
+        ok = exu.SolveDynamic(mbs, st, solverType=exu.DynamicSolverType.GeneralizedAlpha, storeSolver=True)
+    finally:
+        exu.SetWriteToConsole(True)
     cpu = time.process_time() - c1
     it = mbs.sys["dynamicSolver"].it
     data = mbs.GetSensorStoredData(tip)
