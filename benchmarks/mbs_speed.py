@@ -376,12 +376,13 @@ def exudyn_solid_run(npz: Path, n: int, L: float, t_end: float, h: float, rho: f
     st.solution.file.write = False
     st.solution.sensors.writePeriod = out_step
     c1 = time.process_time()
+    console = exu.config.printToConsole
     if gravity_torque:  # Exudyn warns on stdout of the user function's memory allocations
-        exu.SetWriteToConsole(False)
+        exu.config.printToConsole = False
     try:
         ok = exu.SolveDynamic(mbs, st, solverType=exu.DynamicSolverType.GeneralizedAlpha, storeSolver=True)
     finally:
-        exu.SetWriteToConsole(True)
+        exu.config.printToConsole = console
     cpu = time.process_time() - c1
     it = mbs.sys["dynamicSolver"].it
     data = mbs.GetSensorStoredData(tip)
