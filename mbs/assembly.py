@@ -317,6 +317,8 @@ class System:
         what : str
             What is projected, for the message when it does not converge.
         """
+        if self.compiled is not None:
+            return self.compiled.project_positions(t, x, tol, maxiter, what)
         x = self.normalize(x)
         if self.m == 0:
             return x
@@ -342,8 +344,10 @@ class System:
         """Move u onto G u + g_t = 0 (M-metric minimum-norm change)."""
         if self.m == 0:
             return u
+        if ev is None and self.compiled is not None:
+            return self.compiled.project_velocities(t, x, u)
         if ev is None:
-            ev = self.evaluate_core(t, x, u, forces=False)
+            ev = self.evaluate(t, x, u, forces=False)
         return u + self._schur_step(ev["M"], ev["G"], ev["gdot"])
 
     def detect_redundancy(self, t: float, x: np.ndarray, rtol: float = 1e-9) -> list[str]:

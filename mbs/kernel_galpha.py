@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .kernel_linalg import lu_factor, lu_solve, schur_step
 from .kernel_system import _bodies_stiffness, _joints_g_t, _normalize, _retract, system_eval
 
 # indices into the float state ``fs`` and the counters ``st``
@@ -34,111 +35,6 @@ S_STEPS, S_REJECTED, S_NEWTON, S_JACOBIANS, S_FAILURES, S_PROJECTIONS, S_EVALS, 
 N_ST = 8
 # return codes of :func:`advance`
 OK, FAIL_MIN_STEP, FAIL_SINGULAR, FAIL_NONFINITE, MORE = 0, 1, 2, 3, 4
-
-
-# -- dense linear algebra ---------------------------------------------------------------------------
-@njit(cache=True)
-def lu_factor(A, piv):
-    """LU with partial pivoting in place (A = P L U, L unit lower); False when singular or not finite.
-    Rows whose entry below the pivot is zero are skipped (the block structure of multibody matrices)."""
-    n = A.shape[0]
-    for k in range(n):
-        p = k
-        mx = abs(A[k, k])
-        for i in range(k + 1, n):
-            v = abs(A[i, k])
-            if v > mx:
-                mx = v
-                p = i
-        piv[k] = p
-        if not (mx > 0.0) or not np.isfinite(mx):
-            return False
-        if p != k:
-            for j in range(n):
-                tmp = A[k, j]
-                A[k, j] = A[p, j]
-                A[p, j] = tmp
-        inv = 1.0 / A[k, k]
-        for i in range(k + 1, n):
-            f = A[i, k]
-            if f != 0.0:
-                f *= inv
-                A[i, k] = f
-                for j in range(k + 1, n):
-                    A[i, j] -= f * A[k, j]
-    return True
-
-
-@njit(cache=True)
-def lu_solve(LU, piv, b):
-    """Solve with :func:`lu_factor`'s factors, in place on b."""
-    n = b.shape[0]
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            tmp = b[k]
-            b[k] = b[p]
-            b[p] = tmp
-    for i in range(n):
-        s = b[i]
-        for j in range(i):
-            s -= LU[i, j] * b[j]
-        b[i] = s
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, n):
-            s -= LU[i, j] * b[j]
-        b[i] = s / LU[i, i]
-
-
-@njit(cache=True)
-def cholesky(A, L):
-    """Lower Cholesky factor of a symmetric matrix into L; False when not positive definite."""
-    n = A.shape[0]
-    L[:] = 0.0
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not (s > 0.0):
-            return False
-        d = np.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
-    return True
-
-
-@njit(cache=True)
-def schur_step(M, G, r, out):
-    """out = -M^-1 G^T (G M^-1 G^T)^+ r: the M-metric minimum-norm correction for G d = -r
-    (``System._schur_step``)."""
-    nv = M.shape[0]
-    m = G.shape[0]
-    L = np.empty((nv, nv))
-    MiGt = np.empty((nv, m))
-    if cholesky(M, L):
-        for c in range(m):
-            y = np.empty(nv)
-            for i in range(nv):
-                s = G[c, i]
-                for k in range(i):
-                    s -= L[i, k] * y[k]
-                y[i] = s / L[i, i]
-            for i in range(nv - 1, -1, -1):
-                s = y[i]
-                for k in range(i + 1, nv):
-                    s -= L[k, i] * y[k]
-                y[i] = s / L[i, i]
-            MiGt[:, c] = y
-    else:
-        MiGt[:] = np.linalg.lstsq(M, np.ascontiguousarray(G.T), rcond=np.finfo(np.float64).eps * nv)[0]
-    GMiGt = G @ MiGt
-    y = np.linalg.lstsq(GMiGt, r, rcond=np.finfo(np.float64).eps * m)[0]
-    out[:] = -(MiGt @ y)
 
 
 # -- the step ---------------------------------------------------------------------------------------

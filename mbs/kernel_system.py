@@ -16,6 +16,10 @@ import numpy as np
 
 from numba import njit
 
+from flexsid.errors import NumericalError
+
+from .kernel_linalg import schur_step
+
 WS_NAMES = ("M", "Q", "Qbody", "R", "p", "A", "pd", "Ad", "pdd", "Add", "om", "Rbody", "MJ", "MJf", "W",
             "cols", "g", "G", "Gf", "gdot", "gddot", "Qf", "lam_full", "K", "D")
 
@@ -76,6 +80,75 @@ def system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, has_lam, load_factor, jaco
     _joints_eval(jp, t, p, A, pd, Ad, pdd, Add, MJ, MJf, cols, nv, jacobian, jets, g, G, Gf, gdot, gddot)
 
 
+@njit(cache=True)
+def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, t, x, tol, maxiter, xout, gout):
+    """``System.project_positions`` compiled: x moved onto g(x, t) = 0 into xout by M-metric
+    minimum-norm Gauss-Newton steps (the same rule, regularisation and step damping). Returns the
+    iterations taken, or -1 when |g| > tol after ``maxiter`` (gout: the active rows of the last g)."""
+    M, g, G = ws[0], ws[16], ws[17]
+    nv = M.shape[0]
+    m = act.shape[0]
+    xout[:] = x
+    _normalize(bp, xout)
+    if m == 0:
+        return 0
+    u0 = np.zeros(nv)
+    d = np.empty(nv)
+    xn = np.empty_like(x)
+    Mr = np.empty((nv, nv))
+    Ga = np.empty((m, nv))
+    for it in range(maxiter):
+        system_eval(bp, mp, jp, fp, ws, gravity, t, xout, u0, False, 1.0, True, False, False)
+        err = 0.0
+        for k in range(m):
+            gout[k] = g[act[k]]
+            err = max(err, abs(gout[k]))
+        if err <= tol:
+            return it
+        dmax = 1.0
+        for i in range(nv):
+            dmax = max(dmax, abs(M[i, i]))
+        for i in range(nv):
+            for j in range(nv):
+                Mr[i, j] = M[i, j]
+            Mr[i, i] += 1e-12 * dmax
+        for k in range(m):
+            for j in range(nv):
+                Ga[k, j] = G[act[k], j]
+        schur_step(Mr, Ga, gout, d)
+        scale = 0.0
+        for i in range(nv):
+            scale = max(scale, abs(d[i]))
+        if scale > 0.5:
+            for i in range(nv):
+                d[i] *= 0.5 / scale
+        _retract(bp, xout, d, xn)
+        xout[:] = xn
+    return -1
+
+
+@njit(cache=True)
+def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, t, x, u, uout):
+    """``System.project_velocities`` compiled: uout = u moved onto G u + g_t = 0 (M-metric)."""
+    M, G, gdot = ws[0], ws[17], ws[19]
+    nv = M.shape[0]
+    m = act.shape[0]
+    uout[:] = u
+    if m == 0:
+        return
+    system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, False, 1.0, True, True, False)
+    Ga = np.empty((m, nv))
+    r = np.empty(m)
+    for k in range(m):
+        r[k] = gdot[act[k]]
+        for j in range(nv):
+            Ga[k, j] = G[act[k], j]
+    d = np.empty(nv)
+    schur_step(M, Ga, r, d)
+    for i in range(nv):
+        uout[i] += d[i]
+
+
 class CompiledSystem:
     """An :class:`mbs.assembly.System` packed for the compiled kernel (see the module docstring).
 
@@ -110,6 +183,33 @@ class CompiledSystem:
 
     def active_rows(self) -> np.ndarray:
         return np.flatnonzero(self.system.active).astype(np.int64)
+
+    def project_positions(self, t: float, x, tol: float = 1e-12, maxiter: int = 50,
+                          what: str = "positions") -> np.ndarray:
+        """As :meth:`mbs.assembly.System.project_positions`, compiled (the same NumericalError)."""
+        s = self.system
+        xout = np.empty(s.nx)
+        gout = np.zeros(s.m)
+        it = project_positions_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(),
+                                      float(t), np.ascontiguousarray(x, dtype=float), float(tol), int(maxiter), xout,
+                                      gout)
+        s.n_eval += maxiter if it < 0 else it + 1
+        if it < 0:
+            err = float(np.abs(gout).max(initial=0.0))
+            raise NumericalError(f"system {s.name}: cannot assemble the {what} at t = {t:.6g}: constraint "
+                                 f"violation {err:.3e} after {maxiter} iterations (largest: "
+                                 f"{s.row_labels()[int(np.argmax(np.abs(gout)))]})")
+        return xout
+
+    def project_velocities(self, t: float, x, u) -> np.ndarray:
+        """As :meth:`mbs.assembly.System.project_velocities` without ``ev``, compiled."""
+        s = self.system
+        uout = np.empty(s.nv)
+        project_velocities_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(),
+                                  float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                                  uout)
+        s.n_eval += 1
+        return uout
 
     def evaluate(self, t: float, x, u, *, jacobian: bool = True, jets: bool = True, lam=None,
                  load_factor: float = 1.0, forces: bool = True) -> dict:

@@ -21,6 +21,7 @@ from mbs_helpers import DATA, fixture_text, sid_file, write_system
 pytest.importorskip("numba")
 
 from mbs import kernel_galpha as kg  # noqa: E402
+from mbs import kernel_linalg as kl  # noqa: E402
 from mbs.kernel_system import CompiledSystem  # noqa: E402
 
 BENDING3 = fixture_text("modeset_tangent_bending3.toml")
@@ -110,20 +111,41 @@ def test_lu_and_projection_equal_scipy():
     b = rng.normal(size=n)
     LU = A.copy()
     piv = np.zeros(n, dtype=np.int64)
-    assert kg.lu_factor(LU, piv)
+    assert kl.lu_factor(LU, piv)
     y = b.copy()
-    kg.lu_solve(LU, piv, y)
+    kl.lu_solve(LU, piv, y)
     ref = sla.lu_solve(sla.lu_factor(A), b)
     assert np.abs(y - ref).max() <= 1e-12 * np.abs(ref).max()
-    assert not kg.lu_factor(np.zeros((3, 3)), np.zeros(3, dtype=np.int64))
+    assert not kl.lu_factor(np.zeros((3, 3)), np.zeros(3, dtype=np.int64))
     # the projection against the reference's _schur_step on a real system
     s, x, u = _system(_path("triple"))
     ev = s.evaluate(0.0, x, u)
     r = rng.normal(size=s.m)
     out = np.zeros(s.nv)
-    kg.schur_step(np.ascontiguousarray(ev["M"]), np.ascontiguousarray(ev["G"]), r, out)
+    kl.schur_step(np.ascontiguousarray(ev["M"]), np.ascontiguousarray(ev["G"]), r, out)
     ref = s._schur_step(ev["M"], ev["G"], r)
     assert np.abs(out - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0)
+
+
+@pytest.mark.parametrize("name, kind", [("triple", None), ("mbs_flexible_spherical_pendulum.toml", "tee")])
+def test_compiled_projections_equal_reference(name, kind):
+    from flexsid.errors import NumericalError
+
+    s, x, u = _system(_path(name), _sid_overrides(kind))
+    rng = np.random.default_rng(5)
+    xp = s.retract(x, rng.normal(size=s.nv) * 1e-3)
+    up = u + rng.normal(size=s.nv)
+    ref_x = s.project_positions(0.1, xp, tol=1e-13)
+    ref_u = s.project_velocities(0.1, ref_x, up)
+    s.compiled = CompiledSystem(s)
+    got_x = s.project_positions(0.1, xp, tol=1e-13)
+    got_u = s.project_velocities(0.1, got_x, up)
+    assert np.abs(got_x - ref_x).max() <= 1e-12
+    # the velocity correction solves G M^-1 G^T y = r by least squares (condition about 1e4 here): its
+    # round-off is cond x eps, a few 1e-12 (measured 6e-12 of the largest velocity)
+    assert np.abs(got_u - ref_u).max() <= 1e-10 * np.abs(ref_u).max()
+    with pytest.raises(NumericalError, match="cannot assemble the positions .* after 1 iterations"):
+        s.project_positions(0.1, s.retract(x, rng.normal(size=s.nv) * 0.1), tol=1e-13, maxiter=1)
 
 
 def _run(path, overrides, kernel, fd=False, t_end=0.2):
