@@ -12,7 +12,7 @@ d(h), the observed order from d(h) and d(h'), h' the next finer step (for a step
 log(d(h) / d(h')) / log r where the ratios are equal; else the p solving d(h) / d(h') = r^p (1 -
 r^-p) / (1 - r'^-p), r' the next ratio), energy drift (max - min of the total energy at the
 samples), Newton iterations per step, the failure (the IntegrationFailed message) or null, CPU time
-of the integration; then one summary line per stiffening: monotone (d falls with every refinement),
+of the integration (after an untimed warm-up run of 10 steps); then one summary line per stiffening: monotone (d falls with every refinement),
 orders, failures.
 
     python benchmarks/mbs_refinement.py [--model frame|solid] [--steps 5e-3,2e-3,...] [--rho 0.9]
@@ -157,6 +157,11 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         built = build_model(args.model, tmp)
+        for s in stiff:  # untimed warm-up, 10 steps (a compiled kernel loads or compiles here)
+            warm = tmp / f"warm_{int(s)}.toml"
+            h = args.steps[0]
+            warm.write_text(system_text(args.model, built["sid"], h, argparse.Namespace(**{**vars(args), "t_end": 10 * h})))
+            one_run(warm, s)
         for s in stiff:
             for rec in study(args, built, tmp, s):
                 print(json.dumps(rec), flush=True)
