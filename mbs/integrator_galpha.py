@@ -140,8 +140,9 @@ class GeneralizedAlpha(Integrator):
         ist[kg.I_FIXED], ist[kg.I_PROJECT], ist[kg.I_MAXITER] = int(self.fixed), int(bool(self.project)), self.maxiter
         n = s.nv + s.m
         K = (cs.bp, cs.mp, cs.jp, cs.fp, cs.ws, cs.gravity, cs.active_rows())
+        BF = (cs.b0, cs.bn, np.zeros((s.nv, s.m)), np.zeros((s.m, s.m)), np.zeros(s.m, dtype=np.int64))
         return {"kg": kg, "cs": cs, "K": K, "fs": fs, "ist": ist, "st": np.zeros(kg.N_ST, dtype=np.int64),
-                "J": np.zeros((n, n)), "piv": np.zeros(n, dtype=np.int64),
+                "J": np.zeros((n, n)), "piv": np.zeros(n, dtype=np.int64), "BF": BF,
                 "sx_v": np.ascontiguousarray(self.sx_v, dtype=float), "pos": np.ascontiguousarray(self._pos_of_v),
                 "px": np.zeros(s.nx), "pu": np.zeros(s.nv), "pd": np.zeros(s.nv)}
 
@@ -154,7 +155,7 @@ class GeneralizedAlpha(Integrator):
         kg = c["kg"]
         while True:
             code = kg.advance(c["K"], float(t_target), c["fs"], c["ist"], c["st"], c["sx_v"], c["pos"], self.x,
-                              self.u, self.a, self.abar, self.lam, c["J"], c["piv"], c["px"], c["pu"], c["pd"],
+                              self.u, self.a, self.abar, self.lam, c["J"], c["piv"], c["BF"], c["px"], c["pu"], c["pd"],
                               10000)
             fs = c["fs"]
             self.t, self.h = float(fs[kg.F_T]), float(fs[kg.F_H])

@@ -22,15 +22,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernel_linalg import lu_factor, lu_solve, schur_step
+from .kernel_linalg import block_factor, block_schur_step, block_solve, lu_factor, lu_solve
 from .kernel_system import _bodies_stiffness, _joints_g_t, _normalize, _retract, system_eval
 
 # indices into the float state ``fs`` and the counters ``st``
 F_T, F_H, F_LU_H, F_TB, F_MAXSTEP, F_MINSTEP, F_RTOL, F_ATOL, F_NTOL, F_AM, F_AF, F_GAMMA, F_BETA, F_C, \
     F_T0, F_HFIX, F_SHARE, F_FLOOR, F_PT, F_PH = range(20)
 N_FS = 20
-I_FIXED, I_PROJECT, I_MAXITER, I_LU_OK, I_JAC_MODE = range(5)
-N_IS = 5
+I_FIXED, I_PROJECT, I_MAXITER, I_LU_OK, I_JAC_MODE, I_LU_KIND = range(6)
+N_IS = 6
 S_STEPS, S_REJECTED, S_NEWTON, S_JACOBIANS, S_FAILURES, S_PROJECTIONS, S_EVALS, S_FD = range(8)
 N_ST = 8
 # return codes of :func:`advance`
@@ -155,7 +155,7 @@ def _error(fs, a_new, a_prev, h, x_new, sx_v, pos_of_v):
 
 
 @njit(cache=True)
-def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x, u, abar, dxi, J, piv, r, dz,
+def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x, u, abar, dxi, J, piv, BF, r, dz,
             work):
     """Newton for one step (GeneralizedAlpha._newton); returns 0 converged (a, lam, x, u, abar, dxi and
     the workspace evaluation of the last iterate), 1 not converged, 2 singular iteration matrix."""
@@ -196,7 +196,13 @@ def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x,
                 st[S_FD] += 1
             st[S_JACOBIANS] += 1
             ist[I_LU_OK] = 0
-            if not lu_factor(J, piv):
+            # the analytic matrix has one block per body in its mass part: a block factorisation
+            ist[I_LU_KIND] = 0 if ist[I_JAC_MODE] == 0 else 1
+            if ist[I_LU_KIND] == 0:
+                ok = block_factor(J, nv, BF[0], BF[1], piv, BF[2], BF[3], BF[4])
+            else:
+                ok = lu_factor(J, piv)
+            if not ok:
                 return 2
             ist[I_LU_OK] = 1
             fs[F_LU_H] = h
@@ -208,7 +214,10 @@ def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x,
             st[S_NEWTON] += 1
             for i in range(nv + m):
                 dz[i] = -r[i]
-            lu_solve(J, piv, dz)
+            if ist[I_LU_KIND] == 0:
+                block_solve(J, nv, BF[0], BF[1], piv, BF[2], BF[3], BF[4], dz)
+            else:
+                lu_solve(J, piv, dz)
             finite = True
             for i in range(nv + m):
                 if not np.isfinite(dz[i]):
@@ -251,9 +260,13 @@ def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x,
 
 
 @njit(cache=True)
-def advance(K, t_target, fs, ist, st, sx_v, pos_of_v, x, u, a, abar, lam, J, piv, prev_x, prev_u, prev_dxi,
+def advance(K, t_target, fs, ist, st, sx_v, pos_of_v, x, u, a, abar, lam, J, piv, BF, prev_x, prev_u, prev_dxi,
             max_steps):
     """Accepted steps from fs[F_T] until one reaches t_target (or t_bound), at most ``max_steps``.
+
+    J (n, n), piv (n,): the iteration matrix and its factors; BF = (b0, bn, Y, S, spiv): the bodies'
+    velocity blocks (first index, size) and the Schur-complement work arrays of
+    ``kernel_linalg.block_factor``.
 
     Updates the state (x, u, a, abar, lam, fs[F_T], fs[F_H]) in place and the last step's data for the
     dense output (prev_x, prev_u, prev_dxi, fs[F_PT], fs[F_PH]). Returns OK, MORE (max_steps taken
@@ -290,7 +303,7 @@ def advance(K, t_target, fs, ist, st, sx_v, pos_of_v, x, u, a, abar, lam, J, piv
                     fs[F_PH] = h
                     return FAIL_MIN_STEP
             t_new = t + h
-            code = _newton(K, t_new, h, fs, ist, st, sx_v, x, u, a, abar, lam, a1, lam1, x1, u1, ab1, dxi, J, piv,
+            code = _newton(K, t_new, h, fs, ist, st, sx_v, x, u, a, abar, lam, a1, lam1, x1, u1, ab1, dxi, J, piv, BF,
                            r, dz, work)
             if code != 0:
                 st[S_REJECTED] += 1
@@ -325,7 +338,7 @@ def advance(K, t_target, fs, ist, st, sx_v, pos_of_v, x, u, a, abar, lam, J, piv
                     gd[k] = s
                     big = max(big, abs(s))
                 if big > fs[F_ATOL]:
-                    schur_step(M, Ga, gd, corr)
+                    block_schur_step(M, Ga, gd, corr, BF[0], BF[1])
                     for j in range(nv):
                         u1[j] += corr[j]
                     st[S_PROJECTIONS] += 1

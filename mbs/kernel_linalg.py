@@ -147,3 +147,177 @@ def schur_step(M, G, r, out):
         for c in range(m):
             s += MiGt[i, c] * z[c]
         out[i] = -s
+
+
+@njit(cache=True)
+def _block_lu_solve(J, b0, bn, piv, x):
+    """x := B^-1 x with the block LU factors of B = diag(J[b0k:b0k+bnk, b0k:b0k+bnk]) in J."""
+    for k in range(b0.shape[0]):
+        o, n = b0[k], bn[k]
+        for i in range(n):
+            p = piv[o + i]
+            if p != i:
+                tmp = x[o + i]
+                x[o + i] = x[o + p]
+                x[o + p] = tmp
+        for i in range(n):
+            s = x[o + i]
+            for j in range(i):
+                s -= J[o + i, o + j] * x[o + j]
+            x[o + i] = s
+        for i in range(n - 1, -1, -1):
+            s = x[o + i]
+            for j in range(i + 1, n):
+                s -= J[o + i, o + j] * x[o + j]
+            x[o + i] = s / J[o + i, o + i]
+
+
+@njit(cache=True)
+def block_factor(J, nv, b0, bn, piv, Y, S, spiv):
+    """Factor the saddle-point matrix J = [[B, F], [C, 0]] (n = nv + m) whose B (nv, nv) is block
+    diagonal (one block per body: rows b0[k] .. b0[k] + bn[k]), in place: LU of each block of B
+    (pivots local to the block, in piv[:nv]), Y = B^-1 F (nv, m) and the LU of the Schur complement
+    S = C Y (m, m) (pivots in spiv). O(sum nb_k^3 + m^2 nv + m^3) instead of (nv + m)^3: the
+    chains' iteration matrix. False where a block or S is singular."""
+    m = J.shape[0] - nv
+    for k in range(b0.shape[0]):
+        o, n = b0[k], bn[k]
+        for c in range(n):
+            p = c
+            mx = abs(J[o + c, o + c])
+            for i in range(c + 1, n):
+                v = abs(J[o + i, o + c])
+                if v > mx:
+                    mx = v
+                    p = i
+            piv[o + c] = p
+            if not (mx > 0.0) or not np.isfinite(mx):
+                return False
+            if p != c:
+                for j in range(n):
+                    tmp = J[o + c, o + j]
+                    J[o + c, o + j] = J[o + p, o + j]
+                    J[o + p, o + j] = tmp
+            inv = 1.0 / J[o + c, o + c]
+            for i in range(c + 1, n):
+                f = J[o + i, o + c]
+                if f != 0.0:
+                    f *= inv
+                    J[o + i, o + c] = f
+                    for j in range(c + 1, n):
+                        J[o + i, o + j] -= f * J[o + c, o + j]
+    col = np.empty(nv)
+    for c in range(m):
+        for i in range(nv):
+            col[i] = J[i, nv + c]
+        _block_lu_solve(J, b0, bn, piv, col)
+        for i in range(nv):
+            Y[i, c] = col[i]
+    for a in range(m):
+        for c in range(m):
+            S[a, c] = 0.0
+        for i in range(nv):
+            g = J[nv + a, i]
+            if g != 0.0:
+                for c in range(m):
+                    S[a, c] += g * Y[i, c]
+    return lu_factor(S, spiv)
+
+
+@njit(cache=True)
+def block_solve(J, nv, b0, bn, piv, Y, S, spiv, rhs):
+    """Solve J z = rhs in place with :func:`block_factor`'s factors: w = B^-1 r1,
+    S dl = C w - r2, da = w - Y dl."""
+    m = J.shape[0] - nv
+    w = rhs[:nv].copy()
+    _block_lu_solve(J, b0, bn, piv, w)
+    t = np.empty(m)
+    for a in range(m):
+        s = -rhs[nv + a]
+        for i in range(nv):
+            s += J[nv + a, i] * w[i]
+        t[a] = s
+    lu_solve(S, spiv, t)
+    for i in range(nv):
+        s = w[i]
+        for c in range(m):
+            s -= Y[i, c] * t[c]
+        rhs[i] = s
+    for a in range(m):
+        rhs[nv + a] = t[a]
+
+
+@njit(cache=True)
+def block_schur_step(M, G, r, out, b0, bn):
+    """:func:`schur_step` for a block-diagonal M (one block per body: rows b0[k] .. b0[k] + bn[k]):
+    Cholesky per block, M^-1 G^T only on the blocks a row of G touches, the Schur complement from
+    the nonzero entries of G. O(sum nb_k^3 + m nb nv) instead of O(nv^3); falls back to
+    :func:`schur_step` where a block is not positive definite."""
+    nv = M.shape[0]
+    m = G.shape[0]
+    L = np.zeros((nv, nv))
+    for k in range(b0.shape[0]):
+        o, n = b0[k], bn[k]
+        for j in range(n):
+            s = M[o + j, o + j]
+            for q in range(j):
+                s -= L[o + j, o + q] * L[o + j, o + q]
+            if not (s > 0.0):
+                schur_step(M, G, r, out)
+                return
+            d = np.sqrt(s)
+            L[o + j, o + j] = d
+            for i in range(j + 1, n):
+                s = M[o + i, o + j]
+                for q in range(j):
+                    s -= L[o + i, o + q] * L[o + j, o + q]
+                L[o + i, o + j] = s / d
+    MiGt = np.zeros((nv, m))
+    for c in range(m):
+        for k in range(b0.shape[0]):
+            o, n = b0[k], bn[k]
+            touched = False
+            for i in range(n):
+                if G[c, o + i] != 0.0:
+                    touched = True
+                    break
+            if not touched:
+                continue
+            for i in range(n):
+                s = G[c, o + i]
+                for q in range(i):
+                    s -= L[o + i, o + q] * MiGt[o + q, c]
+                MiGt[o + i, c] = s / L[o + i, o + i]
+            for i in range(n - 1, -1, -1):
+                s = MiGt[o + i, c]
+                for q in range(i + 1, n):
+                    s -= L[o + q, o + i] * MiGt[o + q, c]
+                MiGt[o + i, c] = s / L[o + i, o + i]
+    S = np.zeros((m, m))
+    for a in range(m):
+        for i in range(nv):
+            g = G[a, i]
+            if g != 0.0:
+                for b in range(m):
+                    S[a, b] += g * MiGt[i, b]
+    Ls = np.empty((m, m))
+    z = np.empty(m)
+    if cholesky(S, Ls):
+        _chol_solve(Ls, r, z)
+        res = np.empty(m)
+        for a in range(m):
+            s = r[a]
+            for b in range(m):
+                s -= S[a, b] * z[b]
+            res[a] = s
+        dz = np.empty(m)
+        _chol_solve(Ls, res, dz)
+        for a in range(m):
+            z[a] += dz[a]
+    else:
+        z[:] = np.linalg.lstsq(S, r, rcond=np.finfo(np.float64).eps * m)[0]
+    for i in range(nv):
+        s = 0.0
+        for c in range(m):
+            s += MiGt[i, c] * z[c]
+        out[i] = -s

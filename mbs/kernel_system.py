@@ -18,7 +18,7 @@ from numba import njit
 
 from flexsid.errors import NumericalError
 
-from .kernel_linalg import schur_step
+from .kernel_linalg import block_schur_step
 
 WS_NAMES = ("M", "Q", "Qbody", "R", "p", "A", "pd", "Ad", "pdd", "Add", "om", "Rbody", "MJ", "MJf", "W",
             "cols", "g", "G", "Gf", "gdot", "gddot", "Qf", "lam_full", "K", "D")
@@ -81,7 +81,7 @@ def system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, has_lam, load_factor, jaco
 
 
 @njit(cache=True)
-def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, t, x, tol, maxiter, xout, gout):
+def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol, maxiter, xout, gout):
     """``System.project_positions`` compiled: x moved onto g(x, t) = 0 into xout by M-metric
     minimum-norm Gauss-Newton steps (the same rule, regularisation and step damping). Returns the
     iterations taken, or -1 when |g| > tol after ``maxiter`` (gout: the active rows of the last g)."""
@@ -115,7 +115,7 @@ def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, t, x, tol, maxite
         for k in range(m):
             for j in range(nv):
                 Ga[k, j] = G[act[k], j]
-        schur_step(Mr, Ga, gout, d)
+        block_schur_step(Mr, Ga, gout, d, b0, bn)
         scale = 0.0
         for i in range(nv):
             scale = max(scale, abs(d[i]))
@@ -128,7 +128,7 @@ def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, t, x, tol, maxite
 
 
 @njit(cache=True)
-def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, t, x, u, uout):
+def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, uout):
     """``System.project_velocities`` compiled: uout = u moved onto G u + g_t = 0 (M-metric)."""
     M, G, gdot = ws[0], ws[17], ws[19]
     nv = M.shape[0]
@@ -144,7 +144,7 @@ def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, t, x, u, uout):
         for j in range(nv):
             Ga[k, j] = G[act[k], j]
     d = np.empty(nv)
-    schur_step(M, Ga, r, d)
+    block_schur_step(M, Ga, r, d, b0, bn)
     for i in range(nv):
         uout[i] += d[i]
 
@@ -171,6 +171,9 @@ class CompiledSystem:
         self.jp = pack_joints(system)
         self.fp = pack_forces(system)
         self.gravity = np.ascontiguousarray(system.gravity, dtype=float)
+        # the bodies' velocity blocks (first index, size): M is block diagonal in them
+        self.b0 = np.array([iv[0] for iv in system.iv], dtype=np.int64).reshape(-1)
+        self.bn = np.array([len(iv) for iv in system.iv], dtype=np.int64).reshape(-1)
         nv, nM, m = system.nv, system.markers.nM, system.m_all
         nvmax, nb = system.markers.nvmax, len(system.bodies)
         self.ws = (np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv), np.zeros((nb, 3, 3)), np.zeros((nM, 3)),
@@ -191,7 +194,7 @@ class CompiledSystem:
         xout = np.empty(s.nx)
         gout = np.zeros(s.m)
         it = project_positions_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(),
-                                      float(t), np.ascontiguousarray(x, dtype=float), float(tol), int(maxiter), xout,
+                                      self.b0, self.bn, float(t), np.ascontiguousarray(x, dtype=float), float(tol), int(maxiter), xout,
                                       gout)
         s.n_eval += maxiter if it < 0 else it + 1
         if it < 0:
@@ -206,7 +209,7 @@ class CompiledSystem:
         s = self.system
         uout = np.empty(s.nv)
         project_velocities_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(),
-                                  float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                                  self.b0, self.bn, float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
                                   uout)
         s.n_eval += 1
         return uout

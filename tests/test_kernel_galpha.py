@@ -117,6 +117,23 @@ def test_lu_and_projection_equal_scipy():
     ref = sla.lu_solve(sla.lu_factor(A), b)
     assert np.abs(y - ref).max() <= 1e-12 * np.abs(ref).max()
     assert not kl.lu_factor(np.zeros((3, 3)), np.zeros(3, dtype=np.int64))
+    # the block factorisation of a saddle-point matrix with a block-diagonal mass part (3 bodies)
+    b0, bn = np.array([0, 5, 12]), np.array([5, 7, 4])
+    nv, m = 16, 6
+    Jm = np.zeros((nv + m, nv + m))
+    for o, k in zip(b0, bn):
+        Jm[o:o + k, o:o + k] = rng.normal(size=(k, k)) + 5.0 * np.eye(k)
+    Jm[:nv, nv:] = rng.normal(size=(nv, m))
+    Jm[nv:, :nv] = rng.normal(size=(m, nv)) * (rng.random((m, nv)) < 0.4)
+    rhs = rng.normal(size=nv + m)
+    ref = np.linalg.solve(Jm, rhs)
+    F = Jm.copy()
+    piv = np.zeros(nv + m, dtype=np.int64)
+    Y, S, spiv = np.zeros((nv, m)), np.zeros((m, m)), np.zeros(m, dtype=np.int64)
+    assert kl.block_factor(F, nv, b0, bn, piv, Y, S, spiv)
+    z = rhs.copy()
+    kl.block_solve(F, nv, b0, bn, piv, Y, S, spiv, z)
+    assert np.abs(z - ref).max() <= 1e-11 * np.abs(ref).max()
     # the projection against the reference's _schur_step on a real system
     s, x, u = _system(_path("triple"))
     ev = s.evaluate(0.0, x, u)
@@ -124,6 +141,9 @@ def test_lu_and_projection_equal_scipy():
     out = np.zeros(s.nv)
     kl.schur_step(np.ascontiguousarray(ev["M"]), np.ascontiguousarray(ev["G"]), r, out)
     ref = s._schur_step(ev["M"], ev["G"], r)
+    assert np.abs(out - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0)
+    cs = CompiledSystem(s)
+    kl.block_schur_step(np.ascontiguousarray(ev["M"]), np.ascontiguousarray(ev["G"]), r, out, cs.b0, cs.bn)
     assert np.abs(out - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0)
 
 
