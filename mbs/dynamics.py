@@ -138,10 +138,18 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, method:
     T, X, U, L, V = [], [], [], [], []
     wall0 = time.perf_counter()
 
+    fast = getattr(system, "compiled", None) if project and system.m else None
+
     def sample(t, x, u, raw_violation):
+        """Append the sample at t (projected); returns the raw violation recorded with it (None given:
+        |g| at x itself, which the compiled projection measures in its first iteration)."""
         x = system.normalize(x)
         xs, us = x, u
-        if project and system.m:
+        if fast is not None:
+            xs, us, g0 = fast.sample(t, x, u, tol=1e-13, maxiter=5)
+            if raw_violation is None:
+                raw_violation = g0
+        elif project and system.m:
             try:
                 xs = system.project_positions(t, x, tol=1e-13, maxiter=5)
                 us = system.project_velocities(t, xs, u)
@@ -155,6 +163,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, method:
         U.append(us)
         L.append(lam)
         V.append(raw_violation)
+        return raw_violation
 
     def violation(t, x):
         if not system.m:
@@ -175,7 +184,7 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, method:
     try:
         k = 0
         while k < len(ts_out) and ts_out[k] <= t0 + 1e-14:
-            sample(t0, x0, u0, violation(t0, x0))
+            sample(t0, x0, u0, None if fast is not None else violation(t0, x0))
             k += 1
         t_prev = t0
         stopped = False
@@ -193,14 +202,16 @@ def simulate(system, t_end: float, *, t0: float = 0.0, x0=None, u0=None, method:
             if k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
                 dense = integ.dense_output()
                 xr, ur = integ.state()
-                viol = violation(t_now, xr)
+                viol = None if fast is not None else violation(t_now, xr)
                 while k < len(ts_out) and ts_out[k] <= t_now + 1e-14:
                     tk = ts_out[k]
                     if abs(tk - t_now) <= 1e-14 * max(1.0, abs(t_now)):
                         xk, uk = xr, ur
                     else:
                         xk, uk = dense(tk)
-                    sample(tk, xk, uk, viol)
+                        if viol is None:
+                            viol = violation(t_now, xr)
+                    viol = sample(tk, xk, uk, viol)
                     k += 1
                     if stop is not None and stop(T[-1], X[-1], U[-1]):
                         stopped = True

@@ -149,6 +149,32 @@ def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u,
         uout[i] += d[i]
 
 
+@njit(cache=True)
+def sample_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, tol, maxiter, xout, uout, info):
+    """:func:`project_positions_kernel` then :func:`project_velocities_kernel` (x, u unchanged where the
+    positions do not converge); info[0] = max |g| at x, info[1] = the evaluations made."""
+    m = act.shape[0]
+    gout = np.zeros(m)
+    # max |g| at x itself: the first iteration of the projection measures it
+    it = project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol, 1, xout, gout)
+    g0 = 0.0
+    for k in range(m):
+        g0 = max(g0, abs(gout[k]))
+    info[0] = g0
+    if it < 0 and maxiter > 1:
+        it = project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, xout, tol, maxiter - 1, xout, gout)
+        info[1] = maxiter if it < 0 else it + 2
+    else:
+        info[1] = 1
+    if it < 0:
+        xout[:] = x
+        _normalize(bp, xout)
+        uout[:] = u
+        return
+    project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, xout, u, uout)
+    info[1] += 1
+
+
 class CompiledSystem:
     """An :class:`mbs.assembly.System` packed for the compiled kernel (see the module docstring).
 
@@ -203,6 +229,20 @@ class CompiledSystem:
                                  f"violation {err:.3e} after {maxiter} iterations (largest: "
                                  f"{s.row_labels()[int(np.argmax(np.abs(gout)))]})")
         return xout
+
+    def sample(self, t: float, x, u, tol: float = 1e-13, maxiter: int = 5):
+        """A sample of a run in one call: (x, u) projected onto the constraints (positions to ``tol``,
+        then velocities; where the positions do not converge in ``maxiter``, x and u as given, as
+        ``mbs.dynamics.simulate`` does) and max |g| at x itself."""
+        s = self.system
+        xout = np.empty(s.nx)
+        uout = np.empty(s.nv)
+        info = np.zeros(2)
+        sample_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(), self.b0, self.bn,
+                      float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                      float(tol), int(maxiter), xout, uout, info)
+        s.n_eval += int(info[1]) + 1
+        return xout, uout, float(info[0])
 
     def project_velocities(self, t: float, x, u) -> np.ndarray:
         """As :meth:`mbs.assembly.System.project_velocities` without ``ev``, compiled."""

@@ -164,6 +164,11 @@ def test_compiled_projections_equal_reference(name, kind):
     # the velocity correction solves G M^-1 G^T y = r by least squares (condition about 1e4 here): its
     # round-off is cond x eps, a few 1e-12 (measured 6e-12 of the largest velocity)
     assert np.abs(got_u - ref_u).max() <= 1e-10 * np.abs(ref_u).max()
+    xs, us, g0 = s.compiled.sample(0.1, xp, up, tol=1e-13, maxiter=5)  # one call per sample of a run
+    assert np.abs(xs - ref_x).max() <= 1e-12 and np.abs(us - ref_u).max() <= 1e-10 * np.abs(ref_u).max()
+    s.compiled = None
+    assert g0 == pytest.approx(np.abs(s.evaluate(0.1, s.normalize(xp), u)["g"]).max(), rel=1e-12)
+    s.compiled = CompiledSystem(s)
     with pytest.raises(NumericalError, match="cannot assemble the positions .* after 1 iterations"):
         s.project_positions(0.1, s.retract(x, rng.normal(size=s.nv) * 0.1), tol=1e-13, maxiter=1)
 
