@@ -9,9 +9,10 @@ branches (exponential planar, exponential general on a 3D SID with psi.M1, linea
 second-order inertia on and off, stiffening off, and a body with Ge.M1 and Gr.M1 filled in at random.
 The states are random (unit quaternions, q from 1e-7, which takes the series branch of exp, to 0.3).
 
-Compile time: the numba kernels compile on the first call (measured 45 s wall, 24 s CPU, on the
-shared 2-core machine at load average 5) and are cached on disk (cache=True, mbs/__pycache__); with
-the cache the whole file runs in about 10 s (of which about 1.3 s is loading the kernels).
+Compile time: the numba kernels compile on the first call (measured 19 to 21 s wall for the body
+kernels and markers_eval, on the shared 2-core machine at load average 1 to 2) and are cached on disk
+(cache=True, mbs/__pycache__); with the cache the whole file runs in about 10 s (of which about 1.3 s
+is loading the kernels).
 """
 
 import copy
