@@ -38,7 +38,7 @@ OK, FAIL_MIN_STEP, FAIL_SINGULAR, FAIL_NONFINITE, MORE = 0, 1, 2, 3, 4
 
 
 # -- the step ---------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _state(bp, x0, u0, a0, abar0, a_new, h, af, am, beta, gamma, x, u, abar, dxi):
     """x, u, abar, dxi of the step with the accelerations a_new (GeneralizedAlpha._state)."""
     for i in range(a_new.shape[0]):
@@ -48,7 +48,7 @@ def _state(bp, x0, u0, a0, abar0, a_new, h, af, am, beta, gamma, x, u, abar, dxi
     _retract(bp, x0, dxi, x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _residual(K, t, x, u, a, lam, h, beta, r):
     """r = [M a - Q + Gf^T lam, g / (beta h^2)] at (t, x, u) (GeneralizedAlpha._residual)."""
     bp, mp, jp, fp, ws, gravity, act = K
@@ -74,7 +74,7 @@ def _residual(K, t, x, u, a, lam, h, beta, r):
         r[nv + k] = g[act[k]] / bh2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _analytic_matrix(K, x, h, beta, gamma, c, J):
     """The modified-Newton iteration matrix (module docstring) from the last evaluation at x."""
     bp, mp, jp, fp, ws, gravity, act = K
@@ -97,7 +97,7 @@ def _analytic_matrix(K, x, h, beta, gamma, c, J):
             J[nv + k, j] = c * G[row, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fd_matrix(K, t, x0, u0, a0v, abar0, a, lam, h, fs, sx_v, r0, J, xw, uw, abw, dxw, aw, rw):
     """The iteration matrix by forward differences of the compiled residual (a position step of 1e-7,
     scaled, per column as GeneralizedAlpha._jacobian), the multiplier columns Gf^T."""
@@ -125,7 +125,7 @@ def _fd_matrix(K, t, x0, u0, a0v, abar0, a, lam, h, fs, sx_v, r0, J, xw, uw, abw
             J[i, nv + k] = Gf[row, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _newton_tol(fs, tol, h, kx, e_fac, a, a_prev, sx_v):
     """GeneralizedAlpha._newton_tol (the fixed-step Newton test that follows the truncation error)."""
     span = max(fs[F_TB] - fs[F_T0], h)
@@ -139,7 +139,7 @@ def _newton_tol(fs, tol, h, kx, e_fac, a, a_prev, sx_v):
     return min(tol, max(2.0 * fs[F_SHARE] * kx * e_loc / (span * h), floor))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _error(fs, a_new, a_prev, h, x_new, sx_v, pos_of_v):
     """GeneralizedAlpha._error: the RMS of the local error estimate over atol + rtol |x|."""
     beta, atol, rtol = fs[F_BETA], fs[F_ATOL], fs[F_RTOL]
@@ -154,7 +154,7 @@ def _error(fs, a_new, a_prev, h, x_new, sx_v, pos_of_v):
     return np.sqrt(s / max(n, 1))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x, u, abar, dxi, J, piv, BF, r, dz,
             work):
     """Newton for one step (GeneralizedAlpha._newton); returns 0 converged (a, lam, x, u, abar, dxi and
@@ -259,7 +259,7 @@ def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x,
     return 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(K, t_target, fs, ist, st, sx_v, pos_of_v, x, u, a, abar, lam, J, piv, BF, prev_x, prev_u, prev_dxi,
             max_steps):
     """Accepted steps from fs[F_T] until one reaches t_target (or t_bound), at most ``max_steps``.

@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_factor(A, piv):
     """LU with partial pivoting in place (A = P L U, L unit lower); False when singular or not finite.
     Rows whose entry below the pivot is zero are skipped (the block structure of multibody matrices)."""
@@ -41,7 +41,7 @@ def lu_factor(A, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_solve(LU, piv, b):
     """Solve with :func:`lu_factor`'s factors, in place on b."""
     n = b.shape[0]
@@ -63,7 +63,7 @@ def lu_solve(LU, piv, b):
         b[i] = s / LU[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cholesky(A, L):
     """Lower Cholesky factor of a symmetric matrix into L; False when not positive definite."""
     n = A.shape[0]
@@ -84,7 +84,7 @@ def cholesky(A, L):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _chol_solve(L, b, y):
     """y = (L L^T)^-1 b with the lower factor L."""
     n = L.shape[0]
@@ -100,7 +100,7 @@ def _chol_solve(L, b, y):
         y[i] = s / L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def schur_step(M, G, r, out):
     """out = -M^-1 G^T (G M^-1 G^T)^+ r: the M-metric minimum-norm correction for G d = -r
     (``System._schur_step``). M by Cholesky (least squares where it is not positive definite);
@@ -149,7 +149,7 @@ def schur_step(M, G, r, out):
         out[i] = -s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _block_lu_solve(J, b0, bn, piv, x):
     """x := B^-1 x with the block LU factors of B = diag(J[b0k:b0k+bnk, b0k:b0k+bnk]) in J."""
     for k in range(b0.shape[0]):
@@ -172,7 +172,7 @@ def _block_lu_solve(J, b0, bn, piv, x):
             x[o + i] = s / J[o + i, o + i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def block_factor(J, nv, b0, bn, piv, Y, S, spiv):
     """Factor the saddle-point matrix J = [[B, F], [C, 0]] (n = nv + m) whose B (nv, nv) is block
     diagonal (one block per body: rows b0[k] .. b0[k] + bn[k]), in place: LU of each block of B
@@ -224,7 +224,7 @@ def block_factor(J, nv, b0, bn, piv, Y, S, spiv):
     return lu_factor(S, spiv)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def block_solve(J, nv, b0, bn, piv, Y, S, spiv, rhs):
     """Solve J z = rhs in place with :func:`block_factor`'s factors: w = B^-1 r1,
     S dl = C w - r2, da = w - Y dl."""
@@ -247,7 +247,7 @@ def block_solve(J, nv, b0, bn, piv, Y, S, spiv, rhs):
         rhs[nv + a] = t[a]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def block_schur_step(M, G, r, out, b0, bn):
     """:func:`schur_step` for a block-diagonal M (one block per body: rows b0[k] .. b0[k] + bn[k]):
     Cholesky per block, M^-1 G^T only on the blocks a row of G touches, the Schur complement from

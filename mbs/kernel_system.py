@@ -36,7 +36,7 @@ def _kernels():
  _markers_eval) = _kernels()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, has_lam, load_factor, jacobian, jets, with_forces):
     """Fill the workspace ``ws`` (names :data:`WS_NAMES`) with the descriptor form at (t, x, u).
 
@@ -80,7 +80,7 @@ def system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, has_lam, load_factor, jaco
     _joints_eval(jp, t, p, A, pd, Ad, pdd, Add, MJ, MJf, cols, nv, jacobian, jets, g, G, Gf, gdot, gddot)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol, maxiter, xout, gout):
     """``System.project_positions`` compiled: x moved onto g(x, t) = 0 into xout by M-metric
     minimum-norm Gauss-Newton steps (the same rule, regularisation and step damping). Returns the
@@ -127,7 +127,7 @@ def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, uout):
     """``System.project_velocities`` compiled: uout = u moved onto G u + g_t = 0 (M-metric)."""
     M, G, gdot = ws[0], ws[17], ws[19]
@@ -149,7 +149,7 @@ def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u,
         uout[i] += d[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, tol, maxiter, xout, uout, info):
     """:func:`project_positions_kernel` then :func:`project_velocities_kernel` (x, u unchanged where the
     positions do not converge); info[0] = max |g| at x, info[1] = the evaluations made."""
