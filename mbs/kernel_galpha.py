@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from .kernel_linalg import block_factor, block_schur_step, block_solve, lu_factor, lu_solve
-from .kernel_system import _bodies_stiffness, _joints_g_t, _normalize, _retract, system_eval
+from .kernel_system import _bodies_stiffness, _joints_g_t, _normalize, _retract, eval_options, system_eval
 
 # indices into the float state ``fs`` and the counters ``st``
 F_T, F_H, F_LU_H, F_TB, F_MAXSTEP, F_MINSTEP, F_RTOL, F_ATOL, F_NTOL, F_AM, F_AF, F_GAMMA, F_BETA, F_C, \
@@ -58,7 +58,7 @@ def _residual(K, t, x, u, a, lam, h, beta, r):
     lam_full[:] = 0.0
     for k in range(m):
         lam_full[act[k]] = lam[k]
-    system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, True, 1.0, True, False, True)
+    system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, eval_options(True, 1.0, True, False, True))
     for i in range(nv):
         s = 0.0
         for j in range(nv):
@@ -125,7 +125,7 @@ def _fd_matrix(K, t, x0, u0, a0v, abar0, a, lam, h, fs, sx_v, r0, J, xw, uw, abw
             J[i, nv + k] = Gf[row, i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _newton_tol(fs, tol, h, kx, e_fac, a, a_prev, sx_v):
     """GeneralizedAlpha._newton_tol (the fixed-step Newton test that follows the truncation error)."""
     span = max(fs[F_TB] - fs[F_T0], h)
@@ -139,7 +139,7 @@ def _newton_tol(fs, tol, h, kx, e_fac, a, a_prev, sx_v):
     return min(tol, max(2.0 * fs[F_SHARE] * kx * e_loc / (span * h), floor))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _error(fs, a_new, a_prev, h, x_new, sx_v, pos_of_v):
     """GeneralizedAlpha._error: the RMS of the local error estimate over atol + rtol |x|."""
     beta, atol, rtol = fs[F_BETA], fs[F_ATOL], fs[F_RTOL]
@@ -154,7 +154,7 @@ def _error(fs, a_new, a_prev, h, x_new, sx_v, pos_of_v):
     return np.sqrt(s / max(n, 1))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _newton(K, t_new, h, fs, ist, st, sx_v, x0, u0, a0v, abar0, lam0, a, lam, x, u, abar, dxi, J, piv, BF, r, dz,
             work):
     """Newton for one step (GeneralizedAlpha._newton); returns 0 converged (a, lam, x, u, abar, dxi and

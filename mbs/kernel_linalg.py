@@ -85,6 +85,30 @@ def cholesky(A, L):
 
 
 @njit(cache=True, error_model="numpy")
+def cholesky_regularised(A, L):
+    """:func:`cholesky` of A, or of A + delta I with the smallest delta = 1e-12, 1e-10, ... 1e-4 times
+    max(1, max |A_ii|) that makes it positive definite (a singular or indefinite A: the regularised
+    solve tends to the minimum-norm least-squares solution of a consistent system as delta -> 0,
+    where the reference uses least squares; a compiled least squares would cost 20 s of compilation
+    for a case the assembled systems do not meet). False where none does."""
+    if cholesky(A, L):
+        return True
+    n = A.shape[0]
+    scale = 1.0
+    for i in range(n):
+        scale = max(scale, abs(A[i, i]))
+    B = A.copy()
+    delta = 1e-12 * scale
+    while delta <= 1e-4 * scale:
+        for i in range(n):
+            B[i, i] = A[i, i] + delta
+        if cholesky(B, L):
+            return True
+        delta *= 100.0
+    return False
+
+
+@njit(cache=True, error_model="numpy")
 def _chol_solve(L, b, y):
     """y = (L L^T)^-1 b with the lower factor L."""
     n = L.shape[0]
@@ -103,21 +127,22 @@ def _chol_solve(L, b, y):
 @njit(cache=True, error_model="numpy")
 def schur_step(M, G, r, out):
     """out = -M^-1 G^T (G M^-1 G^T)^+ r: the M-metric minimum-norm correction for G d = -r
-    (``System._schur_step``). M by Cholesky (least squares where it is not positive definite);
-    G M^-1 G^T by Cholesky where it is positive definite (independent rows: redundant ones are
-    switched off when a system is assembled), else by least squares as the reference."""
+    (``System._schur_step``), both matrices by Cholesky (:func:`cholesky_regularised` where one is not
+    positive definite: redundant rows are switched off when a system is assembled, so G M^-1 G^T is
+    positive definite on assembled systems), the Schur complement's solve with one refinement step.
+    All zeros where no factorisation exists."""
     nv = M.shape[0]
     m = G.shape[0]
+    out[:] = 0.0
     L = np.empty((nv, nv))
     MiGt = np.empty((nv, m))
     y = np.empty(nv)
-    if cholesky(M, L):
-        for c in range(m):
-            _chol_solve(L, G[c], y)
-            for i in range(nv):
-                MiGt[i, c] = y[i]
-    else:
-        MiGt[:] = np.linalg.lstsq(M, np.ascontiguousarray(G.T), rcond=np.finfo(np.float64).eps * nv)[0]
+    if not cholesky_regularised(M, L):
+        return
+    for c in range(m):
+        _chol_solve(L, G[c], y)
+        for i in range(nv):
+            MiGt[i, c] = y[i]
     S = np.empty((m, m))
     for a in range(m):
         for b in range(m):
@@ -125,23 +150,29 @@ def schur_step(M, G, r, out):
             for i in range(nv):
                 s += G[a, i] * MiGt[i, b]
             S[a, b] = s
+    _schur_finish(MiGt, S, r, out)
+
+
+@njit(cache=True, error_model="numpy")
+def _schur_finish(MiGt, S, r, out):
+    """out = -MiGt S^-1 r (Cholesky of S with one refinement step)."""
+    nv, m = MiGt.shape
     Ls = np.empty((m, m))
     z = np.empty(m)
-    if cholesky(S, Ls):
-        _chol_solve(Ls, r, z)
-        # one step of iterative refinement: the Cholesky solve of a stiff Schur complement to round-off
-        res = np.empty(m)
-        for a in range(m):
-            s = r[a]
-            for b in range(m):
-                s -= S[a, b] * z[b]
-            res[a] = s
-        dz = np.empty(m)
-        _chol_solve(Ls, res, dz)
-        for a in range(m):
-            z[a] += dz[a]
-    else:
-        z[:] = np.linalg.lstsq(S, r, rcond=np.finfo(np.float64).eps * m)[0]
+    if not cholesky_regularised(S, Ls):
+        out[:] = 0.0
+        return
+    _chol_solve(Ls, r, z)
+    res = np.empty(m)
+    for a in range(m):
+        s = r[a]
+        for b in range(m):
+            s -= S[a, b] * z[b]
+        res[a] = s
+    dz = np.empty(m)
+    _chol_solve(Ls, res, dz)
+    for a in range(m):
+        z[a] += dz[a]
     for i in range(nv):
         s = 0.0
         for c in range(m):
@@ -300,24 +331,4 @@ def block_schur_step(M, G, r, out, b0, bn):
             if g != 0.0:
                 for b in range(m):
                     S[a, b] += g * MiGt[i, b]
-    Ls = np.empty((m, m))
-    z = np.empty(m)
-    if cholesky(S, Ls):
-        _chol_solve(Ls, r, z)
-        res = np.empty(m)
-        for a in range(m):
-            s = r[a]
-            for b in range(m):
-                s -= S[a, b] * z[b]
-            res[a] = s
-        dz = np.empty(m)
-        _chol_solve(Ls, res, dz)
-        for a in range(m):
-            z[a] += dz[a]
-    else:
-        z[:] = np.linalg.lstsq(S, r, rcond=np.finfo(np.float64).eps * m)[0]
-    for i in range(nv):
-        s = 0.0
-        for c in range(m):
-            s += MiGt[i, c] * z[c]
-        out[i] = -s
+    _schur_finish(MiGt, S, r, out)

@@ -37,13 +37,21 @@ def _kernels():
 
 
 @njit(cache=True, error_model="numpy")
-def system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, has_lam, load_factor, jacobian, jets, with_forces):
+def system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, opts):
     """Fill the workspace ``ws`` (names :data:`WS_NAMES`) with the descriptor form at (t, x, u).
 
-    gravity (3,) [m/s^2]; ws's ``lam_full`` (m_all,) holds the multipliers of every row (friction reads
-    them when ``has_lam``); ``load_factor`` scales gravity and node loads; ``jacobian``: G, Gf and the
-    marker Jacobians; ``jets``: gdot, gddot; ``with_forces``: the force elements. All rows (m_all), G
-    and Gf with the dummy column nv (the caller takes the active rows and the first nv columns)."""
+    gravity (3,) [m/s^2]; ``opts`` (5,) float: [has_lam, load_factor, jacobian, jets, with_forces]
+    (:func:`eval_options`; flags as numbers, not as arguments, so that numba compiles one version
+    instead of one per combination of literal flags at the call sites): ws's ``lam_full`` (m_all,)
+    holds the multipliers of every row (friction reads them when has_lam); load_factor scales gravity
+    and node loads; jacobian: G, Gf and the marker Jacobians; jets: gdot, gddot; with_forces: the force
+    elements. All rows (m_all), G and Gf with the dummy column nv (the caller takes the active rows and
+    the first nv columns)."""
+    has_lam = opts[0] != 0.0
+    load_factor = opts[1]
+    jacobian = opts[2] != 0.0
+    jets = opts[3] != 0.0
+    with_forces = opts[4] != 0.0
     (M, Q, Qb, R, p, A, pd, Ad, pdd, Add, om, Rbody, MJ, MJf, W, cols, g, G, Gf, gdot, gddot, Qf, lam_full,
      K, D) = ws
     nv = Q.shape[0]
@@ -80,7 +88,7 @@ def system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, has_lam, load_factor, jaco
     _joints_eval(jp, t, p, A, pd, Ad, pdd, Add, MJ, MJf, cols, nv, jacobian, jets, g, G, Gf, gdot, gddot)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol, maxiter, xout, gout):
     """``System.project_positions`` compiled: x moved onto g(x, t) = 0 into xout by M-metric
     minimum-norm Gauss-Newton steps (the same rule, regularisation and step damping). Returns the
@@ -97,8 +105,9 @@ def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol
     xn = np.empty_like(x)
     Mr = np.empty((nv, nv))
     Ga = np.empty((m, nv))
+    opts = eval_options(False, 1.0, True, False, False)
     for it in range(maxiter):
-        system_eval(bp, mp, jp, fp, ws, gravity, t, xout, u0, False, 1.0, True, False, False)
+        system_eval(bp, mp, jp, fp, ws, gravity, t, xout, u0, opts)
         err = 0.0
         for k in range(m):
             gout[k] = g[act[k]]
@@ -127,7 +136,7 @@ def project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, uout):
     """``System.project_velocities`` compiled: uout = u moved onto G u + g_t = 0 (M-metric)."""
     M, G, gdot = ws[0], ws[17], ws[19]
@@ -136,7 +145,7 @@ def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u,
     uout[:] = u
     if m == 0:
         return
-    system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, False, 1.0, True, True, False)
+    system_eval(bp, mp, jp, fp, ws, gravity, t, x, u, eval_options(False, 1.0, True, True, False))
     Ga = np.empty((m, nv))
     r = np.empty(m)
     for k in range(m):
@@ -150,11 +159,19 @@ def project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u,
 
 
 @njit(cache=True, error_model="numpy")
-def sample_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, tol, maxiter, xout, uout, info):
-    """:func:`project_positions_kernel` then :func:`project_velocities_kernel` (x, u unchanged where the
-    positions do not converge); info[0] = max |g| at x, info[1] = the evaluations made."""
+def sample_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, mode, t, x, u, tol, maxiter, xout, uout, info, gout):
+    """The one Python entry of the projections (one compiled library, so that the evaluation kernels are
+    linked and optimised once more, not once per entry): ``mode`` 1: :func:`project_positions_kernel`
+    into xout (info[1] its return value, gout the last g); 2: :func:`project_velocities_kernel` at x
+    into uout; 3: a sample, both (x, u unchanged where the positions do not converge), info[0] =
+    max |g| at x, info[1] = the evaluations made."""
     m = act.shape[0]
-    gout = np.zeros(m)
+    if mode == 1:
+        info[1] = project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol, maxiter, xout, gout)
+        return
+    if mode == 2:
+        project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, uout)
+        return
     # max |g| at x itself: the first iteration of the projection measures it
     it = project_positions_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, tol, 1, xout, gout)
     g0 = 0.0
@@ -173,6 +190,18 @@ def sample_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, x, u, tol, maxite
         return
     project_velocities_kernel(bp, mp, jp, fp, ws, gravity, act, b0, bn, t, xout, u, uout)
     info[1] += 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def eval_options(has_lam, load_factor, jacobian, jets, with_forces):
+    """The ``opts`` array of :func:`system_eval`."""
+    o = np.empty(5)
+    o[0] = 1.0 if has_lam else 0.0
+    o[1] = load_factor
+    o[2] = 1.0 if jacobian else 0.0
+    o[3] = 1.0 if jets else 0.0
+    o[4] = 1.0 if with_forces else 0.0
+    return o
 
 
 class CompiledSystem:
@@ -219,9 +248,11 @@ class CompiledSystem:
         s = self.system
         xout = np.empty(s.nx)
         gout = np.zeros(s.m)
-        it = project_positions_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(),
-                                      self.b0, self.bn, float(t), np.ascontiguousarray(x, dtype=float), float(tol), int(maxiter), xout,
-                                      gout)
+        info = np.zeros(2)
+        sample_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(), self.b0, self.bn,
+                      1, float(t), np.ascontiguousarray(x, dtype=float), np.zeros(s.nv), float(tol), int(maxiter), xout,
+                      np.empty(s.nv), info, gout)
+        it = int(info[1])
         s.n_eval += maxiter if it < 0 else it + 1
         if it < 0:
             err = float(np.abs(gout).max(initial=0.0))
@@ -239,8 +270,8 @@ class CompiledSystem:
         uout = np.empty(s.nv)
         info = np.zeros(2)
         sample_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(), self.b0, self.bn,
-                      float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
-                      float(tol), int(maxiter), xout, uout, info)
+                      3, float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                      float(tol), int(maxiter), xout, uout, info, np.zeros(s.m))
         s.n_eval += int(info[1]) + 1
         return xout, uout, float(info[0])
 
@@ -248,9 +279,9 @@ class CompiledSystem:
         """As :meth:`mbs.assembly.System.project_velocities` without ``ev``, compiled."""
         s = self.system
         uout = np.empty(s.nv)
-        project_velocities_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(),
-                                  self.b0, self.bn, float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
-                                  uout)
+        sample_kernel(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, self.active_rows(), self.b0, self.bn,
+                      2, float(t), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float), 0.0, 0,
+                      np.empty(s.nx), uout, np.zeros(2), np.zeros(s.m))
         s.n_eval += 1
         return uout
 
@@ -263,10 +294,10 @@ class CompiledSystem:
         lam_full[:] = 0.0
         if lam is not None:
             lam_full[s.active] = lam
+        opts = np.array([float(lam is not None), float(load_factor), float(bool(jacobian)), float(bool(jets)),
+                         float(bool(forces and s.force_list))])
         system_eval(self.bp, self.mp, self.jp, self.fp, self.ws, self.gravity, float(t),
-                    np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
-                    lam is not None, float(load_factor), bool(jacobian), bool(jets),
-                    bool(forces and s.force_list))
+                    np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float), opts)
         w = dict(zip(WS_NAMES, self.ws))
         a = s.active
         nv = s.nv
