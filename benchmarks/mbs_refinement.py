@@ -12,7 +12,8 @@ d(h), the observed order from d(h) and d(h'), h' the next finer step (for a step
 log(d(h) / d(h')) / log r where the ratios are equal; else the p solving d(h) / d(h') = r^p (1 -
 r^-p) / (1 - r'^-p), r' the next ratio), energy drift (max - min of the total energy at the
 samples), Newton iterations per step, the failure (the IntegrationFailed message) or null, CPU time
-of the integration (after an untimed warm-up run of 10 steps); then one summary line per stiffening: monotone (d falls with every refinement),
+of the integration (after an untimed warm-up run of 10 steps); then one summary line per stiffening: monotone (d falls with every refinement), monotone_to_finest
+(the distance to the finest run falls with every refinement),
 orders, failures.
 
     python benchmarks/mbs_refinement.py [--model frame|solid] [--steps 5e-3,2e-3,...] [--rho 0.9]
@@ -130,8 +131,13 @@ def study(args, built: dict, tmp: Path, stiffening: bool):
                "newton_iterations_per_step": r["newton_iterations"] / r["steps"] if r["steps"] else None,
                "failure": r["failure"], "t_reached": r["t"], "cpu_s": r["cpu_s"], "kernel": r["kernel"]}
     ds = [x for x in d if x is not None]
+    # the error against the finest run, which a crossing of two coarse runs (d small by chance) does not hide
+    ef = [float(np.linalg.norm(tips[i] - finest)) for i in range(len(runs) - 1)
+          if tips[i] is not None and finest is not None]
     yield {"summary": True, "model": args.model, "stiffening": stiffening, "steps": list(args.steps),
            "monotone": bool(len(ds) == len(runs) - 1 and all(a > b for a, b in zip(ds, ds[1:]))),
+           "monotone_to_finest": bool(len(ef) == len(runs) - 1 and all(a > b for a, b in zip(ef, ef[1:]))),
+           "distance_to_finest_m": ef,
            "d_next_finer_m": d[:-1], "orders": orders[:-2],
            "failures": [{"h": h, "failure": r["failure"]} for h, r in runs if r["failure"] is not None]}
 
