@@ -27,13 +27,7 @@ from mbs import kernel_bodies as kb  # noqa: E402
 from mbs import kernel_markers as km  # noqa: E402
 from mbs.assembly import BodyInSystem, System  # noqa: E402
 
-TEE_MODES = """name = "tee_pendulum"
-frame = "tangent"
-root = "root"
-[[eigenmodes]]
-support = "cantilever"
-count = 6
-"""
+TEE_MODES = fixture_text("modeset_tee_pendulum.toml")
 RTOL = 1e-12
 
 

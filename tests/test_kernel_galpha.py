@@ -53,13 +53,7 @@ def _random_state(s, x, u, rng):
 TRIPLE = fixture_text("mbs_rigid_double.toml").replace(
     'angle = 0.3\n', 'angle = 0.3\npoints = { tip = [1.0, 0.0, 0.0] }\n', 1).replace(
     'end = { position = [0.0, 0.0, 0.0] }', 'end = { position = [0.0, 0.0, 0.0] }\ntip = { position = [1.0, 0.0, 0.0] }')
-TEE_MODES = """name = "tee_pendulum"
-frame = "tangent"
-root = "root"
-[[eigenmodes]]
-support = "cantilever"
-count = 6
-"""
+TEE_MODES = fixture_text("modeset_tee_pendulum.toml")
 SYSTEMS = [("mbs_rigid_pendulum.toml", None), ("triple", None), ("mbs_axis_springs.toml", None),
            ("mbs_cylindrical.toml", None), ("mbs_node_load_arm.toml", None), ("mbs_system_file_fourbar.toml", None),
            ("mbs_stiffening_spinup.toml", "kane"), ("mbs_flexible_spherical_pendulum.toml", "tee"),

@@ -18,13 +18,7 @@ from mbs_helpers import DATA, fixture_text, run_file, sid_file
 from flexsid.sid import read
 
 SYSTEM = DATA / "mbs_flexible_spherical_pendulum.toml"
-MODES = """name = "tee_pendulum"
-frame = "tangent"
-root = "root"
-[[eigenmodes]]
-support = "cantilever"
-count = 6
-"""
+MODES = fixture_text("modeset_tee_pendulum.toml")
 G = 9.81
 SIDE_LOAD = np.array([2.0, 1.0, -3.0])  # N, at the crossbar's end "left"
 
