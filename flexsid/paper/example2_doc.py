@@ -309,11 +309,18 @@ def _model_A_motion(motions: dict, work: dict | None = None) -> str:
             "geometric stiffening terms (`--no-geometric-stiffening`) the motion "
             + ("completes the revolution" if ns.error is None else f"stops at {end(ns)}")
             + ". So it is the first-order stiffening terms acting on model A's deformation (theta3 of 0.5 rad), not "
-            "the friction. The mechanism: joint reactions enter the body equations through phi(q) = phi0 + "
+            "the friction. "
+            + ("The mechanism" if not work or work["reaction_work"] > 0 else "The suspected mechanism")
+            + ": joint reactions enter the body equations through phi(q) = phi0 + "
             "phi1 q (Gf) while the joints hold the linear node position o0 + phi0 q (G), so a reaction does the "
             "power -lambda^T (Gf - G) u on the motion, of second order in the deformation"
             + (f" (measured over the first {work['t_end']:.0f} s of model A: {work['reaction_work']:+.2f} J of work "
-               f"put in this way against {work['damping_work']:.2f} J taken out by the beams' damping)" if work else "")
+               f"put in this way against {work['damping_work']:.2f} J taken out by the beams' damping)"
+               if work and work["reaction_work"] > 0 else
+               f" (but measured over the first {work['t_end']:.0f} s of model A this power does "
+               f"{work['reaction_work']:+.2f} J of work, beside {work['damping_work']:.2f} J taken out by the beams' "
+               "damping: over that span it does not feed the oscillation, so this measurement does not confirm "
+               "the mechanism; not resolved)" if work else "")
             + ". For ref (theta3 below 0.1 rad) the revolution completes. This is the paper's conclusion in another "
             "form: A's deformations are too large for the linearised equations.\n")
 
