@@ -100,69 +100,6 @@ def exp_coefficients(t):
 
 
 @njit(cache=True)
-def _skew(v, K):
-    K[0, 0] = 0.0
-    K[0, 1] = -v[2]
-    K[0, 2] = v[1]
-    K[1, 0] = v[2]
-    K[1, 1] = 0.0
-    K[1, 2] = -v[0]
-    K[2, 0] = -v[1]
-    K[2, 1] = v[0]
-    K[2, 2] = 0.0
-
-
-@njit(cache=True)
-def _cross(a, b):
-    """a x b of two (3,) arrays, a new (3,) array."""
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
-@njit(cache=True)
-def _matmul(A, B, out):
-    """out = A @ B for small matrices (loops; no BLAS call)."""
-    for i in range(A.shape[0]):
-        for j in range(B.shape[1]):
-            s = 0.0
-            for k in range(A.shape[1]):
-                s += A[i, k] * B[k, j]
-            out[i, j] = s
-
-
-@njit(cache=True)
-def exp_map(theta, E, Jl):
-    """exp(theta~) into E (3, 3) and the left Jacobian J(theta) into Jl (3, 3) (mbs.rotations.exp_map)."""
-    t = np.sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2])
-    f0, a, b, _, _ = exp_coefficients(t)
-    K = np.empty((3, 3))
-    _skew(theta, K)
-    K2 = np.empty((3, 3))
-    _matmul(K, K, K2)
-    for i in range(3):
-        for j in range(3):
-            e = 1.0 if i == j else 0.0
-            E[i, j] = e + f0 * K[i, j] + a * K2[i, j]
-            Jl[i, j] = e + a * K[i, j] + b * K2[i, j]
-
-
-@njit(cache=True)
-def left_jacobian_rate(theta, v, out):
-    """(dJ(theta)[v]) v into out (3,) (mbs.rotations.left_jacobian_rate)."""
-    t = np.sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2])
-    _, a, b, da, db = exp_coefficients(t)
-    tv = theta[0] * v[0] + theta[1] * v[1] + theta[2] * v[2]
-    Kv = _cross(theta, v)
-    KKv = _cross(theta, Kv)
-    vKv = _cross(v, Kv)
-    for i in range(3):
-        out[i] = (da * tv) * Kv[i] + (db * tv) * KKv[i] + b * vKv[i]
-
-
-@njit(cache=True)
 def markers_eval(mp, x, u, R, jacobians, p, A, pd, Ad, pdd, Add, om, Rbody, MJ, MJf, W):
     """The MarkerState arrays at the state x (nx,), u (nv,) with the body rotations R (nbodies, 3, 3)
     of :func:`mbs.kernel_bodies.bodies_eval`, written into the zeroed arrays p (nM, 3), A (nM, 3, 3)
