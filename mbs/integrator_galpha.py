@@ -83,8 +83,7 @@ class GeneralizedAlpha(Integrator):
         for ix, iv in zip(system.ix, system.iv):
             pos[iv[:3]], pos[iv[6:]] = ix[:3], ix[7:]
         self._pos_of_v = pos
-        colour = StaticSolver(system, t0)
-        self.classes, self.rows = colour.classes, colour.rows
+        self.classes = self.rows = None  # the colouring of the reference iteration matrix, made at its first use
         self.t = float(t0)
         self.t0_run = float(t0)
         self.x = system.normalize(np.asarray(x0, dtype=float))
@@ -199,6 +198,9 @@ class GeneralizedAlpha(Integrator):
         J = np.zeros((nv + m, nv + m))
         kx = h * h * self.beta * self.c  # d(position)/d(a)
         steps = 1e-7 / (kx * self.sx_v)  # a position perturbation of 1e-7 (scaled)
+        if self.classes is None:
+            colour = StaticSolver(s, self.t0_run)
+            self.classes, self.rows = colour.classes, colour.rows
         coloured_fd_columns(s, self.classes, self.rows, steps, lambda d: self._residual(t, a + d, lam, h)[0], r0, J)
         if m:
             J[:nv, nv:] = ev0["Gf"].T

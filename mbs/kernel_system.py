@@ -13,27 +13,22 @@ it fills, allocated once per system. docs/mbs.md, "The compiled kernel".
 from __future__ import annotations
 
 import numpy as np
-
 from numba import njit
 
 from flexsid.errors import NumericalError
 
+from .kernel_bodies import bodies_eval as _bodies_eval
+from .kernel_bodies import bodies_stiffness as _bodies_stiffness  # noqa: F401 (for kernel_galpha)
+from .kernel_bodies import normalize as _normalize
+from .kernel_bodies import retract as _retract
+from .kernel_forces import forces_eval as _forces_eval
+from .kernel_joints import joints_eval as _joints_eval
+from .kernel_joints import joints_g_t as _joints_g_t  # noqa: F401 (for kernel_galpha)
 from .kernel_linalg import block_schur_step
+from .kernel_markers import markers_eval as _markers_eval
 
 WS_NAMES = ("M", "Q", "Qbody", "R", "p", "A", "pd", "Ad", "pdd", "Add", "om", "Rbody", "MJ", "MJf", "W",
             "cols", "g", "G", "Gf", "gdot", "gddot", "Qf", "lam_full", "K", "D")
-
-
-def _kernels():
-    from .kernel_bodies import bodies_eval, bodies_stiffness, normalize, retract, xdot
-    from .kernel_forces import forces_eval
-    from .kernel_joints import joints_eval, joints_g_t
-    from .kernel_markers import markers_eval
-    return bodies_eval, bodies_stiffness, normalize, retract, xdot, forces_eval, joints_eval, joints_g_t, markers_eval
-
-
-(_bodies_eval, _bodies_stiffness, _normalize, _retract, _xdot, _forces_eval, _joints_eval, _joints_g_t,
- _markers_eval) = _kernels()
 
 
 @njit(cache=True, error_model="numpy")

@@ -172,8 +172,6 @@ def _run(path, overrides, kernel, fd=False, t_end=0.2):
 
     s, x, u = _system(path, overrides)
     opts = {"step": 1e-3, "spectral_radius": 0.9, "rtol": 1e-8, "atol": 1e-10, "kernel": kernel}
-    from mbs.integrators import make_integrator
-
     if fd:  # the kernel's finite-difference iteration matrix from the first step
         import mbs.dynamics as dyn
 
@@ -193,7 +191,6 @@ def _run(path, overrides, kernel, fd=False, t_end=0.2):
     else:
         res = simulate(s, t_end, x0=x, u0=u, method="generalized-alpha", options=opts,
                        sampling=Sampling(step=0.05, progress=False))
-    assert make_integrator  # the table the runs use
     return res
 
 
