@@ -20,6 +20,7 @@ from flexsid.errors import InputError, NumericalError
 
 from .block_eigen import block_shift_invert
 from .fe_model import DOF_U, DOF_V, DOF_W, FEModel
+from .strain_energy import stiffness_gram
 from .supports import ConstrainedSystem, Support, constrain, make_support
 from .symmetry import projector
 
@@ -186,14 +187,22 @@ def check_direction(model: FEModel, direction: str, *, file: str | None = None, 
                          file=file, field=field)
 
 
-def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
-    X = X / np.sqrt(np.einsum("ij,ij->j", X, model.M @ X))
+SIGN_TIE = 1e-6  # translations within this share of a column's largest count as tied for its sign
+
+
+def sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
+    """X with each column's sign chosen so that its largest translation is positive; where several
+    translations tie within SIGN_TIE (the two ends of an antisymmetric mode), the first DOF of them
+    decides, so that round-off does not flip the sign."""
     trans = (model.dof_kind == DOF_U) | (model.dof_kind == DOF_V) | (model.dof_kind == DOF_W)
-    Xt = np.where(trans[:, None], X, 0.0)
-    imax = np.argmax(np.abs(Xt), axis=0)
-    sgn = np.sign(Xt[imax, np.arange(X.shape[1])])
-    sgn[sgn == 0] = 1.0
-    return X * sgn
+    a = np.abs(np.where(trans[:, None], X, 0.0))
+    first = np.argmax(a >= (1.0 - SIGN_TIE) * a.max(axis=0), axis=0)
+    sgn = np.sign(X[first, np.arange(X.shape[1])])
+    return X * np.where(sgn == 0, 1.0, sgn)
+
+
+def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
+    return sign_largest_translation(model, X / np.sqrt(np.einsum("ij,ij->j", X, model.M @ X)))
 
 
 def solve_modes(model: FEModel, support: Support | str, count: int | None = None, fmax: float | None = None,
@@ -265,7 +274,7 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
                     solves=fac.nsolves - fac.solves0)
     X = sys.reduction.expand(Y)
     X = _normalise(model, X)
-    lam = np.einsum("ij,ij->j", X, model.K @ X)  # Rayleigh quotients (mass-normalised)
+    lam = stiffness_gram(model, X, diagonal=True)  # Rayleigh quotients (mass-normalised), from the strains
     order = np.argsort(lam)
     lam, X = lam[order], X[:, order]
     kinds, share = classify(model, X)

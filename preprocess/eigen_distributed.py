@@ -243,6 +243,7 @@ def solve_modes_distributed(model, support, count: int, *, ranks: int = 2, sigma
     from flexsid.errors import InputError, NumericalError
 
     from .eigen import Modes, _normalise, classify, estimate_first_omega2, kind_scheme
+    from .strain_energy import stiffness_gram
     from .supports import constrain, make_support
 
     if isinstance(support, str):
@@ -269,7 +270,7 @@ def solve_modes_distributed(model, support, count: int, *, ranks: int = 2, sigma
     if Y.shape[1] < count:
         raise NumericalError(f"SLEPc converged {Y.shape[1]} of {count} modes in {res['iterations']} iterations")
     X = _normalise(model, sys_.reduction.expand(Y[:, :count]))
-    lam = np.einsum("ij,ij->j", X, model.K @ X)
+    lam = stiffness_gram(model, X, diagonal=True)
     order = np.argsort(lam)
     lam, X = lam[order], X[:, order]
     kinds, share = classify(model, X)

@@ -155,6 +155,21 @@ class ElementFamily(ABC):
         cannot split it (solids: the mode classification falls back to the symmetry split)."""
         return None
 
+    #: the K (ndof, ndof) that the family assembled for its model (set by the builder); the strain
+    #: route of :meth:`strain_energy_gram` answers for that matrix only (preprocess.strain_energy)
+    assembled_stiffness: sp.spmatrix | None = None
+
+    def strain_energy_gram(self, U: np.ndarray, V: np.ndarray | None = None,
+                           diagonal: bool = False) -> np.ndarray | None:
+        """U^T K V [N m per unit amplitudes] from the strains at the quadrature points: (kU, kV), or
+        the (kU,) diagonal of U^T K U with ``diagonal``; U (ndof, kU), V (ndof, kV) [m per unit
+        amplitude], model DOF order. Equal to the assembled product in exact arithmetic, but its
+        round-off is that of the strains, not of K's large entries, whose sum cancels to the
+        small strain energy of a slender body's bending (relative error about eps (L / h)^2
+        (L / h_e)^2 by the assembled K, eps (L / h) (L / h_e) here). None where the family has no
+        strain route (the caller then takes the assembled product)."""
+        return None
+
     def surface(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(point ids (nf, 3|4) of the boundary faces' corners (triangles and quads, quads padded
         with -1 where mixed), for drawing a solid's deformed surface; None where the family has no

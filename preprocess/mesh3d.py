@@ -297,6 +297,7 @@ def build_solid_model(spec, mio, path, integration_default: str = "full") -> FEM
     fe = SolidFamily(mesh, E=mat.youngs_modulus, nu=mat.poisson_ratio, rho=mat.density, ndof=ndof, ties=ties,
                      mass_rule=mass_rule)
     fe.sets = sets  # named point sets of the mesh file (point ids), for face loads
+    fe.assembled_stiffness = K
     stress_points = read_stress_points(spec, mesh)
     points, cells, point_dofs = fe.geometry()
     types = [t for t, _ in blocks]

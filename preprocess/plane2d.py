@@ -38,6 +38,7 @@ PLANE2D_ELEMENTS = ("quad9", "quad8", "tri6")
 # local point order flipping a clockwise cell to counterclockwise (meshio / VTK order)
 _FLIP = {"quad": [0, 3, 2, 1, 7, 6, 5, 4, 8], "tri": [0, 2, 1, 5, 4, 3]}
 AFFINE_INTORDER = 4
+CHUNK_ENTRIES = 1e5  # strain entries per chunk of energy_gram (buffers of 0.8 MB: cache-sized)
 CUT_CHUNK_CELLS = 2048  # cells whose element forces one chunk of nodal cuts holds at once
 
 
@@ -299,6 +300,41 @@ class PlaneSpace:
             ue = u[2 * ed + c].T  # (nel, nb)
             out[c, 0] = np.einsum("ej,ejq->eq", ue, Gx)
             out[c, 1] = np.einsum("ej,ejq->eq", ue, Gy)
+        return out
+
+    def energy_gram(self, U: np.ndarray, V: np.ndarray | None, lam: float, mu: float, thickness: float,
+                    diagonal: bool = False) -> np.ndarray:
+        """U^T K V (kU, kV) [N m] of the plane-stress layer from the strains at the quadrature points
+        (K of :meth:`plane_stress_matrices`: sigma : eps summed with the weights t dA), or the (kU,)
+        diagonal of U^T K U. Compiled strains (:mod:`preprocess.strain_kernels`), in chunks of cells
+        of CHUNK_ENTRIES strain entries (cache-sized)."""
+        from .strain_kernels import plane_strains, plane_stresses
+
+        Gx, Gy = self.grads()
+        ed = np.ascontiguousarray(self.element_dofs)
+        w_all = thickness * self.basis.dx  # (nel, nq)
+        nel, nq = w_all.shape
+        U = np.ascontiguousarray(U, dtype=float)
+        V = None if V is None else np.ascontiguousarray(V, dtype=float)
+        kU = U.shape[1]
+        kV = kU if V is None else V.shape[1]
+        out = np.zeros(kU) if diagonal else np.zeros((kU, kV))
+        step = max(1, int(CHUNK_ENTRIES // (3 * nq * max(kU, kV))))
+        EU = np.empty((3, min(step, nel) * nq, kU))
+        SV = np.empty((3, min(step, nel) * nq, kV))
+        EV = EU if V is None else np.empty_like(SV)
+        for c0 in range(0, nel, step):
+            c1 = min(nel, c0 + step)
+            rows = (c1 - c0) * nq
+            eu, sv, ev = EU[:, :rows], SV[:, :rows], EV[:, :rows]
+            plane_strains(U, ed, Gx, Gy, c0, c1, eu)
+            if V is not None:
+                plane_strains(V, ed, Gx, Gy, c0, c1, ev)
+            plane_stresses(ev, np.ascontiguousarray(w_all[c0:c1]).ravel(), lam, mu, sv)
+            if diagonal:
+                out += np.einsum("spk,spk->k", eu, sv)
+            else:
+                out += eu.reshape(3 * rows, kU).T @ sv.reshape(3 * rows, kV)
         return out
 
     def element_forces(self, U: np.ndarray, elements: np.ndarray, lam: float, mu: float,
@@ -652,6 +688,7 @@ def plane_model(space: PlaneSpace, *, material: Material, thickness: float, ties
         rows.append(tie_rows(tie, master, ndof))
     G = stack(*rows, n=ndof)
     fe = (family_cls or PlaneFamily)(space, E=E, nu=nu, thickness=t, height=float(height), ties=ties)
+    fe.assembled_stiffness = K
     points, cells, point_dofs = fe.geometry()
     return FEModel(
         name=name, source=str(source), family=fe.name, K=K, M=M, dof_kind=dof_kind, dof_xy=dof_xy,
@@ -725,6 +762,9 @@ class PlaneFamily(ElementFamily):
         return xs
 
     # -- fields --------------------------------------------------------------------------------
+    def strain_energy_gram(self, U, V=None, diagonal=False):
+        return self.space.energy_gram(U, V, self.lam, self.mu, self.t, diagonal=diagonal)
+
     def _stress(self, u):
         """(sxx, sxy, syy) [Pa] at the quadrature points of the displacement u (ndof,)."""
         gu = self.space.displacement_gradients(np.asarray(u, dtype=float)[: 2 * self.N])

@@ -392,6 +392,49 @@ class SolidMesh:
         ue = U[conn]  # (e, n, 3, k)
         return np.einsum("enak,eqnb->keqab", ue, G)
 
+    def energy_gram(self, U: np.ndarray, V: np.ndarray | None, E: float, nu: float,
+                    diagonal: bool = False) -> np.ndarray:
+        """U^T K V (kU, kV) [N m] of U, V (3 npoints, k) from the strains at the stiffness points
+        (K of :meth:`stiffness`: sigma : eps = lambda tr(eps_U) tr(eps_V) + 2 mu eps_U : eps_V), or
+        the (kU,) diagonal of U^T K U; chunks of cells bound the strain buffers."""
+        lam, mu = lame(E, nu)
+        kU = U.shape[1]
+        kV = kU if V is None else V.shape[1]
+        out = np.zeros(kU) if diagonal else np.zeros((kU, kV))
+        Us = U.reshape(self.npoints, 3 * kU)
+        Vs = None if V is None else V.reshape(self.npoints, 3 * kV)
+
+        def strains(W, conn, G, k):  # (e, q, 3, 3, k): du_a/dx_b
+            e, q, n, _ = G.shape
+            H = np.transpose(G, (0, 1, 3, 2)).reshape(e, 3 * q, n) @ W[conn]  # (e, 3q [q, b], 3k [a, k])
+            return H.reshape(e, q, 3, 3, k).transpose(0, 1, 3, 2, 4)
+
+        for b in self.blocks:
+            q = len(b.cell.stiffness_rule[1])
+            step = max(1, int(4e6 // (q * 9 * max(kU, kV))))
+            for s0 in range(0, len(b.conn), step):
+                conn = b.conn[s0:s0 + step]
+                _, G, dV = cell_geometry(b.cell, self.points[conn], b.cell.stiffness_rule)
+                HU = strains(Us, conn, G, kU)
+                HV = HU if Vs is None else strains(Vs, conn, G, kV)
+                w = dV.reshape(-1, 1)
+                trU = np.einsum("eqaak->eqk", HU).reshape(-1, kU)
+                trV = trU if Vs is None else np.einsum("eqaak->eqk", HV).reshape(-1, kV)
+                if diagonal:
+                    out += lam * np.einsum("pk,pk->k", trU, w * trV)
+                else:
+                    out += lam * (trU.T @ (w * trV))
+                for a in range(3):
+                    for c in range(a, 3):
+                        eU = (0.5 * (HU[:, :, a, c] + HU[:, :, c, a])).reshape(-1, kU)
+                        eV = eU if Vs is None else (0.5 * (HV[:, :, a, c] + HV[:, :, c, a])).reshape(-1, kV)
+                        f = 2 * mu * (1.0 if a == c else 2.0)
+                        if diagonal:
+                            out += f * np.einsum("pk,pk->k", eU, w * eV)
+                        else:
+                            out += f * (eU.T @ (w * eV))
+        return out
+
     @staticmethod
     def _stress_of(H, lam, mu):
         eps = 0.5 * (H + np.swapaxes(H, -1, -2))
@@ -621,6 +664,10 @@ class SolidFamily(ElementFamily):
 
     def energy_kinds(self, u):
         return None
+
+    def strain_energy_gram(self, U, V=None, diagonal=False):
+        n = self.mesh.ndof
+        return self.mesh.energy_gram(U[:n], None if V is None else V[:n], self.E, self.nu, diagonal=diagonal)
 
     # -- fields
     def point_stress(self, u) -> np.ndarray:

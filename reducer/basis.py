@@ -22,11 +22,12 @@ import numpy as np
 
 from flexsid.errors import InputError
 from preprocess import loads
-from preprocess.eigen import Modes, check_direction, classify, solve_modes
-from preprocess.fe_model import DOF_U, DOF_V, DOF_W, FEModel
+from preprocess.eigen import Modes, check_direction, classify, sign_largest_translation, solve_modes
+from preprocess.fe_model import FEModel
 from preprocess.mode_kinds import KIND_SHARE, classify_spatial
 from preprocess.supports import make_support
 from preprocess.symmetry import projector
+from preprocess.strain_energy import stiffness_gram
 
 from .frames import SolverCache, check_frame_conditions, frame_support
 from .modeset import AXES, EigenGroup, ModeSet, StaticGroup, axes_of, check_model_fit
@@ -60,10 +61,7 @@ def _unit_mass(model: FEModel, X: np.ndarray) -> np.ndarray:
 
 
 def _sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
-    trans = (model.dof_kind == DOF_U) | (model.dof_kind == DOF_V) | (model.dof_kind == DOF_W)
-    Xt = np.where(trans[:, None], X, 0.0)
-    s = np.sign(Xt[np.argmax(np.abs(Xt), axis=0), np.arange(X.shape[1])])
-    return X * np.where(s == 0, 1.0, s)
+    return sign_largest_translation(model, X)
 
 
 def spatial_kinds(model: FEModel, X: np.ndarray, shares: dict | None = None) -> list[str]:
@@ -117,7 +115,7 @@ def _align_degenerate(model: FEModel, modes: Modes) -> Modes:
             changed = True
         j = k
     if changed:
-        modes.omega2 = np.einsum("ij,ij->j", X, model.K @ X)
+        modes.omega2 = stiffness_gram(model, X, diagonal=True)
         modes.kinds, modes.strain_energy_shares, _ = classify_spatial(model, X)
     return modes
 
@@ -343,7 +341,7 @@ def _orthonormal(G: np.ndarray, file: str | None = None) -> np.ndarray:
     return C
 
 
-def _ritz(X: np.ndarray, K, M, Gk: np.ndarray, Gm: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray, int]:
+def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray, int]:
     """(lam, V, dropped): Gk v = lam Gm v, V^T Gm V = I, computed in the energy metric N = Gk + s Gm
     so that shapes nearly dependent in mass (a static mode next to many eigenmodes) stay accurate:
     with Z N-orthonormal and Y = X Z, Y^T M Y w = mu Y^T (K + s M) Y w and lam = 1 / mu - s.
@@ -358,8 +356,8 @@ def _ritz(X: np.ndarray, K, M, Gk: np.ndarray, Gm: np.ndarray, s: float) -> tupl
 
     Z = _orthonormal(Gk + s * Gm)
     Y = X @ Z
-    Mz = Y.T @ (M @ Y)
-    Nz = Y.T @ (K @ Y) + s * Mz  # = I but for the round-off of forming Y; solved with it, not assumed
+    Mz = Y.T @ (model.M @ Y)
+    Nz = stiffness_gram(model, Y) + s * Mz  # = I but for the round-off of forming Y; solved with it, not assumed
     mu, W = eigh(0.5 * (Mz + Mz.T), 0.5 * (Nz + Nz.T))
     mu, W = mu[::-1], W[:, ::-1]  # largest mu = lowest frequency first
     ok = mu > MU_FLOOR * mu[0]
@@ -419,8 +417,8 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
     check_frame_conditions(model, fsup, X, names, ms.frame, file=ms.file)
 
     Gm = X.T @ (model.M @ X)
-    Gk = X.T @ (model.K @ X)
-    Gm, Gk = 0.5 * (Gm + Gm.T), 0.5 * (Gk + Gk.T)
+    Gk = stiffness_gram(model, X)  # from the strains where the family can (preprocess.strain_energy)
+    Gm = 0.5 * (Gm + Gm.T)
     s = _metric_shift(Gk, Gm, names, ms.file)
     keep = _independent(Gk + s * Gm)  # dependence judged by strain and kinetic energy together
     if len(keep) < X.shape[1]:
@@ -434,15 +432,14 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         types = [types[j] for j in keep]
         groups = [groups[j] for j in keep]
     if ms.orthonormalise == "ritz":
-        _, V, lost = _ritz(X, model.K, model.M, Gk, Gm, s)
+        _, V, lost = _ritz(X, model, Gk, Gm, s)
         if lost:
             _note(notes, f"dropped {lost} Ritz direction(s) of no kinetic energy above round-off (the shapes "
                          "span them only numerically)")
         Y = X @ V
         # once more on the new, well-conditioned vectors themselves: Me = I and Ke diagonal to round-off
         Y = Y @ _orthonormal(Y.T @ (model.M @ Y))
-        Kr = Y.T @ (model.K @ Y)
-        lam, W = np.linalg.eigh(0.5 * (Kr + Kr.T))
+        lam, W = np.linalg.eigh(stiffness_gram(model, Y))
         X = _sign_largest_translation(model, Y @ W)
         f = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
         kinds = _kinds(model, X)

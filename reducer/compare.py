@@ -25,6 +25,7 @@ from preprocess import loads
 from preprocess.eigen import classify, solve_modes
 from preprocess.fe_model import DOF_NAMES, DOF_U, DOF_V, FEModel
 from preprocess.statics import StaticSolver
+from preprocess.strain_energy import stiffness_gram
 from preprocess.supports import make_support, support_constraints
 from preprocess.symmetry import projector
 
@@ -125,8 +126,7 @@ def _ritz_modes(model: FEModel, X: np.ndarray, R: np.ndarray):
     w, V = np.linalg.eigh(G)
     keep = w > 1e-12 * w.max()
     B = X @ (V[:, keep] / np.sqrt(w[keep]))  # M-orthonormal basis of the span
-    Kb = B.T @ (model.K @ B)
-    lam, W = np.linalg.eigh(0.5 * (Kb + Kb.T))
+    lam, W = np.linalg.eigh(stiffness_gram(model, B))
     return lam, B @ W
 
 
@@ -583,14 +583,13 @@ def _errors(got: np.ndarray, want: np.ndarray) -> dict:
 def _static(model: FEModel, ref: _Reference, sup, X: np.ndarray, xs: np.ndarray) -> dict:
     sol = ref.solve(sup)
     solver = sol["solver"]
-    mg = ref.model_g
     fb = solver.balance(sol["f"][:, None])[:, 0]
     R = solver.system.rigid
     if R.shape[1]:
         # deformation relative to a frame with rigid modes (Buckens): the M-orthogonal part of the
         # shapes, as the FE reference (inertia relief) is; internal forces do not see the rigid part
         X = X - R @ (R.T @ (model.M @ X))
-    Kr = X.T @ (mg.K @ X)
+    Kr = stiffness_gram(model, X) + (X.T @ (ref.Kg @ X) if ref.Kg is not None else 0.0)
     q = sla.solve(0.5 * (Kr + Kr.T), X.T @ fb, assume_a="sym")
     u = X @ q
     Fn, Lb = _forces(model, u, xs)

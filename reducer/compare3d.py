@@ -34,6 +34,7 @@ from flexsid.console import progress
 from flexsid.errors import InputError
 from flexsid.sid import skew
 from preprocess.fe_model import FEModel
+from preprocess.strain_energy import stiffness_gram
 from preprocess.supports import end_nodes
 
 from .compare import Comparison, SetResult, _errors, checked_modesets, mac_matrix, ritz_results
@@ -199,7 +200,7 @@ def _static_3d(model: FEModel, ref: _Reference3D, sup, X: np.ndarray, xs) -> dic
     R = solver.system.rigid
     if R.shape[1]:  # deformation relative to a frame with rigid modes (Buckens), as the FE reference
         X = X - R @ (R.T @ (model.M @ X))
-    Kr = X.T @ (model.K @ X)
+    Kr = stiffness_gram(model, X)
     q = sla.solve(0.5 * (Kr + Kr.T), X.T @ fb, assume_a="sym")
     u = X @ q
     out = {"q": q, "nodes": _node_results(model, u, u_fe), "boundary": None,

@@ -21,6 +21,7 @@ import numpy as np
 
 from flexsid.sid import SIDNode, Taylor, skew
 from preprocess.fe_model import FEModel
+from preprocess.strain_energy import stiffness_gram
 
 from .fields import OE_MATRICES, ComponentMasses, component_masses, linear_field, position_field, rigid_fields_3d
 from .fields3d import SpatialComponentMasses, moment_loads, spatial_component_masses
@@ -82,7 +83,7 @@ def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | N
     Ct0 = MSe.T @ St
     Cr0 = MSe.T @ Sr
     Me = _sym(Se.T @ MSe)
-    Ke = _sym(Se.T @ (model.K @ Se))
+    Ke = stiffness_gram(model, Se)
     Mxx = _sym(Se.T @ (cm.Mxx @ Se))
     Myy = _sym(Se.T @ (cm.Myy @ Se))
     A = Se.T @ (cm.Mxy @ Se)  # A[k, l] = int Phi_k,x Phi_l,y dm
@@ -132,7 +133,7 @@ def mass_objects_3d(model: FEModel, Se: np.ndarray, origin, cm: SpatialComponent
     Ct0 = MSe.T @ St
     Cr0 = MSe.T @ Sr
     Me = _sym(Se.T @ MSe)
-    Ke = _sym(Se.T @ (model.K @ Se))
+    Ke = stiffness_gram(model, Se)
     A = {}
     for a in range(3):
         A[(a, a)] = _sym(Se.T @ (cm[(a, a)] @ Se))
