@@ -190,15 +190,20 @@ def check_direction(model: FEModel, direction: str, *, file: str | None = None, 
 SIGN_TIE = 1e-6  # translations within this share of a column's largest count as tied for its sign
 
 
-def sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
-    """X with each column's sign chosen so that its largest translation is positive; where several
+def translation_signs(model: FEModel, X: np.ndarray) -> np.ndarray:
+    """(k,) +-1: the sign that makes each column's largest translation positive; where several
     translations tie within SIGN_TIE (the two ends of an antisymmetric mode), the first DOF of them
     decides, so that round-off does not flip the sign."""
     trans = (model.dof_kind == DOF_U) | (model.dof_kind == DOF_V) | (model.dof_kind == DOF_W)
     a = np.abs(np.where(trans[:, None], X, 0.0))
     first = np.argmax(a >= (1.0 - SIGN_TIE) * a.max(axis=0), axis=0)
     sgn = np.sign(X[first, np.arange(X.shape[1])])
-    return X * np.where(sgn == 0, 1.0, sgn)
+    return np.where(sgn == 0, 1.0, sgn)
+
+
+def sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
+    """X with each column's sign by :func:`translation_signs`."""
+    return X * translation_signs(model, X)
 
 
 def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:

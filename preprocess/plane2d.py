@@ -950,19 +950,25 @@ class PlaneFamily(ElementFamily):
     def geometric_projections(self, U, Se) -> list:
         """[Se^T K_G(u_j) Se (nq, nq)] for the columns u_j of U (ndof, m), without assembling the
         padded (ndof, ndof) K_G: its uu and vv blocks are the one scalar matrix S (N, N), so
-        K_G Se = (S Se_x, S Se_y, 0 at the master DOFs), one CSR product of S with the (N, 2 nq)
-        view of Se's mesh rows in pairs; each entry the same sum as the CSR product with K_G (the
-        numbers of :meth:`geometric_stiffness` projected, bit for bit)."""
+        K_G Se = (S Se_x, S Se_y, 0 at the master DOFs). A compiled pass over the cells per load
+        (:func:`preprocess.strain_kernels.geometric_apply`: the stress at the quadrature points,
+        the cell's S_e and its product with Se's mesh rows in pairs), then one matrix product;
+        equal to the projection of :meth:`geometric_stiffness` to round-off."""
+        from .strain_kernels import geometric_apply
+
         Se = np.asarray(Se, dtype=float)
         N, nq = self.N, Se.shape[1]
-        pairs = np.ascontiguousarray(Se[: 2 * N]).reshape(N, 2 * nq)  # row s: (Se[2 s], Se[2 s + 1]), no copy
-        Y = np.zeros((Se.shape[0], nq))
+        space = self.space
+        Gx, Gy = space.grads()
+        ed = np.ascontiguousarray(space.element_dofs)
+        w = np.ascontiguousarray(self.t * space.basis.dx)
+        pairs = np.ascontiguousarray(Se[: 2 * N]).reshape(N, 2 * nq)  # row s: (Se[2 s], Se[2 s + 1])
+        Y = np.empty((N, 2 * nq))
         out = []
         for j in range(U.shape[1]):  # loads
-            sxx, sxy, syy = self._stress(U[:, j])
-            S = self.space.geometric_scalar(sxx, sxy, syy, self.t)
-            Y[: 2 * N] = (S @ pairs).reshape(2 * N, nq)  # (S Se_x, S Se_y) interleaved: K_G Se's mesh rows
-            out.append(Se.T @ Y)
+            u = np.ascontiguousarray(U[: 2 * N, j], dtype=float)
+            geometric_apply(u, ed, Gx, Gy, w, self.lam, self.mu, pairs, Y)  # (S Se_x, S Se_y) per point
+            out.append(pairs.reshape(2 * N, nq).T @ Y.reshape(2 * N, nq))  # = Se^T K_G Se (masters: no K_G)
         return out
 
     def line_load(self, direction, q):

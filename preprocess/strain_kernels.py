@@ -1,9 +1,11 @@
-"""Compiled (numba) strains of plane-stress fields at the quadrature points, for
-:meth:`preprocess.plane2d.PlaneSpace.energy_gram`.
+"""Compiled (numba) plane-stress kernels over the cells of a :class:`preprocess.plane2d.PlaneSpace`.
 
-One pass over the cells writes the strains (exx, eyy, gxy) [1 per unit amplitude] of k fields
-and, weighted by t dA and the plane-stress moduli, their stresses, as (3, cells x nq, k) blocks:
-the energy Gram U^T K U is then one matrix product of the two blocks.
+- :func:`plane_strains`, :func:`plane_stresses`: the strains (exx, eyy, gxy) [1 per unit
+  amplitude] of k fields at the quadrature points and, weighted by t dA and the plane-stress
+  moduli, their stresses, as (3, cells x nq, k) blocks: the energy Gram U^T K U is one matrix
+  product of the two (:meth:`PlaneSpace.energy_gram`).
+- :func:`geometric_apply`: S P for the scalar block S of K_G of one displacement's plane stress
+  and a block P of scalar fields, without assembling S (:meth:`PlaneFamily.geometric_projections`).
 """
 
 from __future__ import annotations
@@ -52,6 +54,59 @@ def plane_stresses(E, w, lam, mu, out):
             out[0, p, c] = wp * (a * exx + lam * eyy)
             out[1, p, c] = wp * (lam * exx + a * eyy)
             out[2, p, c] = wp * (mu * E[2, p, c])
+
+
+@njit(cache=True)
+def geometric_apply(u, ed, Gx, Gy, w, lam, mu, P, Y):
+    """Y = S P: S (N, N) = sum over cells of t int sigma_ab dphi_i/dx_a dphi_j/dx_b dA, the scalar
+    block of K_G for the plane stress of the mesh displacement u (>= 2N,) [m]; P, Y (N, m).
+
+    ed (nb, nel) the cells' scalar DOFs, Gx, Gy (nel, nb, nq) [1/m] the shape gradients, w (nel, nq)
+    = t dA [m^3] the quadrature weights, lam, mu [Pa] the plane-stress Lame constants."""
+    nb = ed.shape[0]
+    nel = ed.shape[1]
+    nq = Gx.shape[2]
+    m = P.shape[1]
+    a = lam + 2.0 * mu
+    Y[:] = 0.0
+    Se = np.empty((nb, nb))
+    sxx = np.empty(nq)
+    syy = np.empty(nq)
+    sxy = np.empty(nq)
+    for e in range(nel):
+        for q in range(nq):
+            exx = 0.0
+            eyy = 0.0
+            gxy = 0.0
+            for j in range(nb):
+                r = 2 * ed[j, e]
+                gx = Gx[e, j, q]
+                gy = Gy[e, j, q]
+                exx += gx * u[r]
+                eyy += gy * u[r + 1]
+                gxy += gy * u[r] + gx * u[r + 1]
+            wq = w[e, q]
+            sxx[q] = wq * (a * exx + lam * eyy)
+            syy[q] = wq * (lam * exx + a * eyy)
+            sxy[q] = wq * (mu * gxy)
+        for i in range(nb):
+            for j in range(i, nb):
+                v = 0.0
+                for q in range(nq):
+                    gxi = Gx[e, i, q]
+                    gyi = Gy[e, i, q]
+                    gxj = Gx[e, j, q]
+                    gyj = Gy[e, j, q]
+                    v += sxx[q] * gxi * gxj + syy[q] * gyi * gyj + sxy[q] * (gxi * gyj + gyi * gxj)
+                Se[i, j] = v
+                Se[j, i] = v
+        for i in range(nb):
+            ri = ed[i, e]
+            for j in range(nb):
+                v = Se[i, j]
+                rj = ed[j, e]
+                for c in range(m):
+                    Y[ri, c] += v * P[rj, c]
 
 
 def strain_buffers(rows: int, k: int) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,7 @@ import numpy as np
 
 from flexsid.errors import InputError
 from preprocess import loads
-from preprocess.eigen import Modes, check_direction, classify, sign_largest_translation, solve_modes
+from preprocess.eigen import Modes, check_direction, classify, sign_largest_translation, solve_modes, translation_signs
 from preprocess.fe_model import FEModel
 from preprocess.mode_kinds import KIND_SHARE, classify_spatial
 from preprocess.supports import make_support
@@ -50,14 +50,11 @@ class Basis:
     types: list[str]  # eigen | static | ritz
     groups: list[str]
     notes: list[str] = field(default_factory=list)
+    stiffness: np.ndarray | None = None  # shapes^T K shapes (n, n) [N m per unit q^2], from the strains
 
     @property
     def count(self) -> int:
         return self.shapes.shape[1]
-
-
-def _unit_mass(model: FEModel, X: np.ndarray) -> np.ndarray:
-    return X / np.sqrt(np.einsum("ij,ij->j", X, model.M @ X))
 
 
 def _sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
@@ -412,11 +409,14 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         names += nm
         types += ["static"] * U.shape[1]
         groups += [g.name] * U.shape[1]
-    X = _unit_mass(model, np.column_stack(cols))
+    X = np.column_stack(cols)
+    MX = model.M @ X
+    scale = 1.0 / np.sqrt(np.einsum("ij,ij->j", X, MX))  # unit modal mass
+    X, MX = X * scale, MX * scale
     fsup = frame_support(model, ms.frame, ms.root, ms.tip)
     check_frame_conditions(model, fsup, X, names, ms.frame, file=ms.file)
 
-    Gm = X.T @ (model.M @ X)
+    Gm = X.T @ MX
     Gk = stiffness_gram(model, X)  # from the strains where the family can (preprocess.strain_energy)
     Gm = 0.5 * (Gm + Gm.T)
     s = _metric_shift(Gk, Gm, names, ms.file)
@@ -439,8 +439,12 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         Y = X @ V
         # once more on the new, well-conditioned vectors themselves: Me = I and Ke diagonal to round-off
         Y = Y @ _orthonormal(Y.T @ (model.M @ Y))
-        lam, W = np.linalg.eigh(stiffness_gram(model, Y))
-        X = _sign_largest_translation(model, Y @ W)
+        Kr = stiffness_gram(model, Y)
+        lam, W = np.linalg.eigh(Kr)
+        X = Y @ W
+        sg = translation_signs(model, X)
+        X, W = X * sg, W * sg
+        stiffness = W.T @ Kr @ W  # = diag(lam) to round-off
         f = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
         kinds = _kinds(model, X)
         names = [f"ritz {kinds[j]} {j + 1}, {f[j]:.6g} Hz" for j in range(X.shape[1])]
@@ -448,13 +452,15 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         groups = ["ritz"] * X.shape[1]
     else:
         cond = np.linalg.cond(Gm)
+        stiffness = Gk
         if ms.orthonormalise == "gram-schmidt":
-            X = X @ _orthonormal(Gm, ms.file)
+            C = _orthonormal(Gm, ms.file)
+            X, stiffness = X @ C, C.T @ Gk @ C
             names = [n + ", orthonormalised" for n in names]
         if cond > ILL_CONDITIONED:
             _note(notes, f"the shapes are nearly dependent in mass (condition number of Me {cond:.2g}); "
                          "orthonormalise = true gives a well-conditioned Ritz basis of the same span")
-    return Basis(X, names, _kinds(model, X), types, groups, notes)
+    return Basis(X, names, _kinds(model, X), types, groups, notes, 0.5 * (stiffness + stiffness.T))
 
 
 def _kinds(model: FEModel, X: np.ndarray) -> list[str]:

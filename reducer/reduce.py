@@ -258,7 +258,7 @@ def reduce(model: FEModel, modeset: ModeSet | str | Path, *, fields: bool = True
     G, _ = stiffening_projections(model, cache.solver(fsup), Se, loads)
     labels = list(model.named_nodes)
     geo = geometric_terms(loads, G, nq, labels)
-    mo = mass_objects(model, Se, origin, component_masses(model))
+    mo = mass_objects(model, Se, origin, component_masses(model), Ke=basis.stiffness)
     orth = ms.orthonormalise is not None
     ritz = ms.orthonormalise == "ritz"
     if orth and _near(mo["Me"], np.eye(nq)):  # orthonormalised: set round-off away (Me = I exactly)

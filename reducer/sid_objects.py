@@ -43,13 +43,16 @@ def moment_fields(model: FEModel, origin) -> dict[tuple[int, int], np.ndarray]:
     return out
 
 
-def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | None = None) -> dict:
+def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | None = None,
+                 Ke: np.ndarray | None = None) -> dict:
     """The mass-type SID data: arrays keyed by object name (M0 and mass parts of M1), and ``A``
     (3, 3, nq, nq), A[a, b, k, l] = int Phi_k,a Phi_l,b dm (the side group ``inertia``).
 
-    Planar models below; spatial ones (``model.dim == 3``, origin (3,)) in :func:`mass_objects_3d`."""
+    Planar models below; spatial ones (``model.dim == 3``, origin (3,)) in :func:`mass_objects_3d`.
+    ``Ke``: Se^T K Se where the caller has it (:attr:`reducer.basis.Basis.stiffness`); else made
+    here (:func:`preprocess.strain_energy.stiffness_gram`)."""
     if model.dim == 3:
-        return mass_objects_3d(model, Se, origin, cm)
+        return mass_objects_3d(model, Se, origin, cm, Ke)
     nq = Se.shape[1]
     M = model.M
     cm = cm or component_masses(model)
@@ -83,7 +86,7 @@ def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | N
     Ct0 = MSe.T @ St
     Cr0 = MSe.T @ Sr
     Me = _sym(Se.T @ MSe)
-    Ke = stiffness_gram(model, Se)
+    Ke = stiffness_gram(model, Se) if Ke is None else np.asarray(Ke, dtype=float)
     Mxx = _sym(Se.T @ (cm.Mxx @ Se))
     Myy = _sym(Se.T @ (cm.Myy @ Se))
     A = Se.T @ (cm.Mxy @ Se)  # A[k, l] = int Phi_k,x Phi_l,y dm
@@ -103,7 +106,8 @@ def mass_objects(model: FEModel, Se: np.ndarray, origin, cm: ComponentMasses | N
             "Cr1": Cr1, "Me": Me, "Ke": Ke, "Gr": Gr, "Ge": Ge, "Oe0": Oe0, "Oe1": Oe1, "A": A2}
 
 
-def mass_objects_3d(model: FEModel, Se: np.ndarray, origin, cm: SpatialComponentMasses | None = None) -> dict:
+def mass_objects_3d(model: FEModel, Se: np.ndarray, origin, cm: SpatialComponentMasses | None = None,
+                    Ke: np.ndarray | None = None) -> dict:
     """The mass-type SID data of a spatial body (same keys and shapes as :func:`mass_objects`).
 
     J0 = Sr^T M Sr (with the section's torsional and rotary inertia where the model has it);
@@ -133,7 +137,7 @@ def mass_objects_3d(model: FEModel, Se: np.ndarray, origin, cm: SpatialComponent
     Ct0 = MSe.T @ St
     Cr0 = MSe.T @ Sr
     Me = _sym(Se.T @ MSe)
-    Ke = stiffness_gram(model, Se)
+    Ke = stiffness_gram(model, Se) if Ke is None else np.asarray(Ke, dtype=float)
     A = {}
     for a in range(3):
         A[(a, a)] = _sym(Se.T @ (cm[(a, a)] @ Se))

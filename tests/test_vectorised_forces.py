@@ -1,9 +1,9 @@
 """The vectorised plane2d section cuts, K_G projections and scalar assembly against the loops and
 the scipy assembly they replaced (preprocess/plane2d.py, reducer/frames.py, reducer/stress.py).
 
-The vectorised code makes the same floating-point operations in the same order as the reference
-below (kept here as it was in preprocess/plane2d.py), so the numbers must agree bit for bit: the
-golden SID hashes (tests/test_golden.py) depend on it. A tip-loaded cantilever checks the cut's
+The vectorised cuts make the same floating-point operations in the same order as the reference
+below (kept here as it was in preprocess/plane2d.py), so those numbers must agree bit for bit; the
+compiled K_G projections sum in their own order and agree to round-off. A tip-loaded cantilever checks the cut's
 physics against statics (the nodal cut is in equilibrium with the load to round-off).
 """
 
@@ -111,20 +111,25 @@ def test_geometric_projections_equal_the_assembled_product(model):
     U, Se = rng.standard_normal((model.ndof, 2)), rng.standard_normal((model.ndof, 6))
     got = model.fe.geometric_projections(U, Se)
     for j in range(2):
-        want = Se.T @ (model.geometric_stiffness(u=U[:, j]) @ Se)
-        assert np.array_equal(got[j], want)
+        KG = model.geometric_stiffness(u=U[:, j])
+        want = Se.T @ (KG @ Se)
+        bound = 1e-12 * (abs(Se).T @ (abs(KG) @ abs(Se)))  # round-off of sums in another order
+        assert np.all(np.abs(got[j] - want) <= bound)
 
 
 def test_stiffening_projections_take_the_family_path_unchanged(model, monkeypatch):
     """reducer.frames.stiffening_projections gives the same G with and without the family's
-    projection (the generic path assembles K_G per load)."""
+    projection (the generic path assembles K_G per load), to round-off."""
     solver = StaticSolver(model, make_support(model, "cantilever"))
     loads = stiffening_loads(model, frame_origin(model, "root"))
     Se = _fields(model, 4, seed=8)
     fast, _ = stiffening_projections(model, solver, Se, loads)
     monkeypatch.setattr(model.fe, "geometric_projections", None, raising=False)  # frames: no family path
     slow, _ = stiffening_projections(model, solver, Se, loads)
-    assert all(np.array_equal(a, b) for a, b in zip(fast, slow))
+    # the two paths form the strains of the static solutions in other orders: a slender strip's
+    # strains lose about eps (L / h) (L / h_e) of |u| / h_e (here 1e-12 to 1e-11 of G's largest entry)
+    for a, b in zip(fast, slow):
+        assert np.abs(a - b).max() <= 1e-10 * max(np.abs(b).max(), 1e-300)
 
 
 def test_scalar_assembly_equals_scipy_coo_conversion_bit_for_bit(model):
