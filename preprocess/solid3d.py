@@ -698,6 +698,33 @@ class SolidFamily(ElementFamily):
             stress = [s[0] for s in self.gauss_stress(np.asarray(u, float).reshape(-1)[:, None])]
         return _pad(self.mesh.geometric_stiffness(stress), self.ndof)
 
+    def geometric_projections(self, U, Se) -> list:
+        """[Se^T K_G(u_j) Se (nq, nq)] for the columns u_j of U (ndof, m), without assembling K_G:
+        K_G = S x I3 on the point DOFs, so K_G Se's point rows are S P with P the (npoints, 3 nq)
+        view of Se's point rows; a compiled pass over the cells per load
+        (:func:`preprocess.strain_kernels.solid_geometric_apply`), the cells' geometry made once
+        for all loads. Equal to the projection of :meth:`geometric_stiffness` to round-off."""
+        from .strain_kernels import solid_geometric_apply
+
+        mesh = self.mesh
+        lam, mu = lame(self.E, self.nu)
+        Se = np.asarray(Se, dtype=float)
+        npts, nq = mesh.npoints, Se.shape[1]
+        P = np.ascontiguousarray(Se[: mesh.ndof]).reshape(npts, 3 * nq)
+        geo = []
+        for b, conn in mesh._chunks():
+            _, G, dV = cell_geometry(b.cell, mesh.points[conn], b.cell.stiffness_rule)
+            geo.append((np.ascontiguousarray(conn), np.ascontiguousarray(G), np.ascontiguousarray(dV)))
+        Y = np.empty((npts, 3 * nq))
+        out = []
+        for j in range(U.shape[1]):
+            u = np.ascontiguousarray(np.asarray(U[: mesh.ndof, j], dtype=float).reshape(npts, 3))
+            Y[:] = 0.0
+            for conn, G, dV in geo:
+                solid_geometric_apply(u, conn, G, dV, lam, mu, P, Y)
+            out.append(P.reshape(3 * npts, nq).T @ Y.reshape(3 * npts, nq))
+        return out
+
     def body_load(self, model, a0, B, origin) -> np.ndarray:
         f = np.zeros(self.ndof)
         f[: self.mesh.ndof] = self.mesh.body_load(self.rho, a0, B, origin)

@@ -6,6 +6,8 @@
   product of the two (:meth:`PlaneSpace.energy_gram`).
 - :func:`geometric_apply`: S P for the scalar block S of K_G of one displacement's plane stress
   and a block P of scalar fields, without assembling S (:meth:`PlaneFamily.geometric_projections`).
+- :func:`solid_geometric_apply`: the same for a block of 3D solid cells and the stress of linear
+  elasticity (:meth:`preprocess.solid3d.SolidFamily.geometric_projections`).
 """
 
 from __future__ import annotations
@@ -105,6 +107,73 @@ def geometric_apply(u, ed, Gx, Gy, w, lam, mu, P, Y):
             for j in range(nb):
                 v = Se[i, j]
                 rj = ed[j, e]
+                for c in range(m):
+                    Y[ri, c] += v * P[rj, c]
+
+
+@njit(cache=True)
+def solid_geometric_apply(u, conn, G, dV, lam, mu, P, Y):
+    """Y += S P for the cells ``conn`` (e, n) of one block: S = sum over them of int sigma_cd
+    dN_i/dx_c dN_j/dx_d dV, the scalar block of K_G (K_G = S x I3) of the stress of linear
+    elasticity of the point displacements u (npoints, 3) [m]; P, Y (npoints, m).
+
+    G (e, q, n, 3) [1/m] the shape gradients and dV (e, q) [m^3] the weights of the stiffness rule,
+    lam, mu [Pa] the Lame constants."""
+    ne = conn.shape[0]
+    n = conn.shape[1]
+    nq = G.shape[1]
+    m = P.shape[1]
+    Se = np.empty((n, n))
+    t = np.empty((n, 3))
+    sig = np.empty((3, 3))
+    for e in range(ne):
+        Se[:] = 0.0
+        for q in range(nq):
+            h00 = 0.0
+            h01 = 0.0
+            h02 = 0.0
+            h10 = 0.0
+            h11 = 0.0
+            h12 = 0.0
+            h20 = 0.0
+            h21 = 0.0
+            h22 = 0.0
+            for i in range(n):
+                r = conn[e, i]
+                g0 = G[e, q, i, 0]
+                g1 = G[e, q, i, 1]
+                g2 = G[e, q, i, 2]
+                u0 = u[r, 0]
+                u1 = u[r, 1]
+                u2 = u[r, 2]
+                h00 += u0 * g0
+                h01 += u0 * g1
+                h02 += u0 * g2
+                h10 += u1 * g0
+                h11 += u1 * g1
+                h12 += u1 * g2
+                h20 += u2 * g0
+                h21 += u2 * g1
+                h22 += u2 * g2
+            w = dV[e, q]
+            tr = lam * (h00 + h11 + h22)
+            sig[0, 0] = w * (tr + 2.0 * mu * h00)
+            sig[1, 1] = w * (tr + 2.0 * mu * h11)
+            sig[2, 2] = w * (tr + 2.0 * mu * h22)
+            sig[0, 1] = sig[1, 0] = w * mu * (h01 + h10)
+            sig[0, 2] = sig[2, 0] = w * mu * (h02 + h20)
+            sig[1, 2] = sig[2, 1] = w * mu * (h12 + h21)
+            for i in range(n):
+                for d in range(3):
+                    t[i, d] = G[e, q, i, 0] * sig[0, d] + G[e, q, i, 1] * sig[1, d] + G[e, q, i, 2] * sig[2, d]
+            for i in range(n):
+                for j in range(i, n):
+                    Se[i, j] += t[i, 0] * G[e, q, j, 0] + t[i, 1] * G[e, q, j, 1] + t[i, 2] * G[e, q, j, 2]
+        for i in range(n):
+            ri = conn[e, i]
+            for j in range(n):
+                v = Se[i, j] if j >= i else Se[j, i]
+                rj = conn[e, j]
                 for c in range(m):
                     Y[ri, c] += v * P[rj, c]
 

@@ -458,3 +458,17 @@ def test_unused_points_dropped_and_vtk_wedges_converted(tmp_path):
     assert model.fe.mesh.npoints == len(m.points)
     assert model.meta.get("wedge_order") == "converted from VTK's orientation"
     assert model.mass == pytest.approx(RHO * 0.01, rel=1e-12)
+
+
+@pytest.mark.parametrize("cell", CELLS)
+def test_geometric_projections_equal_the_assembled_product(cell):
+    """SolidFamily.geometric_projections (compiled, no K_G assembled) = Se^T K_G(u) Se of
+    geometric_stiffness(u), to round-off (1e-12 of |Se|^T |K_G| |Se|: sums in another order)."""
+    model = model_of(cell, nx=4, jitter=0.15)
+    rng = np.random.default_rng(9)
+    U, Se = rng.standard_normal((model.ndof, 2)), rng.standard_normal((model.ndof, 4))
+    got = model.fe.geometric_projections(U, Se)
+    for j in range(2):
+        KG = model.geometric_stiffness(u=U[:, j])
+        bound = 1e-12 * (abs(Se).T @ (abs(KG) @ abs(Se)))
+        assert np.all(np.abs(got[j] - Se.T @ (KG @ Se)) <= bound)
