@@ -245,9 +245,10 @@ axis = "*"
 
 
 # peak memory of the complete SID / the stiffness factor's estimate (preprocess.factor_memory),
-# measured at 3e4 DOFs: hex20 2.48, tet10 2.83 (two factorisations are alive in the reduction: the
-# eigen solve's and the clamped statics'; plus K, M, K_G and the shapes)
-SID_FACTOR_MULTIPLE = 2.9
+# measured at 3e4 DOFs: hex20 2.48-2.64, tet10 2.83-2.91 (one factorisation, shared by the eigen
+# solve and the statics; SuperLU's working memory while it factorises, K, M, their constrained
+# copies and the process's own 0.25-0.3 GB)
+SID_FACTOR_MULTIPLE = 3.0
 
 
 def solid_refusal(solid: str, target: float) -> str | None:
