@@ -176,8 +176,3 @@ def solid_geometric_apply(u, conn, G, dV, lam, mu, P, Y):
                 rj = conn[e, j]
                 for c in range(m):
                     Y[ri, c] += v * P[rj, c]
-
-
-def strain_buffers(rows: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Two (3, rows, k) buffers for :func:`plane_strains` and :func:`plane_stresses`."""
-    return np.empty((3, rows, k)), np.empty((3, rows, k))

@@ -25,9 +25,9 @@ from preprocess import loads
 from preprocess.eigen import Modes, check_direction, classify, sign_largest_translation, solve_modes, translation_signs
 from preprocess.fe_model import FEModel
 from preprocess.mode_kinds import KIND_SHARE, classify_spatial
+from preprocess.strain_energy import stiffness_gram
 from preprocess.supports import make_support
 from preprocess.symmetry import projector
-from preprocess.strain_energy import stiffness_gram
 
 from .frames import SolverCache, check_frame_conditions, frame_support
 from .modeset import AXES, EigenGroup, ModeSet, StaticGroup, axes_of, check_model_fit
@@ -55,10 +55,6 @@ class Basis:
     @property
     def count(self) -> int:
         return self.shapes.shape[1]
-
-
-def _sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
-    return sign_largest_translation(model, X)
 
 
 def spatial_kinds(model: FEModel, X: np.ndarray, shares: dict | None = None) -> list[str]:
@@ -108,7 +104,7 @@ def _align_degenerate(model: FEModel, modes: Modes) -> Modes:
                 for b in range(a + 1, n):
                     B[a, b] = B[b, a] = 0.5 * (model.fe.energy_kinds(C[:, a] + C[:, b])["bending_y"] - e[a] - e[b])
             _, W = np.linalg.eigh(B)
-            X[:, j:k] = _sign_largest_translation(model, C @ W[:, ::-1])  # most bending_y first
+            X[:, j:k] = sign_largest_translation(model, C @ W[:, ::-1])  # most bending_y first
             changed = True
         j = k
     if changed:
