@@ -15,6 +15,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from .congruence import congruence
+
 
 @dataclass
 class Reduction:
@@ -30,13 +32,16 @@ class Reduction:
         return self.T.shape[1]
 
     def reduce_matrix(self, A: sp.spmatrix) -> sp.csr_matrix:
-        """T^T A T, sparse."""
+        """T^T A T, sparse (a real A: one compiled pass, :func:`preprocess.congruence.congruence`,
+        equal to scipy's two sparse products to the bit)."""
         if self.dependent.size == 0:
             return sp.csr_matrix(A)
         if self._is_selection:
             idx = self.independent
             return sp.csr_matrix(A)[idx][:, idx].tocsr()
         T = self.T
+        if np.issubdtype(A.dtype, np.floating) or np.issubdtype(A.dtype, np.integer):
+            return congruence(T, A)
         return (T.T @ sp.csr_matrix(A) @ T).tocsr()
 
     def reduce_vector(self, f: np.ndarray) -> np.ndarray:
