@@ -19,6 +19,7 @@ from skfem.quadrature import get_quadrature
 
 from flexsid.errors import InputError
 
+from .assembly_kernels import interleave_blocks, sum_planned
 from .constraints import stack
 from .family import ElementFamily, register_family
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel, Material, NamedNode, Section
@@ -233,11 +234,9 @@ class PlaneSpace:
         """Sum element matrices (nel, nb, nb) into an (N, N) CSR matrix of the scalar pattern
         (:meth:`_scatter`: the numbers scipy's COO conversion gives, bit for bit, without its sort)."""
         order, start, size, indptr, indices = self._scatter()
-        v = np.asarray(local, dtype=float).ravel()
-        data = v[order[start]]
-        for r in range(1, int(size.max(initial=1))):  # duplicates, left to right
-            sel = np.flatnonzero(size > r)
-            data[sel] += v[order[start[sel] + r]]
+        v = np.ascontiguousarray(local, dtype=float).ravel()
+        data = np.empty(start.size)
+        sum_planned(v, order, start, size, data)  # duplicates summed left to right
         A = sp.csr_matrix((data, indices.copy(), indptr.copy()), shape=(self.N, self.N))
         A.has_sorted_indices = True
         A.has_canonical_format = True
@@ -250,27 +249,16 @@ class PlaneSpace:
         scalar CSR matrices from :meth:`scalar_csr` (same pattern) or None for zero blocks."""
         indptr, indices = self._pattern
         N = self.N
-        rlen = np.diff(indptr)
-        nnz = indices.size
-        row = np.repeat(np.arange(N), rlen)
-        k = np.arange(nnz) - indptr[row]
         blocks = [[uu, uv], [vu, vv]]
-        na = [sum(b is not None for b in blocks[a]) for a in (0, 1)]
-        lens = np.column_stack([rlen * na[0], rlen * na[1]]).ravel()
-        out_ptr = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
-        out_ind = np.empty(out_ptr[-1], dtype=np.int32 if 2 * N < 2**31 else np.int64)
-        out_dat = np.empty(out_ptr[-1])
-        for a in (0, 1):
-            start = out_ptr[2 * row + a]
-            slot = 0
-            for b in (0, 1):
-                blk = blocks[a][b]
-                if blk is None:
-                    continue
-                pos = start + k * na[a] + slot
-                out_ind[pos] = 2 * indices + b
-                out_dat[pos] = blk.data
-                slot += 1
+        has = np.array([[b is not None for b in row] for row in blocks])
+        total = int(has.sum()) * indices.size
+        idx = np.int32 if max(2 * N, total) < 2**31 else np.int64
+        out_ptr = np.empty(2 * N + 1, dtype=idx)
+        out_ind = np.empty(total, dtype=idx)
+        out_dat = np.empty(total)
+        none = np.empty(0)
+        d = [[none if b is None else b.data for b in row] for row in blocks]
+        interleave_blocks(indptr, indices, d[0][0], d[0][1], d[1][0], d[1][1], has, out_ptr, out_ind, out_dat)
         return sp.csr_matrix((out_dat, out_ind, out_ptr), shape=(2 * N, 2 * N))
 
     # -- physics -------------------------------------------------------------------------------
@@ -354,18 +342,20 @@ class PlaneSpace:
             Out-of-plane thickness t [m].
         """
         Gx, Gy = self.grads()
-        Gx, Gy = Gx[elements], Gy[elements]
-        ed = self.element_dofs[:, elements]  # (nb, ne)
-        ux, uy = U[2 * ed], U[2 * ed + 1]  # (nb, ne, k)
-        exx = np.einsum("jek,ejq->eqk", ux, Gx)
-        eyy = np.einsum("jek,ejq->eqk", uy, Gy)
-        gxy = np.einsum("jek,ejq->eqk", ux, Gy) + np.einsum("jek,ejq->eqk", uy, Gx)
+        Gx, Gy = Gx[elements], Gy[elements]  # (ne, nb, nq)
+        ed = self.element_dofs[:, elements].T  # (ne, nb)
+        ux, uy = U[2 * ed], U[2 * ed + 1]  # (ne, nb, k)
+        GxT, GyT = Gx.transpose(0, 2, 1), Gy.transpose(0, 2, 1)  # (ne, nq, nb)
+        # batched matrix products per cell (BLAS), each cell's numbers independent of the batch
+        exx = GxT @ ux
+        eyy = GyT @ uy
+        gxy = GyT @ ux + GxT @ uy
         w = thickness * self.basis.dx[elements][:, :, None]  # (ne, nq, 1)
         s_xx, s_yy, _ = plane_stress(exx, eyy, gxy, lam, mu)
-        sxx, syy, sxy = w * s_xx, w * s_yy, w * mu * gxy  # (w mu) gxy: the order the golden numbers keep
-        fx = np.einsum("ejq,eqk->jek", Gx, sxx) + np.einsum("ejq,eqk->jek", Gy, sxy)
-        fy = np.einsum("ejq,eqk->jek", Gx, sxy) + np.einsum("ejq,eqk->jek", Gy, syy)
-        return fx, fy
+        sxx, syy, sxy = w * s_xx, w * s_yy, w * mu * gxy
+        fx = Gx @ sxx + Gy @ sxy  # (ne, nb, k)
+        fy = Gx @ sxy + Gy @ syy
+        return fx.transpose(1, 0, 2), fy.transpose(1, 0, 2)
 
     def geometric_scalar(self, sxx, sxy, syy, thickness: float) -> sp.csr_matrix:
         """The scalar block S (N, N) = t int sigma0_ij dphi/dx_i dphi/dx_j dA of K_G for the initial

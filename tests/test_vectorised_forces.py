@@ -143,6 +143,27 @@ def test_scalar_assembly_equals_scipy_coo_conversion_bit_for_bit(model):
     assert a.data.tobytes() == b.data.tobytes()
 
 
+@pytest.mark.parametrize("present", [(True, True, True, True), (True, False, False, True)])
+def test_interleaved_blocks_equal_the_permuted_block_matrix(model, present):
+    """PlaneSpace.interleave (compiled copies) against scipy: the block matrix [[uu, uv], [vu, vv]]
+    with rows and columns permuted to (u_0, v_0, u_1, v_1, ...): same pattern and values exactly."""
+    space = model.fe.space
+    nel, nb = space.element_dofs.shape[1], space.element_dofs.shape[0]
+    rng = np.random.default_rng(7)
+    blocks = [space.scalar_csr(rng.standard_normal((nel, nb, nb))) if p else None for p in present]
+    got = space.interleave(*blocks)
+    N = space.N
+    zero = sp.csr_matrix((N, N))
+    ref = sp.bmat([[blocks[0], blocks[1] if blocks[1] is not None else zero],
+                   [blocks[2] if blocks[2] is not None else zero, blocks[3]]], format="csr")
+    perm = np.empty(2 * N, dtype=int)
+    perm[0::2], perm[1::2] = np.arange(N), N + np.arange(N)
+    ref = ref[perm][:, perm].tocsr()
+    ref.sort_indices()
+    assert np.array_equal(got.indptr, ref.indptr) and np.array_equal(got.indices, ref.indices)
+    assert np.array_equal(got.data, ref.data)
+
+
 def test_nodal_cut_of_a_tip_loaded_cantilever_is_statics():
     """Unit tip force y at x = L on the clamped stocky strip: N = 0, Q = 1 N and M = (L - x) N m at
     every inner element boundary (free body of the part x+ of the cut; the paper's convention
