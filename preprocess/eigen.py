@@ -20,6 +20,7 @@ from flexsid.errors import InputError, NumericalError
 
 from .block_eigen import block_shift_invert
 from .fe_model import DOF_U, DOF_V, DOF_W, FEModel
+from .mode_kernels import first_largest_rows
 from .strain_energy import stiffness_gram
 from .supports import ConstrainedSystem, Support, constrain, make_support
 from .symmetry import projector
@@ -155,14 +156,15 @@ def kind_rule(scheme: str) -> str:
             "else mixed")
 
 
-def classify(model: FEModel, X: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """Mode kinds from the share of kinetic energy in x against y and theta, and that share.
+def classify(model: FEModel, X: np.ndarray, MX: np.ndarray | None = None) -> tuple[list[str], np.ndarray]:
+    """Mode kinds from the share of kinetic energy in x against y and theta, and that share
+    (``MX``: M X where the caller has it).
 
     On a beam along x (:func:`beam_check`): axial (share > 0.8), bending (< 0.4), else other.
     Elsewhere the beam words would claim what the body is not: x-dominant (> 0.8), y-dominant
     (< 0.2), else mixed.
     """
-    MX = model.M @ X
+    MX = model.M @ X if MX is None else MX
     e = X * MX
     ex = e[model.dof_kind == DOF_U].sum(axis=0)
     ey = e[model.dof_kind != DOF_U].sum(axis=0)  # planar: v and theta; spatial: every other DOF
@@ -195,8 +197,10 @@ def translation_signs(model: FEModel, X: np.ndarray) -> np.ndarray:
     translations tie within SIGN_TIE (the two ends of an antisymmetric mode), the first DOF of them
     decides, so that round-off does not flip the sign."""
     trans = (model.dof_kind == DOF_U) | (model.dof_kind == DOF_V) | (model.dof_kind == DOF_W)
-    a = np.abs(np.where(trans[:, None], X, 0.0))
-    first = np.argmax(a >= (1.0 - SIGN_TIE) * a.max(axis=0), axis=0)
+    X = np.asarray(X, dtype=float)
+    if X.ndim != 2 or X.shape[1] == 0:
+        return np.ones(X.shape[1] if X.ndim == 2 else 0)
+    first = first_largest_rows(X, trans, SIGN_TIE)  # one compiled pass, no (n, k) temporaries
     sgn = np.sign(X[first, np.arange(X.shape[1])])
     return np.where(sgn == 0, 1.0, sgn)
 
@@ -207,7 +211,16 @@ def sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
 
 
 def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
-    return sign_largest_translation(model, X / np.sqrt(np.einsum("ij,ij->j", X, model.M @ X)))
+    return _normalise_with_mass(model, X)[0]
+
+
+def _normalise_with_mass(model: FEModel, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(X, M X) with X's columns of unit modal mass and signed by :func:`translation_signs`."""
+    MX = model.M @ X
+    d = np.sqrt(np.einsum("ij,ij->j", X, MX))
+    X = X / d
+    sg = translation_signs(model, X)
+    return X * sg, MX * (sg / d)
 
 
 def solve_modes(model: FEModel, support: Support | str, count: int | None = None, fmax: float | None = None,
@@ -278,11 +291,12 @@ def solve_modes(model: FEModel, support: Support | str, count: int | None = None
         info.update(method=("block " if method == "block" else "") + "shift-invert Lanczos", backend=fac.backend,
                     solves=fac.nsolves - fac.solves0)
     X = sys.reduction.expand(Y)
-    X = _normalise(model, X)
+    X, MX = _normalise_with_mass(model, X)
     lam = stiffness_gram(model, X, diagonal=True)  # Rayleigh quotients (mass-normalised), from the strains
     order = np.argsort(lam)
-    lam, X = lam[order], X[:, order]
-    kinds, share = classify(model, X)
+    if np.any(order != np.arange(order.size)):  # (a copy of X only where the order changes)
+        lam, X, MX = lam[order], X[:, order], MX[:, order]
+    kinds, share = classify(model, X, MX)
     shares = None
     if model.dim == 3:
         from .mode_kinds import classify_spatial

@@ -334,7 +334,8 @@ def _orthonormal(G: np.ndarray, file: str | None = None) -> np.ndarray:
     return C
 
 
-def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray, int]:
+def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray, s: float,
+          stiffness: bool = False) -> tuple:
     """(lam, V, dropped): Gk v = lam Gm v, V^T Gm V = I, computed in the energy metric N = Gk + s Gm
     so that shapes nearly dependent in mass (a static mode next to many eigenmodes) stay accurate:
     with Z N-orthonormal and Y = X Z, Y^T M Y w = mu Y^T (K + s M) Y w and lam = 1 / mu - s.
@@ -344,17 +345,27 @@ def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray, s: floa
     leave, of high frequency) then keeps its own relative accuracy, where Z^T Gm Z would carry the
     round-off of Gm's large entries into it (mu wrong by orders of magnitude, even negative: NaN
     shapes). Directions whose mu is still not above round-off (numerically in the span of the
-    others) are dropped; ``dropped`` counts them."""
+    others) are dropped; ``dropped`` counts them.
+
+    With ``stiffness``, also KV = (X V)^T K (X V), from the strain Gram of the vectors Y and the
+    transformation W / sqrt(mu), which mixes no nearly dependent columns (W is orthonormal in Nz,
+    which is I to round-off): each entry keeps the relative accuracy of Y's Gram."""
     from scipy.linalg import eigh
 
     Z = _orthonormal(Gk + s * Gm)
     Y = X @ Z
     Mz = Y.T @ (model.M @ Y)
-    Nz = stiffness_gram(model, Y) + s * Mz  # = I but for the round-off of forming Y; solved with it, not assumed
+    Kz = stiffness_gram(model, Y)
+    Nz = Kz + s * Mz  # = I but for the round-off of forming Y; solved with it, not assumed
     mu, W = eigh(0.5 * (Mz + Mz.T), 0.5 * (Nz + Nz.T))
     mu, W = mu[::-1], W[:, ::-1]  # largest mu = lowest frequency first
     ok = mu > MU_FLOOR * mu[0]
-    return 1.0 / mu[ok] - s, Z @ W[:, ok] / np.sqrt(mu[ok]), int((~ok).sum())
+    Wk = W[:, ok] / np.sqrt(mu[ok])
+    out = (1.0 / mu[ok] - s, Z @ Wk, int((~ok).sum()))
+    if stiffness:
+        KV = Wk.T @ (0.5 * (Kz + Kz.T)) @ Wk
+        out += (0.5 * (KV + KV.T),)
+    return out
 
 
 def _note(notes: list[str], msg: str) -> None:
@@ -428,14 +439,16 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         types = [types[j] for j in keep]
         groups = [groups[j] for j in keep]
     if ms.orthonormalise == "ritz":
-        _, V, lost = _ritz(X, model, Gk, Gm, s)
+        _, V, lost, KV = _ritz(X, model, Gk, Gm, s, stiffness=True)
         if lost:
             _note(notes, f"dropped {lost} Ritz direction(s) of no kinetic energy above round-off (the shapes "
                          "span them only numerically)")
         Y = X @ V
         # once more on the new, well-conditioned vectors themselves: Me = I and Ke diagonal to round-off
-        Y = Y @ _orthonormal(Y.T @ (model.M @ Y))
-        Kr = stiffness_gram(model, Y)
+        C = _orthonormal(Y.T @ (model.M @ Y))
+        Y = Y @ C
+        Kr = C.T @ KV @ C  # C = I + O(eps): Y's stiffness without another strain Gram
+        Kr = 0.5 * (Kr + Kr.T)
         lam, W = np.linalg.eigh(Kr)
         X = Y @ W
         sg = translation_signs(model, X)
