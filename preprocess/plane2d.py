@@ -21,6 +21,7 @@ from flexsid.errors import InputError
 
 from .assembly_kernels import interleave_blocks, sum_planned
 from .constraints import stack
+from .cut_kernels import cut_sums
 from .family import ElementFamily, register_family
 from .fe_model import DOF_THETA, DOF_U, DOF_V, FEModel, Material, NamedNode, Section
 from .frame1d import axial_grid
@@ -801,7 +802,6 @@ class PlaneFamily(ElementFamily):
         cy = space.cut_centroid_ys(xq)
         tol = space._xindex()["tol"]
         ed_all, xd, yd = space.element_dofs, space.doflocs[0], space.doflocs[1]
-        nb = ed_all.shape[0]
         width = sum(p[0].shape[1] for p in plans.values())
         per = max(1, CUT_CHUNK_CELLS // max(width, 1))
         for s0 in range(0, xq.size, per):  # chunks of stations: the element forces of their cells at once
@@ -809,26 +809,15 @@ class PlaneFamily(ElementFamily):
             valid = {side: np.arange(E.shape[1])[None, :] < cnt[sl][:, None] for side, (E, cnt, _) in plans.items()}
             cells = np.unique(np.concatenate([plans[side][0][sl][valid[side]] for side in sides]))
             fx, fy = space.element_forces(U, cells, self.lam, self.mu, self.t)  # (nb, ncells, k)
-            x0 = xq[sl][:, None]
+            x0 = np.ascontiguousarray(xq[sl])
             lo, hi = x0 - tol, x0 + tol
             for side in sides:
                 E, _, sign = plans[side]
-                Ec, vc = E[sl], valid[side]
+                Ec, vc = np.ascontiguousarray(E[sl]), np.ascontiguousarray(valid[side])
                 where = np.minimum(np.searchsorted(cells, Ec), cells.size - 1)
-                acc = [None, None, None]
-                for j in range(nb):  # local node, then cell: the order of the loop's sum over (nb, ne)
-                    dj = ed_all[j][Ec]  # (ns, ne) scalar DOFs
-                    on = ((xd[dj] >= lo) & (xd[dj] <= hi) & vc)[:, :, None]
-                    dxs = (xd[dj] - x0)[:, :, None]
-                    dys = (yd[dj] - cy[sl][:, None])[:, :, None]
-                    fxj, fyj = fx[j][where], fy[j][where]  # (ns, ne, k)
-                    terms = (on * fxj, on * fyj, on * (dxs * fyj - dys * fxj))
-                    for i in range(Ec.shape[1]):
-                        for c in range(3):
-                            t = terms[c][:, i]
-                            acc[c] = t.copy() if acc[c] is None else acc[c] + t
-                for c in range(3):
-                    out[side][c, sl] = sign[sl][:, None] * acc[c]
+                # local node, then cell: the order of the loop's sum over (nb, ne), compiled
+                cut_sums(fx, fy, where, Ec, vc, ed_all, xd, yd, x0, lo, hi, np.ascontiguousarray(cy[sl]),
+                         np.ascontiguousarray(sign[sl], dtype=float), out[side], s0)
         return {side: tuple(v) for side, v in out.items()}
 
     def section_forces_sides(self, u, xq) -> dict:
