@@ -417,9 +417,10 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         types += ["static"] * U.shape[1]
         groups += [g.name] * U.shape[1]
     X = np.column_stack(cols)
-    MX = model.M @ X
+    MX = np.asarray(model.M @ X)
     scale = 1.0 / np.sqrt(np.einsum("ij,ij->j", X, MX))  # unit modal mass
-    X, MX = X * scale, MX * scale
+    X *= scale  # in place: both are this function's own arrays
+    MX *= scale
     fsup = frame_support(model, ms.frame, ms.root, ms.tip)
     check_frame_conditions(model, fsup, X, names, ms.frame, file=ms.file)
 
@@ -445,21 +446,24 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
                          "span them only numerically)")
         Y = X @ V
         # once more on the new, well-conditioned vectors themselves: Me = I and Ke diagonal to round-off
-        C = _orthonormal(Y.T @ (model.M @ Y))
+        MY = np.asarray(model.M @ Y)
+        C = _orthonormal(Y.T @ MY)
         Y = Y @ C
         Kr = C.T @ KV @ C  # C = I + O(eps): Y's stiffness without another strain Gram
         Kr = 0.5 * (Kr + Kr.T)
         lam, W = np.linalg.eigh(Kr)
         X = Y @ W
         sg = translation_signs(model, X)
-        X, W = X * sg, W * sg
+        X *= sg
+        W = W * sg
         stiffness = W.T @ Kr @ W  # = diag(lam) to round-off
         f = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
-        kinds = _kinds(model, X)
+        kinds = _kinds(model, X, MY @ (C @ W))  # M X from M Y: no product with M
         names = [f"ritz {kinds[j]} {j + 1}, {f[j]:.6g} Hz" for j in range(X.shape[1])]
         types = ["ritz"] * X.shape[1]
         groups = ["ritz"] * X.shape[1]
     else:
+        kinds = None
         cond = np.linalg.cond(Gm)
         stiffness = Gk
         if ms.orthonormalise == "gram-schmidt":
@@ -469,9 +473,11 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         if cond > ILL_CONDITIONED:
             _note(notes, f"the shapes are nearly dependent in mass (condition number of Me {cond:.2g}); "
                          "orthonormalise = true gives a well-conditioned Ritz basis of the same span")
-    return Basis(X, names, _kinds(model, X), types, groups, notes, 0.5 * (stiffness + stiffness.T))
+    kinds = _kinds(model, X) if kinds is None else kinds
+    return Basis(X, names, kinds, types, groups, notes, 0.5 * (stiffness + stiffness.T))
 
 
-def _kinds(model: FEModel, X: np.ndarray) -> list[str]:
-    """Mode kinds of the basis columns: planar by kinetic energy share, spatial by strain energy."""
-    return spatial_kinds(model, X) if model.dim == 3 else classify(model, X)[0]
+def _kinds(model: FEModel, X: np.ndarray, MX: np.ndarray | None = None) -> list[str]:
+    """Mode kinds of the basis columns: planar by kinetic energy share (``MX``: M X where the
+    caller has it), spatial by strain energy."""
+    return spatial_kinds(model, X) if model.dim == 3 else classify(model, X, MX)[0]
