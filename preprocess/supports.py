@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from flexsid.errors import InputError, NumericalError
 
+from .connectivity import component_labels
 from .constraints import Reduction, build_reduction, dof_constraints, stack
 from .fe_model import DOF_NAMES, SPATIAL_DOF_NAMES, FEModel
 from .linalg import Factorization
@@ -219,16 +219,16 @@ def check_connected(model: FEModel) -> None:
     motions of every part but one would be free and no support of the named nodes could hold them."""
     if model.meta.get("_connected"):
         return
-    A = abs(sp.csr_matrix(model.K))
+    pairs = []
     if model.point_dofs is not None:  # the DOFs of one mesh point belong together (u and v of a
         pd = model.point_dofs  # straight frame element are uncoupled in K)
         for a, b in zip(range(pd.shape[1] - 1), range(1, pd.shape[1])):
             ok = (pd[:, a] >= 0) & (pd[:, b] >= 0)
-            A = A + sp.csr_matrix((np.ones(ok.sum()), (pd[ok, a], pd[ok, b])), shape=A.shape)
+            pairs.append((pd[ok, a], pd[ok, b]))
+    groups = []
     if model.constraints is not None and model.constraints.shape[0]:
-        G = abs(sp.csr_matrix(model.constraints))
-        A = A + G.T @ G
-    ncomp, labels = connected_components(A, directed=False)
+        groups.append(model.constraints)  # a tie joins the DOFs it weighs
+    ncomp, labels = component_labels(model.ndof, patterns=[model.K], groups=groups, pairs=pairs)
     if ncomp > 1:
         sizes = np.bincount(labels)
         main = int(np.argmax(sizes))
