@@ -122,9 +122,10 @@ class ElementFamily(ABC):
         """
         return None
 
-    def point_stress(self, u: np.ndarray) -> np.ndarray | None:
-        """(k, npoints, 3) stress (sxx, syy, sxy) [Pa] at the mesh points for u (ndof, k), or None
-        where the family has no stress field."""
+    def point_stress(self, u: np.ndarray, points: np.ndarray | None = None) -> np.ndarray | None:
+        """(k, npoints, 3) stress (sxx, syy, sxy) [Pa] at the mesh points for u (ndof, k) (solids:
+        (k, npoints, 6) Voigt), or None where the family has no stress field; ``points`` (m,): at
+        those point indices only, (k, m, .)."""
         return None
 
     @abstractmethod

@@ -880,9 +880,12 @@ class PlaneFamily(ElementFamily):
             out = {k: (v[:, 0] if k != "x" else v) for k, v in out.items()}
         return out
 
-    def point_stress(self, u):
+    def point_stress(self, u, points=None):
         """(k, npoints, 3) plane stress (sxx, syy, sxy) [Pa] at the mesh points for u (ndof, k),
-        averaged over the cells that share a point (exact FE gradients at each cell's own nodes)."""
+        averaged over the cells that share a point (exact FE gradients at each cell's own nodes);
+        ``points``: at those point indices only."""
+        if points is not None:
+            return self.point_stress(u)[:, np.asarray(points, dtype=np.int64)]
         space = self.space
         ed = space.element_dofs  # (nb, nel) scalar DOFs = mesh points
         nb, nel = ed.shape

@@ -452,15 +452,27 @@ class SolidMesh:
             out.append(_to_voigt(self._stress_of(self._grad_u(b, b.conn, G, U), lam, mu)))
         return out
 
-    def nodal_stress(self, u: np.ndarray, E: float, nu: float) -> np.ndarray:
+    def nodal_stress(self, u: np.ndarray, E: float, nu: float, points: np.ndarray | None = None) -> np.ndarray:
         """Stress (k, npoints, 6) [Pa] at the points: in each cell evaluated at its nodes (the
-        displacement gradient there), then the mean over the cells that share the point."""
+        displacement gradient there), then the mean over the cells that share the point.
+
+        ``points`` (m,) point indices: the stress (k, m, 6) at those only, from the cells that
+        hold them (the same numbers as the full field's rows; the interface ties of a reduction
+        need a few hundred points of 1e5)."""
         lam, mu = lame(E, nu)
         U = np.asarray(u, dtype=float).reshape(self.npoints, 3, -1)
         k = U.shape[2]
+        want = None
+        if points is not None:
+            want = np.zeros(self.npoints, dtype=bool)
+            want[np.asarray(points, dtype=np.int64)] = True
         acc = np.zeros((k, self.npoints, 6))
         cnt = np.zeros(self.npoints)
         for b, conn in self._chunks():
+            if want is not None:
+                conn = conn[want[conn].any(axis=1)]  # the cells at a wanted point
+                if conn.shape[0] == 0:
+                    continue
             rule = (b.cell.poly.nodes, np.ones(b.cell.nodes))
             _, G, _ = cell_geometry(b.cell, self.points[conn], rule)
             s = _to_voigt(self._stress_of(self._grad_u(b, conn, G, U), lam, mu))  # (k, e, n, 6)
@@ -468,7 +480,8 @@ class SolidMesh:
                 for c in range(6):
                     acc[kk, :, c] += np.bincount(conn.ravel(), s[kk, :, :, c].ravel(), minlength=self.npoints)
             cnt += np.bincount(conn.ravel(), minlength=self.npoints)
-        return acc / np.maximum(cnt, 1)[None, :, None]
+        out = acc / np.maximum(cnt, 1)[None, :, None]
+        return out if points is None else out[:, np.asarray(points, dtype=np.int64)]
 
     def geometric_stiffness(self, stress: list[np.ndarray]) -> sp.csr_matrix:
         """K_G (3 npoints, 3 npoints) [N/m] = int G^T S G dV of the Cauchy stress given per block at
@@ -670,9 +683,10 @@ class SolidFamily(ElementFamily):
         return self.mesh.energy_gram(U[:n], None if V is None else V[:n], self.E, self.nu, diagonal=diagonal)
 
     # -- fields
-    def point_stress(self, u) -> np.ndarray:
-        """(k, npoints, 6) stress [Pa] (Voigt xx, yy, zz, yz, xz, xy) at the points for u (ndof,) or (ndof, k)."""
-        return self.mesh.nodal_stress(self._solid(u), self.E, self.nu)
+    def point_stress(self, u, points: np.ndarray | None = None) -> np.ndarray:
+        """(k, npoints, 6) stress [Pa] (Voigt xx, yy, zz, yz, xz, xy) at the points for u (ndof,) or
+        (ndof, k); at the point indices ``points`` (m,) only: (k, m, 6)."""
+        return self.mesh.nodal_stress(self._solid(u), self.E, self.nu, points)
 
     def gauss_stress(self, u) -> list[np.ndarray]:
         """Per cell block: (k, nel, q, 6) stress [Pa] at the Gauss (stiffness) points; their

@@ -102,12 +102,16 @@ def _solid_node_sigma(model: FEModel, Se: np.ndarray) -> dict[str, np.ndarray]:
     ties = model.fe.ties
     if not ties:
         return {label: np.zeros((6, Se.shape[1])) for label in model.named_nodes}
-    P = model.fe.point_stress(Se)  # (nq, npoints, 6)
+    tied = [ties[label] for label in model.named_nodes if label in ties]
+    at = np.unique(np.concatenate([np.asarray(t.nodes, dtype=np.int64) for t in tied])) if tied else np.zeros(0, int)
+    P = model.fe.point_stress(Se, points=at)  # (nq, points of the ties, 6): the cells there only
+    row = {int(p): i for i, p in enumerate(at)}
     out = {}
     for label in model.named_nodes:
         tie = ties.get(label)
         out[label] = (np.zeros((6, Se.shape[1])) if tie is None
-                      else np.einsum("p,qpc->cq", np.asarray(tie.weights, float), P[:, tie.nodes, :]))
+                      else np.einsum("p,qpc->cq", np.asarray(tie.weights, float),
+                                     P[:, [row[int(p)] for p in tie.nodes], :]))
     return out
 
 

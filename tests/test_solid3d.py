@@ -472,3 +472,21 @@ def test_geometric_projections_equal_the_assembled_product(cell):
         KG = model.geometric_stiffness(u=U[:, j])
         bound = 1e-12 * (abs(Se).T @ (abs(KG) @ abs(Se)))
         assert np.all(np.abs(got[j] - Se.T @ (KG @ Se)) <= bound)
+
+
+def test_point_stress_at_some_points_equals_the_full_fields_rows(monkeypatch):
+    """The reduction's tie stresses come from the cells at the tie points only: the same numbers,
+    bit for bit, as those rows of the full point field, across chunk boundaries too."""
+    import preprocess.solid3d as s3
+
+    model = load_model("bracket3d")
+    rng = np.random.default_rng(4)
+    u = rng.standard_normal((model.ndof, 5))
+    npts = model.fe.mesh.npoints
+    at = np.unique(rng.integers(0, npts, 40))
+    for chunk in (s3.CHUNK, 7):
+        monkeypatch.setattr(s3, "CHUNK", chunk)
+        full = model.fe.point_stress(u)
+        part = model.fe.point_stress(u, points=at)
+        assert part.shape == (5, at.size, 6)
+        assert np.array_equal(part, full[:, at])
