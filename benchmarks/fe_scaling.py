@@ -39,7 +39,7 @@ condensed K and M; the flexsid line gains ``freqs_hz``, ``exudyn_modes_s``, ``ex
 
 Usage: python benchmarks/fe_scaling.py [--model strip|tet10|hex20] [--solid tet10|hex20]
        [--peer exudyn] [--sizes 1e4,1e5,1e6] [--k 30] [--eigsh auto|yes|no]
-       [--backend auto|superlu|cholmod] [--block-size P] [--max-basis M] [--assembly auto|plane2d|builtin]
+       [--backend auto|superlu|cholmod|pardiso] [--block-size P] [--max-basis M] [--assembly auto|plane2d|builtin]
 """
 
 from __future__ import annotations
@@ -485,10 +485,10 @@ def run_peer_exudyn(target, args) -> dict:
     return out
 
 
-def solid_estimate(model: str, target: float, k: int) -> tuple[int, float]:
-    """(free DOFs, bytes): the peak memory of a solid size, the stiffness factor
-    (preprocess.factor_memory.factor_bytes) plus K and M (as CSR, twice: the full and the condensed
-    matrices) and the eigensolver's block Krylov basis."""
+def solid_estimate(model: str, target: float, k: int, backend: str = "auto") -> tuple[int, float]:
+    """(free DOFs, bytes): the peak memory of a solid size, the stiffness factor by ``backend``
+    (preprocess.factor_memory.factor_bytes; "auto": the backend linalg's "auto" takes) plus K and M
+    (as CSR, twice: the full and the condensed matrices) and the eigensolver's block Krylov basis."""
     from preprocess.block_eigen import default_block_size, default_max_basis
     from preprocess.factor_memory import factor_bytes
 
@@ -496,25 +496,28 @@ def solid_estimate(model: str, target: float, k: int) -> tuple[int, float]:
     nnz_row = {"tet10": 85, "hex20": 180}[model]  # K entries per row of a large bar (measured 77-81, 140-150)
     p = default_block_size(k)
     vecs = ndof * (default_max_basis(k, p) + 2 * p + 80) * 8.0
-    return ndof, factor_bytes(ndof, SOLIDS[model], (L3, B3, B3)) + 2 * 2 * nnz_row * ndof * 12.0 + vecs
+    return ndof, factor_bytes(ndof, SOLIDS[model], (L3, B3, B3), backend) + 2 * 2 * nnz_row * ndof * 12.0 + vecs
 
 
-def refusal(model: str, target: float, k: int, peer: str | None) -> str | None:
+def refusal(model: str, target: float, k: int, peer: str | None, backend: str = "auto") -> str | None:
     """One line when the estimate of a solid size exceeds the memory available (FLEXSID_MAX_MEMORY
     if set, else MemAvailable), else None. Exudyn's eigsh factorises with scipy's default
     SuperLU options (COLAMD, partial pivoting): PEER_FILL_RATIO x flexsid's factor."""
     from flexsid.limits import ENV_MEMORY, _human, memory_budget
     from preprocess.factor_memory import available_memory
 
-    ndof, est = solid_estimate(model, target, k)
-    if peer == "exudyn":
-        est = max(est, PEER_FILL_RATIO[model] * est)
+    from preprocess.factor_memory import estimate_backend
+
+    ndof, est = solid_estimate(model, target, k, backend)
+    if peer == "exudyn":  # Exudyn's eigsh factorises with SuperLU (COLAMD), whatever flexsid's backend
+        est = max(est, PEER_FILL_RATIO[model] * solid_estimate(model, target, k, "superlu")[1])
     avail = memory_budget() if os.environ.get(ENV_MEMORY) else available_memory()
     if est <= avail:
         return None
     src = ENV_MEMORY if os.environ.get(ENV_MEMORY) else "MemAvailable"
-    return (f"{model} bar of {ndof} DOFs refused: would need about {_human(est)} (sparse factor, "
-            f"preprocess.factor_memory.factor_bytes, + K, M and the eigen basis), {_human(avail)} available ({src})")
+    return (f"{model} bar of {ndof} DOFs refused: would need about {_human(est)} (sparse factor by "
+            f"{estimate_backend(backend)}, preprocess.factor_memory.factor_bytes, + K, M and the eigen basis), "
+            f"{_human(avail)} available ({src})")
 
 
 def main():
@@ -530,7 +533,7 @@ def main():
     ap.add_argument("--tol", type=float, default=1e-10)
     ap.add_argument("--block-size", type=int, default=None)
     ap.add_argument("--max-basis", type=int, default=None)
-    ap.add_argument("--backend", default="auto", choices=("auto", "superlu", "cholmod"))
+    ap.add_argument("--backend", default="auto", choices=("auto", "superlu", "cholmod", "pardiso"))
     ap.add_argument("--eigsh", default="auto", choices=("auto", "yes", "no"),
                     help="run scipy eigsh for comparison (auto: up to 3e5 DOFs)")
     ap.add_argument("--assembly", default="auto", choices=("auto", "plane2d", "builtin"))
@@ -561,7 +564,7 @@ def main():
     for s in args.sizes.split(","):
         target = float(s)
         if args.model in SOLIDS:
-            why = refusal(args.model, target, args.k, args.peer)
+            why = refusal(args.model, target, args.k, args.peer, args.backend)
             if why:
                 print(json.dumps({"model": args.model, "target": target, "refused": why}), flush=True)
                 log(why)

@@ -28,7 +28,11 @@ stiffening, stresses) and peak memory; a size whose SID would not fit the memory
 ``"refused"`` before it starts.
 
 Usage: python benchmarks/sid_scaling.py [--sizes 1e4,3e4,1e5,3e5,1e6] [--modes 30] [--fields]
-       [--solid hex20|tet10]
+       [--solid hex20|tet10] [--backend auto|superlu|cholmod|pardiso]
+
+``--backend``: every factorisation of the reduction (which asks for "auto") takes this backend
+instead; the 3D rows say which one ran (``backend``) and carry the checks of the 2D rows (Ritz
+frequencies against the FE eigen solve, mass against rho L B^2).
 """
 
 from __future__ import annotations
@@ -247,49 +251,87 @@ axis = "*"
 # peak memory of the complete SID / the stiffness factor's estimate (preprocess.factor_memory),
 # measured at 3e4 DOFs: hex20 2.48-2.64, tet10 2.83-2.91 (one factorisation, shared by the eigen
 # solve and the statics; SuperLU's working memory while it factorises, K, M, their constrained
-# copies and the process's own 0.25-0.3 GB)
-SID_FACTOR_MULTIPLE = 3.0
+# copies and the process's own 0.25-0.3 GB). With PARDISO at 1e5 DOFs (92 316 hex20, 98 565 tet10):
+# 2.34 and 3.09 of its (smaller) estimate: the factor is no longer the largest part; the peak is the
+# modal stresses' stage (3.45 GB against 1.47 GB before it, tet10), about 20 kB per DOF over the rest
+SID_FACTOR_MULTIPLE = {"superlu": 3.0, "pardiso": 3.5, "cholmod": 3.5}
 
 
-def solid_refusal(solid: str, target: float) -> str | None:
+def solid_refusal(solid: str, target: float, backend: str = "auto") -> str | None:
     """One line when the complete SID of the ``solid`` bar would not fit the memory available
-    (FLEXSID_MAX_MEMORY where set, else MemAvailable), else None."""
+    (FLEXSID_MAX_MEMORY where set, else MemAvailable), else None; the factor's estimate is that of
+    ``backend`` ("auto": the one preprocess.linalg's "auto" takes here)."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import fe_scaling as fs
     from flexsid.limits import ENV_MEMORY, _human, memory_budget
-    from preprocess.factor_memory import available_memory, factor_bytes
+    from preprocess.factor_memory import available_memory, estimate_backend, factor_bytes
 
     _, ndof = fs.solid_mesh_for(solid, target)
-    est = SID_FACTOR_MULTIPLE * factor_bytes(ndof, fs.SOLIDS[solid], (fs.L3, fs.B3, fs.B3))
+    backend = estimate_backend(backend)
+    est = SID_FACTOR_MULTIPLE[backend] * factor_bytes(ndof, fs.SOLIDS[solid], (fs.L3, fs.B3, fs.B3), backend)
     avail = memory_budget() if os.environ.get(ENV_MEMORY) else available_memory()
     if avail is None or est <= avail:
         return None
     src = ENV_MEMORY if os.environ.get(ENV_MEMORY) else "MemAvailable"
     return (f"{solid} bar of {ndof} DOFs refused: the complete SID would need about {_human(est)} "
-            f"({SID_FACTOR_MULTIPLE:g} x the stiffness factor's estimate, preprocess.factor_memory), "
+            f"({SID_FACTOR_MULTIPLE[backend]:g} x the stiffness factor's estimate for {backend}, preprocess.factor_memory), "
             f"{_human(avail)} available ({src})")
 
 
-def run_one_solid(solid: str, target: float, modes: int, fields: bool) -> dict:
+def use_backend(chosen: str) -> list[tuple[str, int | None]]:
+    """Make every Factorization of this process that asks for "auto" (the reduction's) take
+    ``chosen`` instead; returns the list that (backend used, stored factor entries) of each
+    factorisation are appended to."""
+    import preprocess.linalg as la
+
+    used: list[tuple[str, int | None]] = []
+    init = la.Factorization.__init__
+
+    def init_with(self, A, backend="auto", what="matrix"):
+        init(self, A, chosen if backend == "auto" else backend, what)
+        used.append((self.backend, self.nnz))
+
+    la.Factorization.__init__ = init_with
+    return used
+
+
+def run_one_solid(solid: str, target: float, modes: int, fields: bool, backend: str = "auto") -> dict:
     """The complete SID of the ``solid`` bar (root face clamped through a rigid tie, tip face
     averaged into the interface node "tip"): ``modes`` eigenmodes + tip forces and torques x, y, z,
-    Ritz; time per reduce stage and peak memory of this process."""
+    Ritz; time per reduce stage, peak memory of this process, the factorisation backend(s) used
+    (``backend``: the one every "auto" factorisation takes), the Ritz frequencies against the FE
+    eigen solve and the mass against rho L B^2."""
     import resource
 
     import meshio
 
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import fe_scaling as fs
+    import reducer.basis as rb
     import reducer.reduce as rr
     from flexsid.sid import write_sid_hdf5
     from preprocess.model_file import load_model
 
+    used = use_backend(backend)
+    fe_modes: list = []
+    solve_modes = rb.solve_modes
+
+    def recorded_modes(*a, **k):
+        m = solve_modes(*a, **k)
+        fe_modes.append(m)
+        return m
+
+    rb.solve_modes = recorded_modes
     n, _ = fs.solid_mesh_for(solid, target)
     pts, conn = fs.bar_hex20(n) if solid == "hex20" else fs.bar_tet10(n)
     times: dict[str, float] = {}
     marks: list = []
 
-    def stage(name):
+    peaks: dict[str, float] = {}
+
+    def stage(name):  # the peak RSS of the stage that ends here (VmHWM, reset where the kernel allows)
+        peaks[marks[-1][0].replace(" ", "_") if marks else "assembly"] = round(_vmhwm_mb(), 1)
+        _reset_peak()
         marks.append((name, time.perf_counter()))
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -304,6 +346,8 @@ def run_one_solid(solid: str, target: float, modes: int, fields: bool) -> dict:
         sid = rr.reduce(model, Path(tmp) / "set.toml", fields=fields, stage=stage)
         t2 = time.perf_counter()
         times["reduce_s"] = t2 - t1
+        stage("end")
+        marks.pop()
         ends = [t for _, t in marks[1:]] + [t2]
         for (name, t), e in zip(marks, ends):
             times[name.replace(" ", "_") + "_s"] = times.get(name.replace(" ", "_") + "_s", 0.0) + e - t
@@ -311,11 +355,37 @@ def run_one_solid(solid: str, target: float, modes: int, fields: bool) -> dict:
         write_sid_hdf5(sid, out)
         times["write_s"] = time.perf_counter() - t2
         size = out.stat().st_size
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    # ru_maxrss is the peak since the last reset (clear_refs resets it with VmHWM): the stages' largest
+    rss = max([resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, *peaks.values()])
+    rb.solve_modes = solve_modes
+    ritz = np.sort(np.asarray(sid.groups["modes"]["ritz_frequencies_hz"], dtype=float))[:modes]
+    f_fe = np.sort(np.asarray(fe_modes[0].frequencies_hz, dtype=float))[:modes] if fe_modes else np.full(modes, np.nan)
+    rel = np.abs(ritz - f_fe) / f_fe
+    m_ref = 7850.0 * fs.L3 * fs.B3 * fs.B3  # SOLID_MODEL's density x the bar's volume
     return {"solid": solid, "target_dofs": target, "ndof": int(model.ndof), "n": n, "bricks": [5 * n, n, n],
             "nq": sid.nq, "total_s": times["assembly_s"] + times["reduce_s"] + times["write_s"],
             **{k: round(v, 4) for k, v in times.items()}, "file_mb": round(size / 2**20, 3),
-            "peak_rss_mb": round(rss, 1), "f1_hz": float(np.min(sid.frequencies_hz)), "fields": fields}
+            "peak_rss_mb": round(rss, 1), "stage_peak_mb": peaks, "backend": sorted({b for b, _ in used}), "factor_nnz": [e for _, e in used],
+            "f1_hz": float(np.min(sid.frequencies_hz)), "f_fe_hz": [float(v) for v in f_fe],
+            "f_ritz_hz": [float(v) for v in ritz], "f_rel_err_max": float(np.max(rel)),
+            "mass_kg": float(sid.refmod.mass), "mass_rho_volume_kg": m_ref,
+            "mass_rel_err": abs(float(sid.refmod.mass) - m_ref) / m_ref, "fields": fields}
+
+
+def _vmhwm_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def _reset_peak() -> None:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
 
 
 def fit_exponent(rows: list[dict]) -> float | None:
@@ -335,22 +405,29 @@ def main(argv=None) -> int:
     ap.add_argument("--solid", choices=("hex20", "tet10"), default=None,
                     help="a 3D solid bar (benchmarks/fe_scaling.py's) instead of the 2D strip: eigenmodes + "
                     "tip forces and torques x, y, z at the averaged tip face")
+    ap.add_argument("--backend", default="auto", choices=("auto", "superlu", "cholmod", "pardiso"),
+                    help="the factorisation backend of the reduction (preprocess.linalg; auto: the first "
+                    "installed of pardiso, cholmod, superlu)")
     ap.add_argument("--one", type=float, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.one:
-        row = run_one_solid(a.solid, a.one, a.modes, a.fields) if a.solid else run_one(a.one, a.modes, a.fields)
+        if a.solid:
+            row = run_one_solid(a.solid, a.one, a.modes, a.fields, a.backend)
+        else:
+            use_backend(a.backend)
+            row = run_one(a.one, a.modes, a.fields)
         print(json.dumps(row), flush=True)
         return 0
     rows = []
     for s in (float(v) for v in a.sizes.split(",")):
         log(f"size {s:.0e} ...")
-        why = solid_refusal(a.solid, s) if a.solid else None
+        why = solid_refusal(a.solid, s, a.backend) if a.solid else None
         if why:
             log(why)
             print(json.dumps({"solid": a.solid, "target_dofs": s, "refused": why}), flush=True)
             continue
         cmd = [sys.executable, __file__, "--one", repr(s), "--modes", str(a.modes)] + (["--fields"] if a.fields else [])
-        cmd += ["--solid", a.solid] if a.solid else []
+        cmd += (["--solid", a.solid] if a.solid else []) + ["--backend", a.backend]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             log(res.stderr.strip().splitlines()[-1] if res.stderr.strip() else f"exit {res.returncode}")
