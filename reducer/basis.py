@@ -23,7 +23,7 @@ import numpy as np
 from flexsid.errors import InputError
 from preprocess import loads
 from preprocess.eigen import Modes, check_direction, classify, sign_largest_translation, solve_modes, translation_signs
-from preprocess.fe_model import FEModel
+from preprocess.fe_model import DOF_V, FEModel
 from preprocess.mode_kinds import KIND_SHARE, classify_spatial
 from preprocess.strain_energy import stiffness_gram
 from preprocess.supports import make_support
@@ -111,6 +111,27 @@ def _align_degenerate(model: FEModel, modes: Modes) -> Modes:
         modes.omega2 = stiffness_gram(model, X, diagonal=True)
         modes.kinds, modes.strain_energy_shares, _ = classify_spatial(model, X)
     return modes
+
+
+def _canonical_degenerate(model: FEModel, Y: np.ndarray, lam: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """W with the columns of each eigenspace of one Ritz value (rtol ``DEGENERATE_RTOL``: a
+    symmetric body's pairs) turned to a basis that does not depend on round-off: the extremes of
+    the y translations' squared sum over the points, most first (the y and z bending of a square
+    tube). An orthogonal rotation within the space, so W stays orthonormal and W^T Kr W diagonal."""
+    W = np.array(W, dtype=float)
+    y = (model.dof_kind == DOF_V).astype(float)
+    j = 0
+    while j < lam.size:
+        k = j + 1
+        while k < lam.size and abs(lam[k] - lam[j]) <= DEGENERATE_RTOL * max(abs(lam[j]), 1e-300):
+            k += 1
+        if k - j >= 2:
+            C = Y @ W[:, j:k]
+            B = C.T @ (y[:, None] * C)
+            _, R = np.linalg.eigh(0.5 * (B + B.T))
+            W[:, j:k] = W[:, j:k] @ R[:, ::-1]
+        j = k
+    return W
 
 
 def _select(model: FEModel, modes: Modes, direction: str, count: int) -> np.ndarray:
@@ -452,6 +473,7 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         Kr = C.T @ KV @ C  # C = I + O(eps): Y's stiffness without another strain Gram
         Kr = 0.5 * (Kr + Kr.T)
         lam, W = np.linalg.eigh(Kr)
+        W = _canonical_degenerate(model, Y, lam, W)
         X = Y @ W
         sg = translation_signs(model, X)
         X *= sg
