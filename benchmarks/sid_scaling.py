@@ -248,13 +248,15 @@ axis = "*"
 """
 
 
-# peak memory of the complete SID / the stiffness factor's estimate (preprocess.factor_memory),
-# measured at 3e4 DOFs: hex20 2.48-2.64, tet10 2.83-2.91 (one factorisation, shared by the eigen
-# solve and the statics; SuperLU's working memory while it factorises, K, M, their constrained
-# copies and the process's own 0.25-0.3 GB). With PARDISO at 1e5 DOFs (92 316 hex20, 98 565 tet10):
-# 2.34 and 3.09 of its (smaller) estimate: the factor is no longer the largest part; the peak is the
-# modal stresses' stage (3.45 GB against 1.47 GB before it, tet10), about 20 kB per DOF over the rest
-SID_FACTOR_MULTIPLE = {"superlu": 3.0, "pardiso": 3.5, "cholmod": 3.5}
+# peak memory of the complete SID / the stiffness factor's estimate (preprocess.factor_memory), with
+# the tie stresses from the tie cells only (before, the full point stress field made the stress stage
+# the peak: SuperLU 2.64 hex20 / 2.91 tet10 at 3e4 DOFs, PARDISO 2.34 / 3.09 at 1e5). Measured since:
+# SuperLU 1.93 (hex20, 25 740 DOFs, 831 MB) and 1.63 (tet10, 30 939 DOFs, 745 MB); PARDISO 1.55
+# (hex20, 92 316 DOFs, 2143 MB, peak in the stiffening stage) and 1.32 (tet10, 98 565 DOFs, 1471 MB).
+# One factorisation, shared by the eigen solve and the statics; the rest is K, M, their constrained
+# copies, the shapes and the process's own 0.25-0.3 GB. CHOLMOD's complete SID was not measured: it
+# keeps the old, larger multiple.
+SID_FACTOR_MULTIPLE = {"superlu": 2.3, "pardiso": 2.0, "cholmod": 3.5}
 
 
 def solid_refusal(solid: str, target: float, backend: str = "auto") -> str | None:

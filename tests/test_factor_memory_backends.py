@@ -104,13 +104,18 @@ def test_mesh_load_checks_with_the_auto_backend(monkeypatch):
 
 def test_sid_scaling_refusal_uses_the_backend(monkeypatch):
     """benchmarks/sid_scaling.py's solid_refusal at 3e5 tet10: against 24 GiB refused for SuperLU
-    (3 x 12.4 GiB) in one line naming it, passed for PARDISO (3.5 x 5.0 GiB)."""
+    (2.3 x 12.4 GiB) in one line naming it and the estimate, passed for PARDISO (2.0 x 5.0 GiB)."""
     monkeypatch.setenv("FLEXSID_MAX_MEMORY", "24G")
     sys.path.insert(0, str(ROOT / "benchmarks"))
+    import fe_scaling as fs
     import sid_scaling
+    from flexsid.limits import _human
 
     why = sid_scaling.solid_refusal("tet10", 3e5, "superlu")
-    assert why and "\n" not in why and "about 37.3 GiB" in why and "for superlu" in why
+    _, ndof = fs.solid_mesh_for("tet10", 3e5)
+    est = sid_scaling.SID_FACTOR_MULTIPLE["superlu"] * fm.factor_bytes(ndof, "tetra10", (fs.L3, fs.B3, fs.B3), "superlu")
+    assert est > 24 * 2**30
+    assert why and "\n" not in why and f"about {_human(est)}" in why and "for superlu" in why
     assert sid_scaling.solid_refusal("tet10", 3e5, "pardiso") is None
 
 
