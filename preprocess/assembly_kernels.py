@@ -25,10 +25,11 @@ def sum_planned(v, order, start, size, out):
 
 
 @njit(cache=True)
-def interleave_blocks(indptr, indices, d00, d01, d10, d11, has, out_ptr, out_ind, out_dat):
+def interleave_blocks(indptr, indices, data, has, out_ptr, out_ind, out_dat):
     """Fill the CSR arrays of the interleaved matrix: row 2 i + a holds, for each entry (i, j) of
     the scalar pattern in order, the blocks b present in row a (``has[a, b]``) at columns 2 j + b.
-    d_ab: the blocks' data arrays (any array where has[a, b] is False); out_ptr (2N + 1,)."""
+    data: the blocks' data arrays (d00, d01, d10, d11), any array where has[a, b] is False;
+    out_ptr (2N + 1,)."""
     N = indptr.size - 1
     pos = 0
     out_ptr[0] = 0
@@ -36,22 +37,9 @@ def interleave_blocks(indptr, indices, d00, d01, d10, d11, has, out_ptr, out_ind
         for a in range(2):
             for p in range(indptr[i], indptr[i + 1]):
                 j2 = 2 * indices[p]
-                if a == 0:
-                    if has[0, 0]:
-                        out_ind[pos] = j2
-                        out_dat[pos] = d00[p]
-                        pos += 1
-                    if has[0, 1]:
-                        out_ind[pos] = j2 + 1
-                        out_dat[pos] = d01[p]
-                        pos += 1
-                else:
-                    if has[1, 0]:
-                        out_ind[pos] = j2
-                        out_dat[pos] = d10[p]
-                        pos += 1
-                    if has[1, 1]:
-                        out_ind[pos] = j2 + 1
-                        out_dat[pos] = d11[p]
+                for b in range(2):
+                    if has[a, b]:
+                        out_ind[pos] = j2 + b
+                        out_dat[pos] = data[2 * a + b][p]
                         pos += 1
             out_ptr[2 * i + a + 1] = pos

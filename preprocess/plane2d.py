@@ -259,7 +259,7 @@ class PlaneSpace:
         out_dat = np.empty(total)
         none = np.empty(0)
         d = [[none if b is None else b.data for b in row] for row in blocks]
-        interleave_blocks(indptr, indices, d[0][0], d[0][1], d[1][0], d[1][1], has, out_ptr, out_ind, out_dat)
+        interleave_blocks(indptr, indices, (d[0][0], d[0][1], d[1][0], d[1][1]), has, out_ptr, out_ind, out_dat)
         return sp.csr_matrix((out_dat, out_ind, out_ptr), shape=(2 * N, 2 * N))
 
     # -- physics -------------------------------------------------------------------------------

@@ -90,23 +90,17 @@ def _align_degenerate(model: FEModel, modes: Modes) -> Modes:
     if X.shape[1] < 2 or model.fe.energy_kinds(X[:, :1]) is None:
         return modes
     changed = False
-    j = 0
-    while j < w2.size:
-        k = j + 1
-        while k < w2.size and abs(w2[k] - w2[j]) <= DEGENERATE_RTOL * max(abs(w2[j]), 1e-300):
-            k += 1
-        if k - j >= 2:
-            C = X[:, j:k]
-            n = k - j
-            e = model.fe.energy_kinds(C)["bending_y"]
-            B = np.diag(e)
-            for a in range(n):
-                for b in range(a + 1, n):
-                    B[a, b] = B[b, a] = 0.5 * (model.fe.energy_kinds(C[:, a] + C[:, b])["bending_y"] - e[a] - e[b])
-            _, W = np.linalg.eigh(B)
-            X[:, j:k] = sign_largest_translation(model, C @ W[:, ::-1])  # most bending_y first
-            changed = True
-        j = k
+    for j, k in _degenerate_runs(w2):
+        C = X[:, j:k]
+        n = k - j
+        e = model.fe.energy_kinds(C)["bending_y"]
+        B = np.diag(e)
+        for a in range(n):
+            for b in range(a + 1, n):
+                B[a, b] = B[b, a] = 0.5 * (model.fe.energy_kinds(C[:, a] + C[:, b])["bending_y"] - e[a] - e[b])
+        _, W = np.linalg.eigh(B)
+        X[:, j:k] = sign_largest_translation(model, C @ W[:, ::-1])  # most bending_y first
+        changed = True
     if changed:
         modes.omega2 = stiffness_gram(model, X, diagonal=True)
         modes.kinds, modes.strain_energy_shares, _ = classify_spatial(model, X)
@@ -120,18 +114,26 @@ def _canonical_degenerate(model: FEModel, Y: np.ndarray, lam: np.ndarray, W: np.
     tube). An orthogonal rotation within the space, so W stays orthonormal and W^T Kr W diagonal."""
     W = np.array(W, dtype=float)
     y = (model.dof_kind == DOF_V).astype(float)
+    for j, k in _degenerate_runs(lam):
+        C = Y @ W[:, j:k]
+        B = C.T @ (y[:, None] * C)
+        _, R = np.linalg.eigh(0.5 * (B + B.T))
+        W[:, j:k] = W[:, j:k] @ R[:, ::-1]
+    return W
+
+
+def _degenerate_runs(values: np.ndarray) -> list[tuple[int, int]]:
+    """(j, k) of each run values[j:k] (ascending values, k - j >= 2) within DEGENERATE_RTOL of its first."""
+    runs = []
     j = 0
-    while j < lam.size:
+    while j < values.size:
         k = j + 1
-        while k < lam.size and abs(lam[k] - lam[j]) <= DEGENERATE_RTOL * max(abs(lam[j]), 1e-300):
+        while k < values.size and abs(values[k] - values[j]) <= DEGENERATE_RTOL * max(abs(values[j]), 1e-300):
             k += 1
         if k - j >= 2:
-            C = Y @ W[:, j:k]
-            B = C.T @ (y[:, None] * C)
-            _, R = np.linalg.eigh(0.5 * (B + B.T))
-            W[:, j:k] = W[:, j:k] @ R[:, ::-1]
+            runs.append((j, k))
         j = k
-    return W
+    return runs
 
 
 def _select(model: FEModel, modes: Modes, direction: str, count: int) -> np.ndarray:

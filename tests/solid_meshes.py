@@ -137,3 +137,15 @@ def cell_volumes_positive(mesh: meshio.Mesh) -> bool:
     else:
         a, b, d, e = p[c[:, 0]], p[c[:, 1]], p[c[:, 2]], p[c[:, 3]]
     return bool((np.einsum("ij,ij->i", np.cross(b - a, d - a), e - a) > 0).all())
+
+
+def clamped_bar_stiffness(cell: str, nx: int, n: int, E: float = 2.1e11, nu: float = 0.3):
+    """K (free DOFs) of the 1 x 0.2 x 0.2 m bar of nx x n x n bricks of ``cell`` with the face
+    x = 0 clamped: the matrix whose factor the memory estimate is calibrated on."""
+    from preprocess.solid3d import CELL_TYPES, Block, SolidMesh
+
+    m = box_bar(cell, 1.0, 0.2, 0.2, nx, n, n, sets=False)
+    mesh = SolidMesh(np.asarray(m.points), [Block(CELL_TYPES[cell], m.cells[0].data.astype(np.int64))])
+    K = mesh.stiffness(E, nu)
+    free = np.flatnonzero(~np.isclose(np.repeat(m.points[:, 0], 3), 0.0))
+    return K[free][:, free]

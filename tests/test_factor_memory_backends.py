@@ -17,7 +17,7 @@ from flexsid.errors import InputError
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from solid_meshes import box_bar  # noqa: E402
+from solid_meshes import box_bar, clamped_bar_stiffness  # noqa: E402
 
 BAR = (1.0, 0.2, 0.2)
 
@@ -125,13 +125,7 @@ def test_estimate_bounds_the_pardiso_factor(cell, nx, n):
     """On the clamped 5:1:1 bar (about 1e4 DOFs) PARDISO's stored entries (iparm(18)) are below
     its law's estimate and above 0.8 of it (measured 0.97-0.99 from 1e4 to 1e5 DOFs)."""
     from preprocess.linalg import Factorization
-    from preprocess.solid3d import CELL_TYPES, Block, SolidMesh
-
-    m = box_bar(cell, 1.0, 0.2, 0.2, nx, n, n, sets=False)
-    mesh = SolidMesh(np.asarray(m.points), [Block(CELL_TYPES[cell], m.cells[0].data.astype(np.int64))])
-    K = mesh.stiffness(2.1e11, 0.3)
-    free = np.flatnonzero(~np.isclose(np.repeat(m.points[:, 0], 3), 0.0))
-    K = K[free][:, free]
+    K = clamped_bar_stiffness(cell, nx, n)
     actual = Factorization(K, backend="pardiso").nnz
     est = fm.factor_entries(K.shape[0], cell, BAR, "pardiso")
     assert 0.8 * est < actual < est

@@ -8,7 +8,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import preprocess.factor_memory as fm
@@ -19,7 +18,7 @@ from preprocess.linalg import Factorization
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from solid_meshes import box_bar  # noqa: E402
+from solid_meshes import clamped_bar_stiffness  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -33,13 +32,7 @@ def test_estimate_bounds_the_superlu_factor(cell, nx, n):
     4410 DOFs here) SuperLU's stored entries are below it and above half of it (measured ratio
     estimate / actual 1.3 (hex20) and 1.5 (tet10) at these sizes, 1.0-1.2 from 1e4 to 3e5 DOFs,
     docs/solvers.md)."""
-    from preprocess.solid3d import CELL_TYPES, Block, SolidMesh
-
-    m = box_bar(cell, 1.0, 0.2, 0.2, nx, n, n, sets=False)
-    mesh = SolidMesh(np.asarray(m.points), [Block(CELL_TYPES[cell], m.cells[0].data.astype(np.int64))])
-    K = mesh.stiffness(2.1e11, 0.3)
-    free = np.flatnonzero(~np.isclose(np.repeat(m.points[:, 0], 3), 0.0))
-    K = K[free][:, free]
+    K = clamped_bar_stiffness(cell, nx, n)
     actual = Factorization(K, backend="superlu").nnz
     est = fm.factor_entries(K.shape[0], cell, (1.0, 0.2, 0.2))
     assert actual < est < 2.0 * actual
