@@ -210,10 +210,6 @@ def sign_largest_translation(model: FEModel, X: np.ndarray) -> np.ndarray:
     return X * translation_signs(model, X)
 
 
-def _normalise(model: FEModel, X: np.ndarray) -> np.ndarray:
-    return _normalise_with_mass(model, X)[0]
-
-
 def _normalise_with_mass(model: FEModel, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(X, M X) with X's columns of unit modal mass and signed by :func:`translation_signs`."""
     MX = model.M @ X

@@ -242,7 +242,7 @@ def solve_modes_distributed(model, support, count: int, *, ranks: int = 2, sigma
 
     from flexsid.errors import InputError, NumericalError
 
-    from .eigen import Modes, _normalise, classify, estimate_first_omega2, kind_scheme
+    from .eigen import Modes, _normalise_with_mass, classify, estimate_first_omega2, kind_scheme
     from .strain_energy import stiffness_gram
     from .supports import constrain, make_support
 
@@ -269,11 +269,11 @@ def solve_modes_distributed(model, support, count: int, *, ranks: int = 2, sigma
         Y = read_petsc_vectors(folder / "modes.petsc", n, int_bytes)
     if Y.shape[1] < count:
         raise NumericalError(f"SLEPc converged {Y.shape[1]} of {count} modes in {res['iterations']} iterations")
-    X = _normalise(model, sys_.reduction.expand(Y[:, :count]))
+    X, MX = _normalise_with_mass(model, sys_.reduction.expand(Y[:, :count]))
     lam = stiffness_gram(model, X, diagonal=True)
     order = np.argsort(lam)
-    lam, X = lam[order], X[:, order]
-    kinds, share = classify(model, X)
+    lam, X, MX = lam[order], X[:, order], MX[:, order]
+    kinds, share = classify(model, X, MX)
     shares = None
     if model.dim == 3:
         from .mode_kinds import classify_spatial
