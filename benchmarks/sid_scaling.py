@@ -108,11 +108,9 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
         return wrapper
 
     import preprocess.linalg as la
-    import reducer.basis as rb
 
     solves: list[int] = []  # columns of every solve call the reduction makes, in order
-    fe_modes: list = []
-    fac_init, fac_solve, solve_modes = la.Factorization.__init__, la.Factorization.solve, rb.solve_modes
+    fac_init, fac_solve = la.Factorization.__init__, la.Factorization.solve
 
     def init(self, *a, **k):
         t0 = time.perf_counter()
@@ -127,12 +125,8 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
             times["solve_s"] = times.get("solve_s", 0.0) + time.perf_counter() - t0
             solves.append(1 if np.ndim(b) == 1 else int(np.shape(b)[1]))
 
-    def recorded_modes(*a, **k):
-        m = solve_modes(*a, **k)
-        fe_modes.append(m)
-        return m
-
-    la.Factorization.__init__, la.Factorization.solve, rb.solve_modes = init, solve, recorded_modes
+    la.Factorization.__init__, la.Factorization.solve = init, solve
+    fe_modes, restore_modes = record_fe_modes()
     rr._prewarm_eigen = timed("eigen_s", rr._prewarm_eigen)
     rr.build_basis = timed("basis_s", rr.build_basis)
     rr.stiffening_projections = timed("stiffening_s", rr.stiffening_projections)
@@ -154,7 +148,8 @@ def run_one(target: float, modes: int, fields: bool) -> dict:
         write_sid_hdf5(sid, out)
         times["write_s"] = time.perf_counter() - t2
         size = out.stat().st_size
-    la.Factorization.__init__, la.Factorization.solve, rb.solve_modes = fac_init, fac_solve, solve_modes
+    la.Factorization.__init__, la.Factorization.solve = fac_init, fac_solve
+    restore_modes()
     checks = frequency_and_mass_checks(model, sid, fe_modes, modes)
     ncalls, ncols = len(solves), int(sum(solves))
     del sid
@@ -196,19 +191,47 @@ def floor_time(model, solves: list[int]) -> dict:
 def frequency_and_mass_checks(model, sid, fe_modes: list, modes: int) -> dict:
     """The SID's lowest ``modes`` Ritz frequencies against the FE eigen solve the reduction made
     (f_fe_hz, relative errors), and its mass against rho * volume (the strip L x h x t)."""
-    ritz = np.sort(np.asarray(sid.groups["modes"]["ritz_frequencies_hz"], dtype=float))[:modes]
-    f_fe = np.sort(np.asarray(fe_modes[0].frequencies_hz, dtype=float))[:modes] if fe_modes else np.full(modes, np.nan)
-    rel = np.abs(ritz - f_fe) / f_fe
     s, mat, L = model.section, model.material, model.length
-    m_ref = mat.density * L * s.height * s.thickness
+    checks = ritz_and_mass_checks(sid, fe_modes, modes, mat.density * L * s.height * s.thickness)
+    ritz0 = checks["f_ritz_hz"][0]
     # first cantilever bending frequency of the Euler-Bernoulli beam, (beta L)^2 = 3.5160 (h / L = 1.5e-3: shear
     # and rotary inertia below 1e-5): an independent value for f_fe_hz[0] and the Ritz one
     f_eb = 1.8751040687119611**2 / (2 * np.pi) * np.sqrt(mat.youngs_modulus * s.izz / (mat.density * s.area * L**4))
     return {"nq": sid.nq, "f1_hz": float(np.min(sid.frequencies_hz)), "f1_euler_bernoulli_hz": float(f_eb),
-            "f1_rel_err_euler_bernoulli": float(abs(ritz[0] - f_eb) / f_eb), "f_fe_hz": [float(v) for v in f_fe],
-            "f_ritz_hz": [float(v) for v in ritz], "f_rel_err": [float(v) for v in rel],
-            "f_rel_err_max": float(np.max(rel)), "mass_kg": float(sid.refmod.mass), "mass_rho_volume_kg": m_ref,
+            "f1_rel_err_euler_bernoulli": float(abs(ritz0 - f_eb) / f_eb), **checks}
+
+
+def ritz_and_mass_checks(sid, fe_modes: list, modes: int, m_ref: float) -> dict:
+    """The SID's lowest ``modes`` Ritz frequencies against the FE eigen solve the reduction made
+    (the first of ``fe_modes``) and its mass against ``m_ref`` = rho * volume [kg]."""
+    ritz = np.sort(np.asarray(sid.groups["modes"]["ritz_frequencies_hz"], dtype=float))[:modes]
+    f_fe = np.sort(np.asarray(fe_modes[0].frequencies_hz, dtype=float))[:modes] if fe_modes else np.full(modes, np.nan)
+    rel = np.abs(ritz - f_fe) / f_fe
+    return {"f_fe_hz": [float(v) for v in f_fe], "f_ritz_hz": [float(v) for v in ritz],
+            "f_rel_err": [float(v) for v in rel], "f_rel_err_max": float(np.max(rel)),
+            "mass_kg": float(sid.refmod.mass), "mass_rho_volume_kg": m_ref,
             "mass_rel_err": abs(float(sid.refmod.mass) - m_ref) / m_ref}
+
+
+def record_fe_modes():
+    """Make reducer.basis keep every FE eigen solution it makes: (the list they go to, a function
+    that undoes it)."""
+    import reducer.basis as rb
+
+    fe_modes: list = []
+    solve_modes = rb.solve_modes
+
+    def recorded_modes(*a, **k):
+        m = solve_modes(*a, **k)
+        fe_modes.append(m)
+        return m
+
+    rb.solve_modes = recorded_modes
+
+    def restore():
+        rb.solve_modes = solve_modes
+
+    return fe_modes, restore
 
 
 # -- 3D solids (--solid hex20|tet10): the bars of benchmarks/fe_scaling.py ---------------------------
@@ -309,21 +332,12 @@ def run_one_solid(solid: str, target: float, modes: int, fields: bool, backend: 
 
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import fe_scaling as fs
-    import reducer.basis as rb
     import reducer.reduce as rr
     from flexsid.sid import write_sid_hdf5
     from preprocess.model_file import load_model
 
     used = use_backend(backend)
-    fe_modes: list = []
-    solve_modes = rb.solve_modes
-
-    def recorded_modes(*a, **k):
-        m = solve_modes(*a, **k)
-        fe_modes.append(m)
-        return m
-
-    rb.solve_modes = recorded_modes
+    fe_modes, restore_modes = record_fe_modes()
     n, _ = fs.solid_mesh_for(solid, target)
     pts, conn = fs.bar_hex20(n) if solid == "hex20" else fs.bar_tet10(n)
     times: dict[str, float] = {}
@@ -359,19 +373,13 @@ def run_one_solid(solid: str, target: float, modes: int, fields: bool, backend: 
         size = out.stat().st_size
     # ru_maxrss is the peak since the last reset (clear_refs resets it with VmHWM): the stages' largest
     rss = max([resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, *peaks.values()])
-    rb.solve_modes = solve_modes
-    ritz = np.sort(np.asarray(sid.groups["modes"]["ritz_frequencies_hz"], dtype=float))[:modes]
-    f_fe = np.sort(np.asarray(fe_modes[0].frequencies_hz, dtype=float))[:modes] if fe_modes else np.full(modes, np.nan)
-    rel = np.abs(ritz - f_fe) / f_fe
-    m_ref = 7850.0 * fs.L3 * fs.B3 * fs.B3  # SOLID_MODEL's density x the bar's volume
+    restore_modes()
+    checks = ritz_and_mass_checks(sid, fe_modes, modes, 7850.0 * fs.L3 * fs.B3 * fs.B3)  # SOLID_MODEL's rho V
     return {"solid": solid, "target_dofs": target, "ndof": int(model.ndof), "n": n, "bricks": [5 * n, n, n],
             "nq": sid.nq, "total_s": times["assembly_s"] + times["reduce_s"] + times["write_s"],
             **{k: round(v, 4) for k, v in times.items()}, "file_mb": round(size / 2**20, 3),
             "peak_rss_mb": round(rss, 1), "stage_peak_mb": peaks, "backend": sorted({b for b, _ in used}), "factor_nnz": [e for _, e in used],
-            "f1_hz": float(np.min(sid.frequencies_hz)), "f_fe_hz": [float(v) for v in f_fe],
-            "f_ritz_hz": [float(v) for v in ritz], "f_rel_err_max": float(np.max(rel)),
-            "mass_kg": float(sid.refmod.mass), "mass_rho_volume_kg": m_ref,
-            "mass_rel_err": abs(float(sid.refmod.mass) - m_ref) / m_ref, "fields": fields}
+            "f1_hz": float(np.min(sid.frequencies_hz)), **checks, "fields": fields}
 
 
 def _vmhwm_mb() -> float:
