@@ -357,9 +357,9 @@ def _orthonormal(G: np.ndarray, file: str | None = None) -> np.ndarray:
     return C
 
 
-def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray, s: float,
-          stiffness: bool = False) -> tuple:
-    """(lam, V, dropped): Gk v = lam Gm v, V^T Gm V = I, computed in the energy metric N = Gk + s Gm
+def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray,
+          s: float) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """(lam, V, dropped, KV): Gk v = lam Gm v, V^T Gm V = I, computed in the energy metric N = Gk + s Gm
     so that shapes nearly dependent in mass (a static mode next to many eigenmodes) stay accurate:
     with Z N-orthonormal and Y = X Z, Y^T M Y w = mu Y^T (K + s M) Y w and lam = 1 / mu - s.
 
@@ -370,7 +370,7 @@ def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray, s: floa
     shapes). Directions whose mu is still not above round-off (numerically in the span of the
     others) are dropped; ``dropped`` counts them.
 
-    With ``stiffness``, also KV = (X V)^T K (X V), from the strain Gram of the vectors Y and the
+    KV = (X V)^T K (X V) comes from the strain Gram of the vectors Y and the
     transformation W / sqrt(mu), which mixes no nearly dependent columns (W is orthonormal in Nz,
     which is I to round-off): each entry keeps the relative accuracy of Y's Gram."""
     from scipy.linalg import eigh
@@ -384,11 +384,8 @@ def _ritz(X: np.ndarray, model: FEModel, Gk: np.ndarray, Gm: np.ndarray, s: floa
     mu, W = mu[::-1], W[:, ::-1]  # largest mu = lowest frequency first
     ok = mu > MU_FLOOR * mu[0]
     Wk = W[:, ok] / np.sqrt(mu[ok])
-    out = (1.0 / mu[ok] - s, Z @ Wk, int((~ok).sum()))
-    if stiffness:
-        KV = Wk.T @ (0.5 * (Kz + Kz.T)) @ Wk
-        out += (0.5 * (KV + KV.T),)
-    return out
+    KV = Wk.T @ (0.5 * (Kz + Kz.T)) @ Wk
+    return 1.0 / mu[ok] - s, Z @ Wk, int((~ok).sum()), 0.5 * (KV + KV.T)
 
 
 def _note(notes: list[str], msg: str) -> None:
@@ -463,7 +460,7 @@ def build_basis(model: FEModel, ms: ModeSet, cache: SolverCache | None = None) -
         types = [types[j] for j in keep]
         groups = [groups[j] for j in keep]
     if ms.orthonormalise == "ritz":
-        _, V, lost, KV = _ritz(X, model, Gk, Gm, s, stiffness=True)
+        _, V, lost, KV = _ritz(X, model, Gk, Gm, s)
         if lost:
             _note(notes, f"dropped {lost} Ritz direction(s) of no kinetic energy above round-off (the shapes "
                          "span them only numerically)")

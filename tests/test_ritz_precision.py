@@ -32,7 +32,7 @@ def test_a_nearly_dependent_static_column_keeps_its_ritz_value(strip, eps, hf):
     Gm, Gk = 0.5 * (Gm + Gm.T), 0.5 * (Gk + Gk.T)
     s = rb._metric_shift(Gk, Gm, [str(i) for i in range(6)], "test")
     assert len(rb._independent(Gk + s * Gm)) == 6  # kept: its new part is above the dependence floor
-    lam, V, lost = rb._ritz(X, model, Gk, Gm, s)
+    lam, V, lost, _ = rb._ritz(X, model, Gk, Gm, s)
     assert lost == 0 and np.all(np.isfinite(V))
     # the strip's own floor: a Rayleigh quotient of this thin strip in double is uncertain by
     # eps |phi|^T |K| |phi| / (phi^T K phi) (cancellation in K phi; about 1e-4 here for mode 1)
